@@ -1,0 +1,412 @@
+"""Robot description: robot file -> validated, immutable in-memory description.
+
+This layer knows the file format (``docs/robot-format.md``) and nothing about sympy or code
+generation. A later front end (URDF + loop-closure sidecar) produces the same
+:class:`RobotDescription`. Numeric helpers here (attachment points, leg lengths, a
+finite-difference mobility check) serve validation only.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import keyword
+import math
+import re
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Mapping
+
+import numpy as np
+
+from . import expr as ex
+from .errors import RobotFileError
+from .yamlsource import Source, read
+
+FORMAT_VERSION = 1
+SPACES = {"planar": 2, "spatial": 3}
+POSE_NAMES = {"planar": ("x", "y", "phi"),
+              "spatial": ("x", "y", "z", "roll", "pitch", "yaw")}
+#: Leg chains whose passive joints are eliminated into one distance equation
+#: |B - A|^2 - (offset + theta)^2 = 0, with the prismatic joint (position 2) actuated.
+DISTANCE_CHAINS = {"planar": {("R", "P", "R")},
+                   "spatial": {("U", "P", "S"), ("S", "P", "S"), ("S", "P", "U")}}
+JOINT_TYPES = {"planar": {"R", "P"}, "spatial": {"R", "P", "U", "S"}}
+IDENT = re.compile(r"^[A-Za-z][A-Za-z0-9_]{0,63}$")
+RESERVED = set(keyword.kwlist) | set(ex.FUNCTIONS) | set(ex.CONSTANTS) | {
+    "auto", "break", "case", "char", "const", "continue", "default", "do", "double", "else",
+    "enum", "extern", "float", "for", "goto", "if", "inline", "int", "long", "register",
+    "restrict", "return", "short", "signed", "sizeof", "static", "struct", "switch",
+    "typedef", "union", "unsigned", "void", "volatile", "while", "np", "math", "numpy",
+    "x", "theta", "params", "out", "status"}
+
+
+@dataclass(frozen=True)
+class Parameter:
+    name: str
+    nominal: float
+    calibrate: bool
+    unit: str
+    doc: str
+
+
+@dataclass(frozen=True)
+class Leg:
+    name: str
+    base: str
+    platform: str
+    joints: tuple[str, ...]
+    actuated: int  # 0-based position of the actuated joint in ``joints``
+    actuator: str
+    offset: ex.Expr  # actuated joint coordinate = offset + actuator reading
+    stroke: tuple[float, float] | None
+
+
+@dataclass(frozen=True)
+class RobotDescription:
+    path: str
+    name: str
+    title: str
+    space: str
+    dof: int
+    parameters: tuple[Parameter, ...]
+    base_points: Mapping[str, tuple[ex.Expr, ...]]
+    platform_points: Mapping[str, tuple[ex.Expr, ...]]
+    legs: tuple[Leg, ...]
+    home_pose: tuple[float, ...]
+    source_hash: str
+
+    @property
+    def m(self) -> int:
+        return len(self.legs)
+
+    @property
+    def delta(self) -> int:
+        return self.dof
+
+    @property
+    def rho(self) -> int:
+        return self.m - self.dof
+
+    @property
+    def dim(self) -> int:
+        return SPACES[self.space]
+
+    @property
+    def pose_names(self) -> tuple[str, ...]:
+        return POSE_NAMES[self.space]
+
+    @property
+    def parameter_names(self) -> tuple[str, ...]:
+        return tuple(p.name for p in self.parameters)
+
+    @property
+    def actuator_names(self) -> tuple[str, ...]:
+        return tuple(leg.actuator for leg in self.legs)
+
+    def nominal(self) -> dict[str, float]:
+        return {p.name: p.nominal for p in self.parameters}
+
+    def nominal_vector(self) -> np.ndarray:
+        return np.array([p.nominal for p in self.parameters])
+
+    def values(self, params: Mapping[str, float] | np.ndarray | None = None) -> dict[str, float]:
+        """Parameter values by name: nominal, a mapping overriding some, or a full vector."""
+        if params is None:
+            return self.nominal()
+        if isinstance(params, Mapping):
+            out = self.nominal()
+            out.update({k: float(v) for k, v in params.items()})
+            return out
+        return dict(zip(self.parameter_names, map(float, params)))
+
+    def base_point(self, name: str, params=None) -> np.ndarray:
+        env = self.values(params)
+        return np.array([ex.evaluate(e, env) for e in self.base_points[name]])
+
+    def platform_point(self, name: str, params=None) -> np.ndarray:
+        env = self.values(params)
+        return np.array([ex.evaluate(e, env) for e in self.platform_points[name]])
+
+    def offset(self, leg: Leg, params=None) -> float:
+        return ex.evaluate(leg.offset, self.values(params))
+
+
+def rotation(space: str, pose: np.ndarray) -> np.ndarray:
+    """Platform orientation: planar R(phi); spatial R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    if space == "planar":
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        return np.array([[c, -s], [s, c]])
+    r, p, y = pose[3:6]
+    rx = np.array([[1, 0, 0], [0, math.cos(r), -math.sin(r)], [0, math.sin(r), math.cos(r)]])
+    ry = np.array([[math.cos(p), 0, math.sin(p)], [0, 1, 0], [-math.sin(p), 0, math.cos(p)]])
+    rz = np.array([[math.cos(y), -math.sin(y), 0], [math.sin(y), math.cos(y), 0], [0, 0, 1]])
+    return rz @ ry @ rx
+
+
+def leg_vectors(robot: RobotDescription, pose, params=None) -> np.ndarray:
+    """B_k(pose) - A_k for every leg (rows), numerically."""
+    pose = np.asarray(pose, dtype=float)
+    d = robot.dim
+    rot = rotation(robot.space, pose)
+    return np.array([pose[:d] + rot @ robot.platform_point(leg.platform, params)
+                     - robot.base_point(leg.base, params) for leg in robot.legs])
+
+
+def mobility_rank(robot: RobotDescription, pose, params=None) -> tuple[int, np.ndarray]:
+    """Rank of d(leg lengths)/d(pose) at ``pose`` (central differences) and its singular values."""
+    pose = np.asarray(pose, dtype=float)
+    h = 1e-6
+    cols = []
+    for j in range(len(pose)):
+        e = np.zeros_like(pose)
+        e[j] = h
+        lp = np.linalg.norm(leg_vectors(robot, pose + e, params), axis=1)
+        lm = np.linalg.norm(leg_vectors(robot, pose - e, params), axis=1)
+        cols.append((lp - lm) / (2 * h))
+    sv = np.linalg.svd(np.array(cols).T, compute_uv=False)
+    return int(np.sum(sv > 1e-7 * max(sv[0], 1e-300))), sv
+
+
+# ----------------------------------------------------------------------------- loading
+
+TOP_KEYS = {"mrpgen": True, "name": True, "title": False, "space": True, "dof": True,
+            "parameters": True, "base": True, "platform": True, "legs": True, "home": True}
+PARAM_KEYS = {"nominal": True, "calibrate": False, "unit": False, "doc": False}
+LEG_KEYS = {"name": True, "base": True, "platform": True, "joints": True, "actuated": True,
+            "actuator": True, "offset": True, "stroke": False}
+HOME_KEYS = {"pose": True, "theta": False}
+
+
+def load(path: str | Path) -> RobotDescription:
+    """Read and validate a robot file; every problem is a one-line :class:`RobotFileError`."""
+    src = read(path)
+    return _Loader(src).build()
+
+
+class _Loader:
+    def __init__(self, src: Source):
+        self.src = src
+
+    # small typed accessors ------------------------------------------------------------
+    def err(self, place: str, problem: str) -> RobotFileError:
+        return self.src.error(place, problem)
+
+    def mapping(self, value, place: str, keys: dict[str, bool]) -> dict:
+        if not isinstance(value, dict):
+            raise self.err(place or "top level", f"expected a mapping, got {_kind(value)}")
+        for key in value:
+            if key not in keys:
+                raise self.err(_join(place, key), f"unknown key {key!r} (allowed: "
+                               f"{', '.join(sorted(keys))})")
+        for key, required in keys.items():
+            if required and key not in value:
+                raise self.err(place or "top level", f"missing required field {key!r}")
+        return value
+
+    def ident(self, value, place: str, what: str) -> str:
+        if not isinstance(value, str):
+            raise self.err(place, f"{what} must be a name, got {_kind(value)}")
+        if not IDENT.match(value):
+            raise self.err(place, f"{what} {value!r} is not an identifier (letters, digits, "
+                           "underscore; starts with a letter; at most 64 characters)")
+        if value in RESERVED:
+            raise self.err(place, f"{what} {value!r} is a reserved word")
+        return value
+
+    def integer(self, value, place: str) -> int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.err(place, f"expected an integer, got {_kind(value)}")
+        return value
+
+    def text(self, value, place: str) -> str:
+        if not isinstance(value, str):
+            raise self.err(place, f"expected text, got {_kind(value)}")
+        return value
+
+    def number(self, value, place: str) -> float:
+        return ex.evaluate(self.expression(value, place, frozenset()), {})
+
+    def expression(self, value, place: str, names: frozenset[str]) -> ex.Expr:
+        try:
+            return ex.parse(value, names)
+        except ex.ExprError as exc:
+            raise self.err(place, str(exc)) from None
+
+    def unique(self, names: list[str], places: list[str], what: str, taken: dict) -> None:
+        for name, place in zip(names, places):
+            if name in taken:
+                raise self.err(place, f"duplicate name {name!r} (already used as {taken[name]})")
+            taken[name] = what
+
+    # the document ---------------------------------------------------------------------
+    def build(self) -> RobotDescription:
+        doc = self.mapping(self.src.data, "", TOP_KEYS)
+        version = self.integer(doc["mrpgen"], "mrpgen")
+        if version != FORMAT_VERSION:
+            raise self.err("mrpgen", f"unsupported format version {version} (this mrpgen "
+                           f"reads version {FORMAT_VERSION})")
+        name = self.ident(doc["name"], "name", "robot name")
+        title = self.text(doc.get("title", name), "title")
+        space = doc["space"]
+        if space not in SPACES:
+            raise self.err("space", f"expected 'planar' or 'spatial', got {space!r}")
+        dim = SPACES[space]
+        dof = self.integer(doc["dof"], "dof")
+        taken: dict[str, str] = {}
+
+        params = self.parameters(doc["parameters"], taken)
+        pnames = frozenset(p.name for p in params)
+        base = self.points(doc["base"], "base", dim, pnames, taken)
+        platform = self.points(doc["platform"], "platform", dim, pnames, taken)
+        legs = self.legs(doc["legs"], space, base, platform, pnames, taken)
+
+        home = self.mapping(doc["home"], "home", HOME_KEYS)
+        pose_names = POSE_NAMES[space]
+        pose = home["pose"]
+        if not isinstance(pose, list) or len(pose) != len(pose_names):
+            raise self.err("home.pose", f"expected a list of {len(pose_names)} numbers "
+                           f"({', '.join(pose_names)})")
+        pose_v = tuple(self.number(v, f"home.pose[{i + 1}]") for i, v in enumerate(pose))
+
+        digest = hashlib.sha256(Path(self.src.path).read_bytes()).hexdigest()[:16]
+        robot = RobotDescription(self.src.path, name, title, space, dof, params, base,
+                                 platform, legs, pose_v, digest)
+        self.check_home(robot, home)
+        self.check_mobility(robot)
+        return robot
+
+    def parameters(self, value, taken) -> tuple[Parameter, ...]:
+        if not isinstance(value, dict) or not value:
+            raise self.err("parameters", "expected a non-empty mapping name -> {nominal: ...}")
+        out = []
+        for key, spec in value.items():
+            place = f"parameters.{key}"
+            self.ident(key, place, "parameter name")
+            if isinstance(spec, (int, float, str)) and not isinstance(spec, bool):
+                spec = {"nominal": spec}
+            spec = self.mapping(spec, place, PARAM_KEYS)
+            nominal = self.number(spec["nominal"], f"{place}.nominal")
+            calibrate = spec.get("calibrate", True)
+            if not isinstance(calibrate, bool):
+                raise self.err(f"{place}.calibrate", f"expected true or false, got "
+                               f"{_kind(calibrate)}")
+            unit = self.text(spec.get("unit", ""), f"{place}.unit")
+            docs = self.text(spec.get("doc", ""), f"{place}.doc")
+            self.unique([key], [place], "a parameter", taken)
+            out.append(Parameter(key, nominal, calibrate, unit, docs))
+        return tuple(out)
+
+    def points(self, value, where, dim, pnames, taken) -> dict[str, tuple[ex.Expr, ...]]:
+        if not isinstance(value, dict) or not value:
+            raise self.err(where, f"expected a non-empty mapping point name -> [{dim} "
+                           "coordinates]")
+        out = {}
+        for key, coords in value.items():
+            place = f"{where}.{key}"
+            self.ident(key, place, "point name")
+            if not isinstance(coords, list) or len(coords) != dim:
+                raise self.err(place, f"expected a list of {dim} coordinates, got "
+                               f"{_kind(coords)}")
+            self.unique([key], [place], f"a {where} point", taken)
+            out[key] = tuple(self.expression(c, f"{place}[{i + 1}]", pnames)
+                             for i, c in enumerate(coords))
+        return out
+
+    def legs(self, value, space, base, platform, pnames, taken) -> tuple[Leg, ...]:
+        if not isinstance(value, list) or not value:
+            raise self.err("legs", "expected a non-empty list of legs")
+        out = []
+        for i, spec in enumerate(value):
+            place = f"legs[{i + 1}]"
+            spec = self.mapping(spec, place, LEG_KEYS)
+            name = self.ident(spec["name"], f"{place}.name", "leg name")
+            self.unique([name], [f"{place}.name"], "a leg", taken)
+            b = self.ident(spec["base"], f"{place}.base", "base point")
+            if b not in base:
+                raise self.err(f"{place}.base", f"no base point named {b!r}")
+            p = self.ident(spec["platform"], f"{place}.platform", "platform point")
+            if p not in platform:
+                raise self.err(f"{place}.platform", f"no platform point named {p!r}")
+            joints = spec["joints"]
+            if not isinstance(joints, list) or not joints:
+                raise self.err(f"{place}.joints", "expected a list of joint types")
+            for j, jt in enumerate(joints):
+                if jt not in JOINT_TYPES[space]:
+                    raise self.err(f"{place}.joints[{j + 1}]", f"unknown {space} joint type "
+                                   f"{jt!r} (allowed: {', '.join(sorted(JOINT_TYPES[space]))})")
+            act = self.integer(spec["actuated"], f"{place}.actuated")
+            if not 1 <= act <= len(joints):
+                raise self.err(f"{place}.actuated", f"joint position {act} outside 1.."
+                               f"{len(joints)}")
+            chain = tuple(joints)
+            if chain not in DISTANCE_CHAINS[space] or act != 2:
+                supported = " / ".join("-".join(c) for c in sorted(DISTANCE_CHAINS[space]))
+                raise self.err(place, f"unsupported {space} chain {'-'.join(chain)} with joint "
+                               f"{act} actuated (this version supports {supported} with the P "
+                               "joint, position 2, actuated)")
+            actuator = self.ident(spec["actuator"], f"{place}.actuator", "actuator name")
+            self.unique([actuator], [f"{place}.actuator"], "an actuator", taken)
+            offset = self.expression(spec["offset"], f"{place}.offset", pnames)
+            stroke = spec.get("stroke")
+            if stroke is not None:
+                if not isinstance(stroke, list) or len(stroke) != 2:
+                    raise self.err(f"{place}.stroke", "expected [min, max]")
+                lo = self.number(stroke[0], f"{place}.stroke[1]")
+                hi = self.number(stroke[1], f"{place}.stroke[2]")
+                if not lo < hi:
+                    raise self.err(f"{place}.stroke", f"min {lo} is not below max {hi}")
+                stroke = (lo, hi)
+            out.append(Leg(name, b, p, chain, act - 1, actuator, offset, stroke))
+        return tuple(out)
+
+    # consistency at the home pose -------------------------------------------------------
+    def check_home(self, robot: RobotDescription, home: dict) -> None:
+        lengths = np.linalg.norm(leg_vectors(robot, robot.home_pose), axis=1)
+        readings = home.get("theta")
+        if readings is not None:
+            if not isinstance(readings, dict):
+                raise self.err("home.theta", "expected a mapping actuator -> reading")
+            for key in readings:
+                if key not in robot.actuator_names:
+                    raise self.err(f"home.theta.{key}", f"no actuator named {key!r}")
+        for k, leg in enumerate(robot.legs):
+            place = f"legs[{k + 1}]"
+            off = robot.offset(leg)
+            if lengths[k] < 1e-9:
+                raise self.err(place, f"leg {leg.name} has zero length at the home pose")
+            theta = lengths[k] - off
+            if readings is not None and leg.actuator in readings:
+                given = self.number(readings[leg.actuator], f"home.theta.{leg.actuator}")
+                if abs(given - theta) > 1e-9 * max(1.0, lengths[k]):
+                    raise self.err(f"home.theta.{leg.actuator}", f"leg {leg.name} does not "
+                                   f"close at the home pose: |B - A| = {lengths[k]:.9g} but "
+                                   f"offset + {leg.actuator} = {off + given:.9g}")
+            if leg.stroke and not leg.stroke[0] <= theta <= leg.stroke[1]:
+                raise self.err(f"{place}.stroke", f"leg {leg.name} does not close at the home "
+                               f"pose: it needs {leg.actuator} = {theta:.6g}, outside the "
+                               f"stroke [{leg.stroke[0]:g}, {leg.stroke[1]:g}]")
+
+    def check_mobility(self, robot: RobotDescription) -> None:
+        npose = len(robot.pose_names)
+        rank, sv = mobility_rank(robot, robot.home_pose)
+        if rank != robot.dof:
+            raise self.err("dof", f"declared dof {robot.dof} but the closure Jacobian has rank "
+                           f"{rank} at the home pose (singular values "
+                           f"{', '.join(f'{s:.3g}' for s in sv)})")
+        if rank != npose:
+            raise self.err("dof", f"the legs control only {rank} of the {npose} platform "
+                           "coordinates at the home pose")
+        if robot.m <= robot.dof:
+            raise self.err("legs", f"not redundantly actuated: m = {robot.m} actuators for "
+                           f"dof = {robot.dof} (need m > dof)")
+
+
+def _join(place: str, key: str) -> str:
+    return f"{place}.{key}" if place else key
+
+
+def _kind(value) -> str:
+    if value is None:
+        return "nothing"
+    return {dict: "a mapping", list: "a list", str: f"text {value!r}", bool: "a boolean",
+            int: "an integer", float: "a number"}.get(type(value), type(value).__name__)
