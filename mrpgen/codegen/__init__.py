@@ -1,0 +1,1 @@
+"""Code generation: function specs -> one joint CSE each -> printers -> jinja2 templates."""

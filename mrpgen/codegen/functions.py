@@ -1,0 +1,37 @@
+"""The generated functions of a robot, as language-independent specs built from the model."""
+
+from __future__ import annotations
+
+from ..model import SymbolicModel
+from .spec import FunctionSpec, Output
+
+
+def function_specs(model: SymbolicModel) -> list[FunctionSpec]:
+    """Every derived function; hand-written solvers in the templates call these."""
+    x, th, p = tuple(model.x), tuple(model.theta), tuple(model.params)
+    closure_in = (("x", x), ("theta", th), ("params", p))
+    pose_in = (("x", x), ("params", p))
+    flat = lambda rows: tuple(e for row in rows for e in row)  # noqa: E731
+    g = Output("g", tuple(model.g), "closure residual g_k, one per leg [m]")
+    jx = Output("J", flat(model.jac_x), "dg/dx, m x n_pose, row-major [m]")
+    specs = [
+        FunctionSpec("closure", "Closure residual g(x, theta; params).", closure_in, (g,)),
+        FunctionSpec("jacobian_pose", "Pose Jacobian dg/dx (rows r_k).", closure_in, (jx,)),
+        FunctionSpec("jacobian_theta", "Actuator Jacobian dg/dtheta (m x m, row-major).",
+                     closure_in, (Output("J", flat(model.jac_theta), "dg/dtheta"),)),
+        FunctionSpec("jacobian_params", "Parameter Jacobian dg/dparams (m x n_params).",
+                     closure_in, (Output("J", flat(model.jac_p), "dg/dparams"),)),
+        FunctionSpec("closure_and_jacobian", "Closure residual and pose Jacobian together.",
+                     closure_in, (g, jx)),
+        FunctionSpec("ik", "Inverse kinematics: all actuator readings at pose x.", pose_in,
+                     (Output("theta", tuple(model.ik), "actuator readings"),)),
+        FunctionSpec("indicators", "All distinct indicators F_S = det[r_k, k in S].", pose_in,
+                     (Output("F", tuple(model.indicators), "one per delta-subset S"),)),
+    ]
+    for s, (dfdx, dfdp) in enumerate(model.indicator_gradients):
+        specs.append(FunctionSpec(
+            f"indicator_gradient_{s}", f"Indicator of subset {s} with its full gradient.",
+            pose_in, (Output("F", (model.indicators[s],), "indicator value"),
+                      Output("dFdx", tuple(dfdx), "dF/dx"),
+                      Output("dFdp", tuple(dfdp), "dF/dparams")), static=True))
+    return specs

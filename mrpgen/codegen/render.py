@@ -1,0 +1,97 @@
+"""Render lowered functions into the C library and the Python module through jinja2 templates."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import jinja2
+import sympy as sp
+
+from ..model import SymbolicModel
+from ..model.schemes import scheme_label
+from .printers import CPrinter, PyPrinter
+from .spec import Lowered
+
+
+def template_dir() -> Path:
+    """``templates/`` beside the package (source checkout) or installed inside it."""
+    here = Path(__file__).resolve().parent.parent
+    for cand in (here.parent / "templates", here / "templates"):
+        if cand.is_dir():
+            return cand
+    raise FileNotFoundError("mrpgen templates directory not found")
+
+
+def environment() -> jinja2.Environment:
+    return jinja2.Environment(loader=jinja2.FileSystemLoader(str(template_dir())),
+                              keep_trailing_newline=True, trim_blocks=True,
+                              lstrip_blocks=True, undefined=jinja2.StrictUndefined)
+
+
+def c_lines(f: Lowered, printer: CPrinter) -> list[str]:
+    lines = [f"const double {s} = {arr}[{i}];" for arr, i, s in f.reads]
+    lines += [f"const double {s} = {printer.doprint(e)};" for s, e in f.body]
+    lines += [f"{arr}[{i}] = {printer.doprint(e)};" for arr, i, e in f.writes]
+    return lines
+
+
+def py_lines(f: Lowered, printer: PyPrinter) -> list[str]:
+    lines = [f"{s} = {arr}[{i}]" for arr, i, s in f.reads]
+    lines += [f"{s} = {printer.doprint(e)}" for s, e in f.body]
+    return lines
+
+
+def py_outputs(f: Lowered, printer: PyPrinter) -> list[tuple[str, list[str]]]:
+    out: dict[str, list[str]] = {}
+    for arr, _, e in f.writes:
+        out.setdefault(arr, []).append(printer.doprint(sp.sympify(e)))
+    return list(out.items())
+
+
+def context(model: SymbolicModel, lowered: list[Lowered], model_hash: str) -> dict:
+    robot = model.robot
+    c, py = CPrinter(), PyPrinter()
+    names = robot.actuator_names
+    funcs = []
+    for f in lowered:
+        funcs.append({
+            "name": f.spec.name, "doc": f.spec.doc, "static": f.spec.static, "ops": f.ops,
+            "inputs": [a for a, _ in f.spec.inputs],
+            "outputs": [{"name": o.name, "size": len(o.exprs), "doc": o.doc}
+                        for o in f.spec.outputs],
+            "unused": [a for a, _ in f.spec.inputs if a not in {r[0] for r in f.reads}],
+            "c_body": c_lines(f, c), "py_body": py_lines(f, py), "py_out": py_outputs(f, py),
+        })
+    ctx = {
+        "robot": robot, "robot_file": Path(robot.path).name, "name": robot.name, "NAME": robot.name.upper(),
+        "model_hash": model_hash, "functions": funcs,
+        "total_ops": sum(f.ops for f in lowered),
+        "m": robot.m, "dof": robot.dof, "rho": robot.rho, "npose": len(robot.pose_names),
+        "nparams": len(robot.parameters), "subsets": model.subsets,
+        "schemes": [{"s": s, "label": scheme_label(s, names)} for s in model.schemes],
+        "nominal": [repr(float(p.nominal)) for p in robot.parameters],
+        "calibrate": [int(p.calibrate) for p in robot.parameters],
+        "home": [repr(float(v)) for v in robot.home_pose],
+        "strokes": [(repr(float(leg.stroke[0])), repr(float(leg.stroke[1])))
+                    if leg.stroke else ("-HUGE_VAL", "HUGE_VAL") for leg in robot.legs],
+        "max_passive": max(len(s.passive) for s in model.schemes),
+    }
+    ctx["banner"] = env_banner().render(ctx).strip().splitlines()
+    return ctx
+
+
+def env_banner() -> jinja2.Template:
+    return environment().get_template("banner.j2")
+
+
+def render(model: SymbolicModel, lowered: list[Lowered], model_hash: str) -> dict[str, str]:
+    """File name -> text of every generated file."""
+    env = environment()
+    ctx = context(model, lowered, model_hash)
+    n = model.robot.name
+    return {
+        f"{n}.h": env.get_template("c/robot.h.j2").render(ctx),
+        f"{n}.c": env.get_template("c/robot.c.j2").render(ctx),
+        "__init__.py": env.get_template("python/robot.py.j2").render(ctx),
+        "cbinding.py": env.get_template("python/cbinding.py.j2").render(ctx),
+    }
