@@ -1,0 +1,1 @@
+"""Independent numeric reference (Pinocchio, no sympy) for the generated code."""
