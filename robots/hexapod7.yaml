@@ -1,8 +1,11 @@
-# Spatial 6-DOF RA-PKM with 7 UPS legs (one redundant actuator). Every attachment
+# Spatial 6-DOF RA-PKM with 7 U-P-S legs (one redundant actuator). Every attachment
 # coordinate and every actuator offset is a parameter (7*3 + 7*3 + 7 = 49).
-# Base points on a circle of radius 0.5 m, platform points on a circle of radius 0.2 m,
-# each platform point turned 0.9 rad ahead of its base point (inclined legs, no
-# architectural singularity). Home: platform 0.55 m above the base, level.
+# Geometry (not symmetric on purpose: a 7-fold rotational copy of one leg is architecturally
+# singular): base point k at angle 2*pi*k/7 + j_k on a circle of radius 0.5 m at height z_k;
+# platform point k turned by the twist t_k from it, at radius r_k. Twists alternate in sign.
+# The jitters were picked by a search maximising the worst normalised singular value over
+# the 6-leg subsets (0.078 at home, >= 0.06 within 5 cm / 0.15 rad of it).
+# Home: platform 0.55 m above the base, level; every 6-leg subset is regular there.
 mrpgen: 1
 name: hexapod7
 title: Spatial 7-UPS RA-PKM (6 DOF, 7 prismatic actuators)
@@ -10,47 +13,47 @@ space: spatial
 dof: 6
 
 parameters:
-  a1x: {nominal: 0.500000, unit: m}
-  a1y: {nominal: 0.000000, unit: m}
-  a1z: {nominal: 0.000000, unit: m}
-  a2x: {nominal: 0.311745, unit: m}
-  a2y: {nominal: 0.390916, unit: m}
-  a2z: {nominal: 0.020000, unit: m}
-  a3x: {nominal: -0.111260, unit: m}
-  a3y: {nominal: 0.487464, unit: m}
-  a3z: {nominal: 0.000000, unit: m}
-  a4x: {nominal: -0.450484, unit: m}
-  a4y: {nominal: 0.216942, unit: m}
-  a4z: {nominal: 0.020000, unit: m}
-  a5x: {nominal: -0.450484, unit: m}
-  a5y: {nominal: -0.216942, unit: m}
-  a5z: {nominal: 0.000000, unit: m}
-  a6x: {nominal: -0.111260, unit: m}
-  a6y: {nominal: -0.487464, unit: m}
-  a6z: {nominal: 0.020000, unit: m}
-  a7x: {nominal: 0.311745, unit: m}
-  a7y: {nominal: -0.390916, unit: m}
-  a7z: {nominal: 0.000000, unit: m}
-  b1x: {nominal: 0.124322, unit: m}
-  b1y: {nominal: 0.156665, unit: m}
+  a1x: {nominal: 0.494729, unit: m}
+  a1y: {nominal: -0.072408, unit: m}
+  a1z: {nominal: 0.011000, unit: m}
+  a2x: {nominal: 0.258668, unit: m}
+  a2y: {nominal: 0.427891, unit: m}
+  a2z: {nominal: 0.017000, unit: m}
+  a3x: {nominal: -0.070941, unit: m}
+  a3y: {nominal: 0.494942, unit: m}
+  a3z: {nominal: 0.017000, unit: m}
+  a4x: {nominal: -0.434049, unit: m}
+  a4y: {nominal: 0.248197, unit: m}
+  a4z: {nominal: 0.008000, unit: m}
+  a5x: {nominal: -0.444849, unit: m}
+  a5y: {nominal: -0.228276, unit: m}
+  a5z: {nominal: 0.022000, unit: m}
+  a6x: {nominal: -0.153945, unit: m}
+  a6y: {nominal: -0.475711, unit: m}
+  a6z: {nominal: 0.030000, unit: m}
+  a7x: {nominal: 0.364095, unit: m}
+  a7y: {nominal: -0.342688, unit: m}
+  a7z: {nominal: 0.018000, unit: m}
+  b1x: {nominal: 0.153974, unit: m}
+  b1y: {nominal: 0.105589, unit: m}
   b1z: {nominal: 0.000000, unit: m}
-  b2x: {nominal: -0.044972, unit: m}
-  b2y: {nominal: 0.194878, unit: m}
+  b2x: {nominal: 0.232046, unit: m}
+  b2y: {nominal: 0.077495, unit: m}
   b2z: {nominal: 0.000000, unit: m}
-  b3x: {nominal: -0.180402, unit: m}
-  b3y: {nominal: 0.086344, unit: m}
+  b3x: {nominal: -0.158385, unit: m}
+  b3y: {nominal: 0.171357, unit: m}
   b3z: {nominal: 0.000000, unit: m}
-  b4x: {nominal: -0.179985, unit: m}
-  b4y: {nominal: -0.087209, unit: m}
+  b4x: {nominal: 0.024915, unit: m}
+  b4y: {nominal: 0.217765, unit: m}
   b4z: {nominal: 0.000000, unit: m}
-  b5x: {nominal: -0.044036, unit: m}
-  b5y: {nominal: -0.195092, unit: m}
+  b5x: {nominal: -0.103179, unit: m}
+  b5y: {nominal: -0.208178, unit: m}
   b5z: {nominal: 0.000000, unit: m}
-  b6x: {nominal: 0.125073, unit: m}
-  b6y: {nominal: -0.156066, unit: m}
+  b6x: {nominal: -0.163887, unit: m}
+  b6y: {nominal: -0.116212, unit: m}
   b6z: {nominal: 0.000000, unit: m}
-  b7x: {nominal: 0.199999, unit: m}
-  b7y: {nominal: 0.000480, unit: m}
+  b7x: {nominal: 0.192932, unit: m}
+  b7y: {nominal: 0.067216, unit: m}
   b7z: {nominal: 0.000000, unit: m}
   L1: {nominal: 0.4, unit: m, doc: leg 1 length at theta1 = 0}
   L2: {nominal: 0.4, unit: m, doc: leg 2 length at theta2 = 0}

@@ -7,9 +7,9 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .. import __version__
 from ..description import RobotDescription, load
 from ..model import SymbolicModel, derive
+from ..package import load_package
 from .functions import function_specs
 from .render import render
 from .spec import Lowered, lower
@@ -66,18 +66,9 @@ def write(result: BuildResult, out_dir: Path) -> None:
     result.out_dir = out_dir
 
 
-def compile_c(out_dir: Path, name: str):
+def compile_c(out_dir: Path):
     """Compile and load the generated C through the generated binding."""
-    import importlib.util
-    import sys
-
-    pkg = f"_mrpgen_build_{name}"
-    spec = importlib.util.spec_from_file_location(pkg, out_dir / "__init__.py",
-                                                  submodule_search_locations=[str(out_dir)])
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[pkg] = module
-    spec.loader.exec_module(module)
-    return module.c_library()
+    return load_package(out_dir).c_library()
 
 
 def build(path: str | Path, out_dir: str | Path | None = None, compile: bool = True
@@ -87,6 +78,6 @@ def build(path: str | Path, out_dir: str | Path | None = None, compile: bool = T
     write(result, target)
     if compile:
         t = time.perf_counter()
-        compile_c(target, result.robot.name)
+        compile_c(target)
         result.timings["compile"] = time.perf_counter() - t
     return result

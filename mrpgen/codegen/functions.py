@@ -30,8 +30,8 @@ def function_specs(model: SymbolicModel) -> list[FunctionSpec]:
     ]
     for s, (dfdx, dfdp) in enumerate(model.indicator_gradients):
         specs.append(FunctionSpec(
-            f"indicator_gradient_{s}", f"Indicator of subset {s} with its full gradient.",
-            pose_in, (Output("F", (model.indicators[s],), "indicator value"),
-                      Output("dFdx", tuple(dfdx), "dF/dx"),
-                      Output("dFdp", tuple(dfdp), "dF/dparams")), static=True))
+            f"indicators_gradient_{s}", f"All indicators and the full gradient of subset {s}.",
+            pose_in, (Output("F", tuple(model.indicators), "all indicators"),
+                      Output("dFdx", tuple(dfdx), f"dF_{s}/dx"),
+                      Output("dFdp", tuple(dfdp), f"dF_{s}/dparams")), static=True))
     return specs

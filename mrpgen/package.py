@@ -1,0 +1,27 @@
+"""Import a generated robot package from its folder (``generated/<robot>/``) by path."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+from types import ModuleType
+
+
+def load_package(folder: str | Path) -> ModuleType:
+    """Import ``folder/__init__.py`` as a package named after the folder's robot."""
+    folder = Path(folder).resolve()
+    init = folder / "__init__.py"
+    if not init.exists():
+        from .errors import MrpgenError
+
+        raise MrpgenError(f"{folder}: no generated package here (run `mrpgen build` first)")
+    name = f"_mrpgen_generated_{folder.name}_{abs(hash(str(folder))):x}"
+    if name in sys.modules:
+        return sys.modules[name]
+    spec = importlib.util.spec_from_file_location(name, init,
+                                                  submodule_search_locations=[str(folder)])
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module

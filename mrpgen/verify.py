@@ -1,0 +1,217 @@
+"""``mrpgen verify``: the generated C and Python against the independent Pinocchio reference.
+
+Every quantity is compared on random valid configurations with perturbed parameters:
+closure residual and Jacobians, IK, FK (every delta-subset, from the home pose), indicators against
+determinants of the reference Jacobian, indicator gradients and parameter Jacobians against
+central differences of the reference (parameters: on rebuilt Pinocchio models), and the
+indicators against the passive actuators' rates along every scheme's 1-DOF motion, including at
+zeros of the indicator (the model's MRPs).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .description import RobotDescription, load
+from .package import load_package
+
+#: quantity -> tolerance (absolute, on quantities of order 0.01..1; relative where named so)
+TOLERANCES = {
+    "closure": 1e-10, "jacobian_pose": 1e-10, "jacobian_theta": 1e-10, "ik": 1e-10,
+    "fk": 1e-10, "fk vs pinocchio fk": 1e-10, "indicators (relative)": 1e-10, "scheme rates (relative)": 1e-8,
+    "rate at indicator zero (relative)": 1e-8, "jacobian_params vs FD": 1e-7,
+    "indicator dF/dx vs FD (relative)": 1e-7, "indicator dF/dp vs FD (relative)": 1e-7,
+}
+
+
+@dataclass
+class Report:
+    errors: dict[str, dict[str, float]] = field(default_factory=dict)  # impl -> quantity -> err
+    samples: int = 0
+    notes: list[str] = field(default_factory=list)
+
+    def add(self, impl: str, quantity: str, err: float) -> None:
+        d = self.errors.setdefault(impl, {})
+        d[quantity] = max(d.get(quantity, 0.0), float(err))
+
+    def failures(self) -> list[str]:
+        return [f"{impl}: {q} error {e:.3g} > {TOLERANCES[q]:g}"
+                for impl, qs in self.errors.items() for q, e in qs.items()
+                if not e <= TOLERANCES[q]]
+
+
+def _signed_det_sign(locked: tuple[int, ...], i: int) -> int:
+    """Sign turning det[r_locked; r_i] (i last) into det over the sorted subset."""
+    return -1 if sum(1 for k in locked if k > i) % 2 else 1
+
+
+def compare(robot: RobotDescription, pkg, samples: int = 100, seed: int = 0,
+            fd_groups: int = 10) -> Report:
+    """Run every comparison; ``pkg`` is the imported generated package."""
+    from .reference.pinocchio_ref import PinocchioReference
+
+    impls = {"python": pkg, "c": pkg.c_library()}
+    rng = np.random.default_rng(seed)
+    nominal_ref = PinocchioReference(robot)
+    poses = nominal_ref.random_configurations(samples, rng)
+    rep = Report(samples=samples)
+    subsets = [tuple(s) for s in pkg.SUBSETS]
+    group = max(1, samples // fd_groups)
+    for k, x in enumerate(poses):
+        params = nominal_ref.random_parameters(rng)
+        ref = PinocchioReference(robot, params)
+        theta = ref.ik(x) + rng.uniform(-1e-3, 1e-3, robot.m)  # off the closure too
+        th_closed = ref.ik(x)
+        jref = ref.closure_jacobian_pose(x)
+        fref = np.array([ref.indicator(x, s) for s in subsets])
+        scale_f = np.array([np.prod(np.linalg.norm(jref[list(s)], axis=1)) for s in subsets])
+        # FK from a guess near x (far guesses may reach another assembly mode, as they should)
+        span = np.where(np.arange(len(x)) < robot.dim, 0.01, 0.05)
+        guesses = [x + span * rng.uniform(-1, 1, len(x)) for _ in subsets]
+        # well-conditioned subsets must return x itself; every subset must match Pinocchio
+        regular = [_regular(jref[list(s)]) for s in subsets]
+        ref_fk = [ref.fk(th_closed, list(s), g) for s, g in zip(subsets, guesses)]
+        for (xr, status), ok in zip(ref_fk, regular):
+            if ok:
+                rep.add("reference", "fk", np.abs(xr - x).max() if status == "ok" else np.inf)
+        fd = k % group == 0  # finite differences on a subset of samples (rebuilt models)
+        if fd:
+            dp = param_fd(robot, params, x, theta, subsets)
+            dx = pose_fd(ref, x, subsets)
+        for name, impl in impls.items():
+            rep.add(name, "closure", np.abs(impl.closure(x, theta, params)
+                                            - ref.closure_residual(x, theta)).max())
+            jx = impl.jacobian_pose(x, theta, params).reshape(robot.m, -1)
+            rep.add(name, "jacobian_pose", np.abs(jx - jref).max())
+            jt = impl.jacobian_theta(x, theta, params).reshape(robot.m, robot.m)
+            rep.add(name, "jacobian_theta", np.abs(jt - ref.closure_jacobian_theta(x, theta)).max())
+            rep.add(name, "ik", np.abs(impl.ik(x, params) - th_closed).max())
+            f = impl.indicators(x, params)
+            rep.add(name, "indicators (relative)", np.max(np.abs(f - fref) / scale_f))
+            for s, guess, ok, (xr, st) in zip(subsets, guesses, regular, ref_fk):
+                res = impl.fk(th_closed, list(s), guess, params)
+                if ok:
+                    rep.add(name, "fk", np.abs(res.x - x).max() if res.status == 0 else np.inf)
+                if st == "ok":
+                    rep.add(name, "fk vs pinocchio fk", np.abs(res.x - xr).max()
+                            if res.status == 0 else np.inf)
+            if fd:
+                jp = impl.jacobian_params(x, theta, params).reshape(robot.m, -1)
+                rep.add(name, "jacobian_params vs FD", np.abs(jp - dp["closure"]).max())
+                for si in range(len(subsets)):
+                    _, gx, gp = impl.indicators_gradient(si, x, params)
+                    rep.add(name, "indicator dF/dx vs FD (relative)",
+                            np.abs(gx - dx[si]).max() / scale_f[si])
+                    rep.add(name, "indicator dF/dp vs FD (relative)",
+                            np.abs(gp - dp["indicator"][si]).max() / scale_f[si])
+        check_rates(rep, robot, pkg, ref, x, params)
+    for k in range(min(samples, 10)):
+        check_rate_at_zero(rep, robot, pkg, nominal_ref, poses[k], k)
+    return rep
+
+
+def _regular(rows: np.ndarray, threshold: float = 0.02) -> bool:
+    """Smallest singular value of the row-normalised subset Jacobian above ``threshold``."""
+    unit = rows / np.linalg.norm(rows, axis=1, keepdims=True)
+    return bool(np.linalg.svd(unit, compute_uv=False)[-1] >= threshold)
+
+
+def check_rates(rep: Report, robot, pkg, ref, x, params) -> None:
+    """theta_dot_i = (l_j / l_i) det[r_l; r_i] / det[r_l; r_j] with F from the generated code."""
+    lengths = np.array([robot.offset(leg, params) for leg in robot.legs]) + ref.ik(x)
+    f = pkg.indicators(x, params)
+    for sc in pkg.SCHEMES:
+        rates = ref.scheme_rates(x, list(sc.locked), sc.driver)
+        fj = _signed_det_sign(sc.locked, sc.driver) * f[sc.driver_subset]
+        for i, si in zip(sc.passive, sc.indicators):
+            fi = _signed_det_sign(sc.locked, i) * f[si]
+            predicted = lengths[sc.driver] / lengths[i] * fi / fj
+            rep.add("python", "scheme rates (relative)",
+                    abs(predicted - rates[i]) / max(1.0, abs(rates[i])))
+
+
+def check_rate_at_zero(rep: Report, robot, pkg, ref, x0, k) -> None:
+    """Move onto a zero of each indicator (Newton along its gradient, generated code) and check
+    that the reference rate of the passive actuator vanishes there for every scheme using it."""
+    for si in range(len(pkg.SUBSETS)):
+        x = np.array(x0, dtype=float)
+        for _ in range(50):
+            F, gx, _ = pkg.indicators_gradient(si, x)
+            x = x - F[si] * gx / (gx @ gx)
+        F = pkg.indicators(x)
+        rows = pkg.jacobian_pose(x, pkg.ik(x)).reshape(robot.m, -1)[list(pkg.SUBSETS[si])]
+        if not abs(F[si]) <= 1e-14 * np.prod(np.linalg.norm(rows, axis=1)):
+            rep.notes.append(f"no indicator zero found from sample {k}, subset {si}")
+            continue
+        for sc in pkg.SCHEMES:
+            if si not in sc.indicators or sc.driver_subset == si:
+                continue
+            i = sc.passive[sc.indicators.index(si)]
+            try:
+                rates = ref.scheme_rates(x, list(sc.locked), sc.driver)
+            except Exception:  # driver singular there too: not a regular MRP
+                continue
+            rep.add("python", "rate at indicator zero (relative)",
+                    abs(rates[i]) / max(1.0, np.abs(rates).max()))
+
+
+def param_fd(robot, params, x, theta, subsets, h: float = 1e-6) -> dict[str, np.ndarray]:
+    """Central differences over parameters on rebuilt reference models."""
+    from .reference.pinocchio_ref import PinocchioReference
+
+    n = len(params)
+    out = {"closure": np.zeros((robot.m, n)), "indicator": np.zeros((len(subsets), n))}
+    for j in range(n):
+        e = np.zeros(n)
+        e[j] = h
+        rp, rm = PinocchioReference(robot, params + e), PinocchioReference(robot, params - e)
+        out["closure"][:, j] = (rp.closure_residual(x, theta) - rm.closure_residual(x, theta)) / (2 * h)
+        out["indicator"][:, j] = [(rp.indicator(x, s) - rm.indicator(x, s)) / (2 * h)
+                                  for s in subsets]
+    return out
+
+
+def pose_fd(ref, x, subsets, h: float = 1e-6) -> np.ndarray:
+    out = np.zeros((len(subsets), len(x)))
+    for j in range(len(x)):
+        e = np.zeros(len(x))
+        e[j] = h
+        out[:, j] = [(ref.indicator(x + e, s) - ref.indicator(x - e, s)) / (2 * h)
+                     for s in subsets]
+    return out
+
+
+def verify(robot_path: str, generated: str | None, samples: int, seed: int) -> int:
+    """CLI entry: print the maximum error per quantity; non-zero exit on any mismatch."""
+    robot = load(robot_path)
+    folder = Path(generated) if generated else Path("generated") / robot.name
+    pkg = load_package(folder)
+    if pkg.MODEL_HASH != _hash(robot):
+        print(f"{folder}: generated from a different robot file (model hash {pkg.MODEL_HASH}); "
+              f"run `mrpgen build {robot_path}`")
+        return 1
+    rep = compare(robot, pkg, samples, seed)
+    print(f"{robot.name}: {samples} random configurations with perturbed parameters, "
+          f"seed {seed}")
+    print(f"  {'quantity':36s} {'python':>10s} {'c':>10s} {'pinocchio':>10s} {'tolerance':>10s}")
+    for q, tol in TOLERANCES.items():
+        vals = [rep.errors.get(impl, {}).get(q) for impl in ("python", "c", "reference")]
+        cells = [f"{v:10.2e}" if v is not None else f"{'-':>10s}" for v in vals]
+        print(f"  {q:36s} {cells[0]} {cells[1]} {cells[2]} {tol:10.0e}")
+    zeros = sum(1 for n in rep.notes if n.startswith("no indicator zero"))
+    if zeros:
+        print(f"  note: {zeros} indicator-zero searches did not converge (not checked)")
+    fails = rep.failures()
+    for f in fails:
+        print(f"  FAIL {f}")
+    print("  all within tolerance" if not fails else f"  {len(fails)} mismatches")
+    return 0 if not fails else 1
+
+
+def _hash(robot: RobotDescription) -> str:
+    from .codegen.build import model_hash
+
+    return model_hash(robot)
