@@ -1,0 +1,64 @@
+/* Test harness for a generated robot library: reads cases from stdin, prints every output.
+ * Built by tests/test_c_library.py with -DROBOT_HEADER, -DPREFIX, -DPREFIX_UPPER, once with
+ * -Wall -Wextra -Werror -pedantic and once under -fsanitize=address,undefined.
+ * Input per case: NPOSE pose values, M theta values, NPARAMS parameter values.
+ * Output per case: lines "<name> v0 v1 ..." with %.17g. */
+#include <stdio.h>
+#include ROBOT_HEADER
+
+#define CAT2(a, b) a##_##b
+#define CAT(a, b) CAT2(a, b)
+#define ROBOT(n) CAT(PREFIX, n)
+#define NP CAT(PREFIX_UPPER, NPOSE)
+#define M CAT(PREFIX_UPPER, M)
+#define NPAR CAT(PREFIX_UPPER, NPARAMS)
+#define NSUB CAT(PREFIX_UPPER, NSUBSETS)
+#define DOF CAT(PREFIX_UPPER, DOF)
+
+static void put(const char *name, int status, const double *v, int n)
+{
+    int i;
+    printf("%s %d", name, status);
+    for (i = 0; i < n; ++i) printf(" %.17g", v[i]);
+    printf("\n");
+}
+
+static int read_vec(double *v, int n)
+{
+    int i;
+    for (i = 0; i < n; ++i) {
+        if (scanf("%lf", &v[i]) != 1) return 0;
+    }
+    return 1;
+}
+
+int main(void)
+{
+    double x[NP], theta[M], params[NPAR], g[M], jx[M * NP], jt[M * M], jp[M * NPAR];
+    double th[M], F[NSUB], dFdx[NP], dFdp[NPAR], f1, xf[NP], xh[NP];
+    int s, it, sel[DOF];
+    while (read_vec(x, NP) && read_vec(theta, M) && read_vec(params, NPAR)) {
+        put("closure", ROBOT(closure)(x, theta, params, g), g, M);
+        put("jacobian_pose", ROBOT(jacobian_pose)(x, theta, params, jx), jx, M * NP);
+        put("jacobian_theta", ROBOT(jacobian_theta)(x, theta, params, jt), jt, M * M);
+        put("jacobian_params", ROBOT(jacobian_params)(x, theta, params, jp), jp, M * NPAR);
+        put("ik", ROBOT(ik)(x, params, th), th, M);
+        put("indicators", ROBOT(indicators)(x, params, F), F, NSUB);
+        for (s = 0; s < NSUB; ++s) {
+            printf("subset %d\n", s);
+            put("indicators_gradient.F", ROBOT(indicators_gradient)(s, x, params, F, dFdx, dFdp), F, NSUB);
+            put("indicators_gradient.dFdx", 0, dFdx, NP);
+            put("indicators_gradient.dFdp", 0, dFdp, NPAR);
+            put("indicator_gradient.F", ROBOT(indicator_gradient)(s, x, params, &f1, dFdx, dFdp), &f1, 1);
+            ROBOT(subset)(s, sel);
+            /* FK of this subset from the home pose, at the readings of pose x */
+            ROBOT(home)(xh);
+            put("fk", ROBOT(fk)(th, sel, params, xh, xf, &it), xf, NP);
+            printf("fk_iterations %d\n", it);
+        }
+        put("bad_subset", ROBOT(indicators_gradient)(NSUB, x, params, F, dFdx, dFdp), F, 0);
+        sel[0] = -1;
+        put("fk_bad_select", ROBOT(fk)(th, sel, params, x, xf, &it), xf, 0);
+    }
+    return 0;
+}

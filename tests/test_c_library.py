@@ -1,0 +1,150 @@
+"""The generated C: strict C99 build, agreement with the generated Python, finite values at
+singular configurations, and a second run under AddressSanitizer + UndefinedBehaviorSanitizer."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import ROOT
+
+HARNESS = ROOT / "tests" / "c" / "check_generated.c"
+STRICT = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O1"]
+SANITIZE = ["-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-g"]
+CC = shutil.which("gcc") or shutil.which("cc")
+pytestmark = pytest.mark.skipif(CC is None, reason="no C compiler")
+
+
+def build(robot, tmp: Path, flags: list[str]) -> Path:
+    folder = ROOT / "generated" / robot.name
+    exe = tmp / f"check_{robot.name}_{len(flags)}"
+    cmd = [CC, *flags, f'-DROBOT_HEADER="{robot.name}.h"', f"-DPREFIX={robot.name}",
+           f"-DPREFIX_UPPER={robot.name.upper()}", f"-I{folder}", str(HARNESS),
+           str(folder / f"{robot.name}.c"), "-lm", "-o", str(exe)]
+    res = subprocess.run(cmd, capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    return exe
+
+
+def singular_cases(robot, pkg) -> list[np.ndarray]:
+    """Configurations where indicators vanish exactly: a leg of zero length (B = A), and, for
+    planar robots, the platform turned until a leg line passes through another leg's point."""
+    p = pkg.NOMINAL
+    cases = []
+    x = np.array(pkg.HOME, dtype=float)
+    # move the platform so that the first leg has zero length: its row of the Jacobian is zero
+    b = robot.platform_point(robot.legs[0].platform)
+    a = robot.base_point(robot.legs[0].base)
+    if robot.space == "planar":
+        c, s = np.cos(x[2]), np.sin(x[2])
+        x[:2] = a - np.array([[c, -s], [s, c]]) @ b
+    else:
+        x[:3] = a - b  # level platform: R = I
+        x[3:] = 0.0
+    cases.append(np.concatenate([x, pkg.ik(x), p]))
+    cases.append(np.concatenate([np.zeros(len(x)), np.zeros(robot.m), np.zeros(len(p))]))
+    return cases
+
+
+def run(exe: Path, cases: list[np.ndarray]) -> list[dict[str, tuple[int, np.ndarray]]]:
+    text = "\n".join(" ".join(repr(float(v)) for v in c) for c in cases) + "\n"
+    res = subprocess.run([str(exe)], input=text, capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr[-3000:]
+    out, cur, subset = [], None, None
+    for line in res.stdout.splitlines():
+        name, *rest = line.split()
+        if name == "closure":
+            cur = {}
+            out.append(cur)
+            subset = None
+        if name == "subset":
+            subset = int(rest[0])
+            continue
+        if name.startswith(("bad_", "fk_bad")):
+            subset = None
+        key = f"{name}#{subset}" if subset is not None else name
+        cur[key] = (int(rest[0]), np.array([float(v) for v in rest[1:]]))
+    return out
+
+
+def random_cases(robot, pkg, n: int, rng) -> list[np.ndarray]:
+    span = np.where(np.arange(len(pkg.HOME)) < robot.dim, 0.03, 0.1)
+    cases = []
+    for _ in range(n):
+        x = pkg.HOME + span * rng.uniform(-1, 1, len(pkg.HOME))
+        p = pkg.NOMINAL + 1e-3 * rng.uniform(-1, 1, len(pkg.NOMINAL))
+        cases.append(np.concatenate([x, pkg.ik(x, p) + 1e-3 * rng.uniform(-1, 1, robot.m), p]))
+    return cases
+
+
+def check_against_python(robot, pkg, cases, results):
+    n, m = len(pkg.HOME), robot.m
+    for case, res in zip(cases, results, strict=True):
+        x, th, p = case[:n], case[n:n + m], case[n + m:]
+        expect = {
+            "closure": pkg.closure(x, th, p), "jacobian_pose": pkg.jacobian_pose(x, th, p),
+            "jacobian_theta": pkg.jacobian_theta(x, th, p),
+            "jacobian_params": pkg.jacobian_params(x, th, p), "ik": pkg.ik(x, p),
+            "indicators": pkg.indicators(x, p),
+        }
+        for s in range(len(pkg.SUBSETS)):
+            F, gx, gp = pkg.indicators_gradient(s, x, p)
+            expect.update({f"indicators_gradient.F#{s}": F, f"indicators_gradient.dFdx#{s}": gx,
+                           f"indicators_gradient.dFdp#{s}": gp,
+                           f"indicator_gradient.F#{s}": np.array([F[s]])})
+        for key, value in expect.items():
+            status, got = res[key]
+            assert status == 0, key
+            assert np.all(np.isfinite(got)), key
+            scale = max(1.0, float(np.abs(value).max()))
+            assert np.abs(got - value).max() <= 1e-12 * scale, key
+        assert res["bad_subset"][0] == pkg.BAD_ARGUMENT
+        assert res["fk_bad_select"][0] == pkg.BAD_ARGUMENT
+        for s in range(len(pkg.SUBSETS)):
+            status, xf = res[f"fk#{s}"]
+            py = pkg.fk(pkg.ik(x, p), pkg.SUBSETS[s], pkg.HOME, p)
+            assert status == py.status
+            if status == pkg.OK:
+                assert np.abs(xf - py.x).max() <= 1e-12
+
+
+def test_strict_build_agrees_with_python(shipped, tmp_path):
+    robot, pkg = shipped
+    exe = build(robot, tmp_path, STRICT)
+    cases = random_cases(robot, pkg, 20, np.random.default_rng(3))
+    check_against_python(robot, pkg, cases, run(exe, cases))
+
+
+def test_singular_configurations_give_finite_values(shipped, tmp_path):
+    robot, pkg = shipped
+    exe = build(robot, tmp_path, STRICT)
+    cases = singular_cases(robot, pkg)
+    results = run(exe, cases)
+    for res in results:
+        for key, (status, values) in res.items():
+            assert np.all(np.isfinite(values)), key
+            if key.startswith("fk#"):
+                assert status in (pkg.OK, pkg.SINGULAR, pkg.NO_CONVERGENCE), key
+    # the first case has a zero-length leg: every indicator containing it vanishes
+    F = results[0]["indicators"][1]
+    for s, legs in enumerate(pkg.SUBSETS):
+        if 0 in legs:
+            assert F[s] == 0.0
+    for impl in (pkg, pkg.c_library()):
+        n, m = len(pkg.HOME), robot.m
+        for case in cases:
+            x, p = case[:n], case[n + m:]
+            assert np.all(np.isfinite(impl.indicators(x, p)))
+            for s in range(len(pkg.SUBSETS)):
+                assert all(np.all(np.isfinite(v)) for v in impl.indicators_gradient(s, x, p))
+
+
+def test_sanitizers(shipped, tmp_path):
+    robot, pkg = shipped
+    exe = build(robot, tmp_path, STRICT + SANITIZE)
+    cases = random_cases(robot, pkg, 5, np.random.default_rng(4)) + singular_cases(robot, pkg)
+    run(exe, cases)
