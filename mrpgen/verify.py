@@ -21,7 +21,8 @@ from .package import load_package
 #: quantity -> tolerance (absolute, on quantities of order 0.01..1; relative where named so)
 TOLERANCES = {
     "closure": 1e-10, "jacobian_pose": 1e-10, "jacobian_theta": 1e-10, "ik": 1e-10,
-    "fk": 1e-10, "fk vs pinocchio fk": 1e-10, "indicators (relative)": 1e-10, "scheme rates (relative)": 1e-8,
+    "fk": 1e-10, "fk vs pinocchio fk": 1e-10, "indicators (relative)": 1e-10,
+    "scheme rates (relative)": 1e-8,
     "rate at indicator zero (relative)": 1e-8, "jacobian_params vs FD": 1e-7,
     "indicator dF/dx vs FD (relative)": 1e-7, "indicator dF/dp vs FD (relative)": 1e-7,
 }
@@ -72,7 +73,7 @@ def compare(robot: RobotDescription, pkg, samples: int = 100, seed: int = 0,
         span = np.where(np.arange(len(x)) < robot.dim, 0.01, 0.05)
         guesses = [x + span * rng.uniform(-1, 1, len(x)) for _ in subsets]
         # well-conditioned subsets must return x itself; every subset must match Pinocchio
-        regular = [_regular(jref[list(s)]) for s in subsets]
+        regular = [is_regular(jref[list(s)]) for s in subsets]
         ref_fk = [ref.fk(th_closed, list(s), g) for s, g in zip(subsets, guesses)]
         for (xr, status), ok in zip(ref_fk, regular):
             if ok:
@@ -113,7 +114,7 @@ def compare(robot: RobotDescription, pkg, samples: int = 100, seed: int = 0,
     return rep
 
 
-def _regular(rows: np.ndarray, threshold: float = 0.02) -> bool:
+def is_regular(rows: np.ndarray, threshold: float = 0.02) -> bool:
     """Smallest singular value of the row-normalised subset Jacobian above ``threshold``."""
     unit = rows / np.linalg.norm(rows, axis=1, keepdims=True)
     return bool(np.linalg.svd(unit, compute_uv=False)[-1] >= threshold)
@@ -168,7 +169,8 @@ def param_fd(robot, params, x, theta, subsets, h: float = 1e-6) -> dict[str, np.
         e = np.zeros(n)
         e[j] = h
         rp, rm = PinocchioReference(robot, params + e), PinocchioReference(robot, params - e)
-        out["closure"][:, j] = (rp.closure_residual(x, theta) - rm.closure_residual(x, theta)) / (2 * h)
+        out["closure"][:, j] = (rp.closure_residual(x, theta)
+                                - rm.closure_residual(x, theta)) / (2 * h)
         out["indicator"][:, j] = [(rp.indicator(x, s) - rm.indicator(x, s)) / (2 * h)
                                   for s in subsets]
     return out

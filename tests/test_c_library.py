@@ -9,7 +9,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from conftest import ROOT
 
 HARNESS = ROOT / "tests" / "c" / "check_generated.c"

@@ -8,7 +8,6 @@ import sys
 from pathlib import Path
 
 import pytest
-
 from conftest import ROOT
 
 BAD = sorted((ROOT / "tests" / "bad_robots").glob("*"))

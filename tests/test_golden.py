@@ -6,8 +6,8 @@ import os
 from pathlib import Path
 
 import pytest
-
 from conftest import ROBOT_FILES, ROOT
+
 from mrpgen.codegen.build import generate
 
 

@@ -1,4 +1,4 @@
-"""Symbolic model pieces: straight-line-program gradients, scheme enumeration, architecture check."""
+"""Symbolic model: program gradients, scheme enumeration, architecture check."""
 
 from __future__ import annotations
 
@@ -6,8 +6,8 @@ from math import comb
 
 import pytest
 import sympy as sp
-
 from conftest import ROOT
+
 from mrpgen.description import load
 from mrpgen.errors import MrpgenError
 from mrpgen.model import derive

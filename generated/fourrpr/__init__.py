@@ -763,6 +763,84 @@ def fk(theta, select, guess=None, params=None):
     return FKResult(np.array(x), NO_CONVERGENCE, FK_MAX_ITER)
 
 
+class MRPResult(NamedTuple):
+    x: np.ndarray  # pose at the MRP
+    theta: np.ndarray  # all actuator readings there
+    dtheta_dparams: np.ndarray  # M x NPARAMS sensitivities of the readings
+    status: int
+    iterations: int
+
+    @property
+    def ok(self):
+        return self.status == OK
+
+
+def _mrp_system(locked, subset, theta, p, x, with_params=False):
+    g, J = closure_and_jacobian(x, theta, p)
+    F, dFdx, dFdp = indicators_gradient(subset, x, p)
+    J = J.reshape(M, NPOSE)
+    b = [float(g[i]) for i in locked] + [float(F[subset])]
+    a = [J[i].tolist() for i in locked] + [dFdx.tolist()]
+    if not with_params:
+        return b, a, None
+    Jp = jacobian_params(x, theta, p).reshape(M, NPARAMS)
+    return b, a, np.vstack([Jp[list(locked)], dFdp])
+
+
+def mrp(scheme, theta, guess=None, params=None, k=0, radius=0.25):
+    """Motion reversal point of passive actuator SCHEMES[scheme].passive[k] with the locked
+    actuators at theta[locked] (other entries not read): Newton on {g_l = 0, F_(l+i) = 0} from
+    `guess` (default HOME). Returns MRPResult(x, theta, dtheta_dparams, status, iterations);
+    MRP_NOT_FOUND when Newton leaves the max-norm ball of `radius` around the guess, SINGULAR
+    when the MRP is not simple or the driver is singular there. Same algorithm as the C."""
+    nan = np.full(M, np.nan)
+    fail = lambda status, it: MRPResult(np.array(x), nan, np.full((M, NPARAMS), np.nan),  # noqa: E731
+                                        status, it)
+    x = list(HOME) if guess is None else _floats(guess, NPOSE, "guess")
+    if not 0 <= scheme < len(SCHEMES) or not 0 <= k < len(SCHEMES[scheme].passive):
+        return fail(BAD_ARGUMENT, 0)
+    sc = SCHEMES[scheme]
+    theta = _floats(theta, M, "theta")
+    p = _params(params)
+    if not (radius > 0 and all(math.isfinite(v) for v in [theta[i] for i in sc.locked] + x + p)):
+        return fail(BAD_ARGUMENT, 0)
+    guess0, subset = x[:], sc.indicators[k]
+    for it in range(1, FK_MAX_ITER + 1):
+        b, a, _ = _mrp_system(sc.locked, subset, theta, p, x)
+        step = _solve(a, [-v for v in b])
+        if step is None:
+            return fail(SINGULAR, it)
+        biggest = max(abs(v) for v in step)
+        if not math.isfinite(biggest):
+            return fail(NO_CONVERGENCE, it)
+        scale = 0.25 * radius / biggest if biggest > 0.25 * radius else 1.0
+        x = [xi + si * scale for xi, si in zip(x, step)]
+        if max(abs(xi - gi) for xi, gi in zip(x, guess0)) > radius:
+            return fail(MRP_NOT_FOUND, it)
+        if biggest <= 1e-13 * max(1.0, max(abs(v) for v in x)):
+            break
+    else:
+        return fail(NO_CONVERGENCE, FK_MAX_ITER)
+    th = ik(x, p)
+    g, J = closure_and_jacobian(x, th, p)
+    J = J.reshape(M, NPOSE)
+    F, _, _ = indicators_gradient(sc.driver_subset, x, p)
+    rows = list(sc.locked) + [sc.driver]
+    if not abs(F[sc.driver_subset]) > 1e-9 * float(np.prod(np.linalg.norm(J[rows], axis=1))):
+        return fail(SINGULAR, it)
+    b, a, gp = _mrp_system(sc.locked, subset, theta, p, x, with_params=True)
+    cols = [_solve(a, (-gp[:, j]).tolist()) for j in range(NPARAMS)]
+    if any(c is None for c in cols):
+        return fail(SINGULAR, it)
+    dx = np.array(cols).T  # NPOSE x NPARAMS
+    Jp = jacobian_params(x, th, p).reshape(M, NPARAMS)
+    two_l = -np.diag(jacobian_theta(x, th, p).reshape(M, M))
+    if not np.all(two_l != 0.0):
+        return fail(SINGULAR, it)
+    sens = (Jp + J @ dx) / two_l[:, None]
+    return MRPResult(np.array(x), th, sens, OK, it)
+
+
 def c_library():
     """The compiled C library with the same functions (compiled on first use, cached)."""
     from .cbinding import load

@@ -143,6 +143,21 @@ class CLibrary:
             "indicators_gradient")
         return F, dx, dp
 
+    def mrp(self, scheme, theta, guess=None, params=None, k=0, radius=0.25):
+        """Motion reversal point, as the Python mrp: MRPResult."""
+        from . import HOME, MRPResult
+
+        theta, p = _in(theta, M), _in(params, NPARAMS)
+        guess = _in(HOME if guess is None else guess, NPOSE)
+        x, th, sens, it = np.empty(NPOSE), np.empty(M), np.empty((M, NPARAMS)), ctypes.c_int(0)
+        status = self._lib.fourrpr_mrp(
+            ctypes.c_int(scheme), ctypes.c_int(k), theta.ctypes.data_as(_D), p.ctypes.data_as(_D),
+            guess.ctypes.data_as(_D), ctypes.c_double(radius), x.ctypes.data_as(_D),
+            th.ctypes.data_as(_D), sens.ctypes.data_as(_D), ctypes.byref(it))
+        if status != 0:
+            th[:], sens[:] = np.nan, np.nan
+        return MRPResult(x, th, sens, int(status), int(it.value))
+
     def fk(self, theta, select, guess=None, params=None):
         """Forward kinematics, as the Python fk: FKResult(x, status, iterations)."""
         from . import HOME

@@ -756,11 +756,11 @@ int fourrpr_indicators_gradient(int subset, const double *x, const double *param
     }
 }
 
-/* Solve a x = b in place (a: n x n row-major, destroyed; b: overwritten by x), partial pivoting.
- * SINGULAR when a pivot falls below 1e-13 of the largest entry. */
-static int fourrpr_solve(int n, double *a, double *b)
+/* Solve a X = B in place (a: n x n row-major, destroyed; B: n x nrhs row-major, overwritten by
+ * X), partial pivoting. SINGULAR when a pivot falls below 1e-13 of the largest entry of a. */
+static int fourrpr_solve_multi(int n, double *a, double *b, int nrhs)
 {
-    int i, j, k;
+    int i, j, k, c;
     double scale = 0.0;
     for (i = 0; i < n * n; ++i) {
         if (fabs(a[i]) > scale) scale = fabs(a[i]);
@@ -783,22 +783,31 @@ static int fourrpr_solve(int n, double *a, double *b)
                 a[k * n + j] = a[p * n + j];
                 a[p * n + j] = t;
             }
-            t = b[k];
-            b[k] = b[p];
-            b[p] = t;
+            for (c = 0; c < nrhs; ++c) {
+                t = b[k * nrhs + c];
+                b[k * nrhs + c] = b[p * nrhs + c];
+                b[p * nrhs + c] = t;
+            }
         }
         for (i = k + 1; i < n; ++i) {
             const double f = a[i * n + k] / a[k * n + k];
             for (j = k; j < n; ++j) a[i * n + j] -= f * a[k * n + j];
-            b[i] -= f * b[k];
+            for (c = 0; c < nrhs; ++c) b[i * nrhs + c] -= f * b[k * nrhs + c];
         }
     }
     for (k = n - 1; k >= 0; --k) {
-        double s = b[k];
-        for (j = k + 1; j < n; ++j) s -= a[k * n + j] * b[j];
-        b[k] = s / a[k * n + k];
+        for (c = 0; c < nrhs; ++c) {
+            double s = b[k * nrhs + c];
+            for (j = k + 1; j < n; ++j) s -= a[k * n + j] * b[j * nrhs + c];
+            b[k * nrhs + c] = s / a[k * n + k];
+        }
     }
     return FOURRPR_OK;
+}
+
+static int fourrpr_solve(int n, double *a, double *b)
+{
+    return fourrpr_solve_multi(n, a, b, 1);
 }
 
 int fourrpr_fk(const double *theta, const int *select, const double *params,
@@ -841,6 +850,119 @@ int fourrpr_fk(const double *theta, const int *select, const double *params,
         if (step <= 1e-13 * size) return FOURRPR_OK;
     }
     return FOURRPR_NO_CONVERGENCE;
+}
+
+/* Newton system of the MRP of passive actuator `passive` with `locked` held: rows g_l = 0 and
+ * F_{l+i} = 0 (a delta x delta system in the pose). Fills residual b, Jacobian a (if non-null),
+ * and the full parameter derivative gp (DOF x NPARAMS, if non-null). */
+static int fourrpr_mrp_system(const int *locked, int subset, const double *theta,
+    const double *params, const double *x, double *b, double *a, double *gp)
+{
+    double g[FOURRPR_M], J[FOURRPR_M * FOURRPR_NPOSE], F[FOURRPR_NSUBSETS];
+    double dFdx[FOURRPR_NPOSE], dFdp[FOURRPR_NPARAMS], Jp[FOURRPR_M * FOURRPR_NPARAMS];
+    int i, j;
+    fourrpr_closure_and_jacobian(x, theta, params, g, J);
+    fourrpr_indicators_gradient(subset, x, params, F, dFdx, dFdp);
+    if (gp) fourrpr_jacobian_params(x, theta, params, Jp);
+    for (i = 0; i < FOURRPR_DOF - 1; ++i) {
+        b[i] = g[locked[i]];
+        if (a) {
+            for (j = 0; j < FOURRPR_NPOSE; ++j) a[i * FOURRPR_NPOSE + j] = J[locked[i] * FOURRPR_NPOSE + j];
+        }
+        if (gp) {
+            for (j = 0; j < FOURRPR_NPARAMS; ++j) gp[i * FOURRPR_NPARAMS + j] = Jp[locked[i] * FOURRPR_NPARAMS + j];
+        }
+    }
+    b[FOURRPR_DOF - 1] = F[subset];
+    if (a) {
+        for (j = 0; j < FOURRPR_NPOSE; ++j) a[(FOURRPR_DOF - 1) * FOURRPR_NPOSE + j] = dFdx[j];
+    }
+    if (gp) {
+        for (j = 0; j < FOURRPR_NPARAMS; ++j) gp[(FOURRPR_DOF - 1) * FOURRPR_NPARAMS + j] = dFdp[j];
+    }
+    return FOURRPR_OK;
+}
+
+int fourrpr_mrp(int scheme, int k, const double *theta, const double *params,
+    const double *guess, double radius, double *x, double *theta_mrp, double *dtheta_dparams,
+    int *iterations)
+{
+    int locked[FOURRPR_DOF], driver, passive[FOURRPR_MAX_PASSIVE], inds[FOURRPR_MAX_PASSIVE];
+    int dsub, i, j, it, status;
+    double b[FOURRPR_DOF], a[FOURRPR_DOF * FOURRPR_DOF];
+    double gp[FOURRPR_DOF * FOURRPR_NPARAMS], th[FOURRPR_M];
+    double J[FOURRPR_M * FOURRPR_NPOSE], Jp[FOURRPR_M * FOURRPR_NPARAMS], g[FOURRPR_M];
+    double F[FOURRPR_NSUBSETS], dFdx[FOURRPR_NPOSE], dFdp[FOURRPR_NPARAMS];
+    double jt[FOURRPR_M * FOURRPR_M];
+    *iterations = 0;
+    if (fourrpr_scheme(scheme, locked, &driver, passive, inds, &dsub) != FOURRPR_OK
+        || k < 0 || k >= FOURRPR_MAX_PASSIVE || !(radius > 0.0))
+        return FOURRPR_BAD_ARGUMENT;
+    for (i = 0; i < FOURRPR_DOF - 1; ++i) {
+        if (!isfinite(theta[locked[i]])) return FOURRPR_BAD_ARGUMENT;
+    }
+    for (i = 0; i < FOURRPR_NPARAMS; ++i) {
+        if (!isfinite(params[i])) return FOURRPR_BAD_ARGUMENT;
+    }
+    for (i = 0; i < FOURRPR_NPOSE; ++i) {
+        if (!isfinite(guess[i])) return FOURRPR_BAD_ARGUMENT;
+        x[i] = guess[i];
+    }
+    /* Newton on {g_l = 0, F_{l+i} = 0}; steps longer than radius/4 are shortened */
+    for (it = 1; it <= FOURRPR_FK_MAX_ITER; ++it) {
+        double step = 0.0, size = 1.0, dist = 0.0;
+        fourrpr_mrp_system(locked, inds[k], theta, params, x, b, a, 0);
+        for (i = 0; i < FOURRPR_DOF; ++i) b[i] = -b[i];
+        status = fourrpr_solve(FOURRPR_DOF, a, b);
+        *iterations = it;
+        if (status != FOURRPR_OK) return FOURRPR_SINGULAR;
+        for (j = 0; j < FOURRPR_NPOSE; ++j) {
+            if (fabs(b[j]) > step) step = fabs(b[j]);
+        }
+        if (!isfinite(step)) return FOURRPR_NO_CONVERGENCE;
+        for (j = 0; j < FOURRPR_NPOSE; ++j) {
+            x[j] += step > 0.25 * radius ? b[j] * (0.25 * radius / step) : b[j];
+            if (fabs(x[j]) > size) size = fabs(x[j]);
+            if (fabs(x[j] - guess[j]) > dist) dist = fabs(x[j] - guess[j]);
+        }
+        if (dist > radius) return FOURRPR_MRP_NOT_FOUND;
+        if (step <= 1e-13 * size) break;
+    }
+    if (it > FOURRPR_FK_MAX_ITER) return FOURRPR_NO_CONVERGENCE;
+    /* readings at the MRP, and the driver must be regular there */
+    fourrpr_ik(x, params, th);
+    fourrpr_closure_and_jacobian(x, th, params, g, J);
+    fourrpr_indicators_gradient(dsub, x, params, F, dFdx, dFdp);
+    {
+        double norms = 1.0;
+        for (i = 0; i < FOURRPR_DOF; ++i) {
+            int leg = i < FOURRPR_DOF - 1 ? locked[i] : driver;
+            double r = 0.0;
+            for (j = 0; j < FOURRPR_NPOSE; ++j) r += J[leg * FOURRPR_NPOSE + j] * J[leg * FOURRPR_NPOSE + j];
+            norms *= sqrt(r);
+        }
+        if (!(fabs(F[dsub]) > 1e-9 * norms)) return FOURRPR_SINGULAR;
+    }
+    for (i = 0; i < FOURRPR_M; ++i) theta_mrp[i] = th[i];
+    /* implicit differentiation: dx/dparams = -a^-1 gp and
+     * dtheta_k/dparams = (r_k dx/dparams + dg_k/dparams) / (2 l_k) */
+    fourrpr_mrp_system(locked, inds[k], theta, params, x, b, a, gp);
+    for (i = 0; i < FOURRPR_DOF * FOURRPR_NPARAMS; ++i) gp[i] = -gp[i];
+    if (fourrpr_solve_multi(FOURRPR_DOF, a, gp, FOURRPR_NPARAMS) != FOURRPR_OK)
+        return FOURRPR_SINGULAR;
+    fourrpr_jacobian_params(x, th, params, Jp);
+    fourrpr_jacobian_theta(x, th, params, jt);
+    for (i = 0; i < FOURRPR_M; ++i) {
+        const double l2 = -jt[i * FOURRPR_M + i]; /* dg_i/dtheta_i = -2 l_i */
+        if (!(l2 != 0.0)) return FOURRPR_SINGULAR;
+        for (j = 0; j < FOURRPR_NPARAMS; ++j) {
+            double s = Jp[i * FOURRPR_NPARAMS + j];
+            int c;
+            for (c = 0; c < FOURRPR_NPOSE; ++c) s += J[i * FOURRPR_NPOSE + c] * gp[c * FOURRPR_NPARAMS + j];
+            dtheta_dparams[i * FOURRPR_NPARAMS + j] = s / l2;
+        }
+    }
+    return FOURRPR_OK;
 }
 
 int fourrpr_scheme(int s, int *locked, int *driver, int *passive, int *indicators,

@@ -88,6 +88,16 @@ int fourrpr_indicators_gradient(int subset, const double *x, const double *param
 int fourrpr_fk(const double *theta, const int *select, const double *params,
     const double *guess, double *x, int *iterations);
 
+/* Motion reversal point of passive actuator passive[k] of scheme `scheme` (see fourrpr_scheme)
+ * with the locked actuators at theta[locked[i]] (other entries not read): Newton on
+ * {g_l = 0, F_{l+i} = 0} from `guess`. Writes the pose x, all readings theta_mrp[4] and their
+ * parameter sensitivities dtheta_dparams[4 x 5] (implicit differentiation).
+ * FOURRPR_MRP_NOT_FOUND when Newton leaves the ball of `radius` (max-norm) around the guess,
+ * FOURRPR_SINGULAR when the MRP is not simple or the driver is singular there. */
+int fourrpr_mrp(int scheme, int k, const double *theta, const double *params,
+    const double *guess, double radius, double *x, double *theta_mrp, double *dtheta_dparams,
+    int *iterations);
+
 /* Scheme s (0..11): locked[2], driver, passive[1], the
  * indicator of each passive actuator, and the driver's subset (regular at the MRP). */
 int fourrpr_scheme(int s, int *locked, int *driver, int *passive, int *indicators,

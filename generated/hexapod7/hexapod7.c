@@ -6055,11 +6055,11 @@ int hexapod7_indicators_gradient(int subset, const double *x, const double *para
     }
 }
 
-/* Solve a x = b in place (a: n x n row-major, destroyed; b: overwritten by x), partial pivoting.
- * SINGULAR when a pivot falls below 1e-13 of the largest entry. */
-static int hexapod7_solve(int n, double *a, double *b)
+/* Solve a X = B in place (a: n x n row-major, destroyed; B: n x nrhs row-major, overwritten by
+ * X), partial pivoting. SINGULAR when a pivot falls below 1e-13 of the largest entry of a. */
+static int hexapod7_solve_multi(int n, double *a, double *b, int nrhs)
 {
-    int i, j, k;
+    int i, j, k, c;
     double scale = 0.0;
     for (i = 0; i < n * n; ++i) {
         if (fabs(a[i]) > scale) scale = fabs(a[i]);
@@ -6082,22 +6082,31 @@ static int hexapod7_solve(int n, double *a, double *b)
                 a[k * n + j] = a[p * n + j];
                 a[p * n + j] = t;
             }
-            t = b[k];
-            b[k] = b[p];
-            b[p] = t;
+            for (c = 0; c < nrhs; ++c) {
+                t = b[k * nrhs + c];
+                b[k * nrhs + c] = b[p * nrhs + c];
+                b[p * nrhs + c] = t;
+            }
         }
         for (i = k + 1; i < n; ++i) {
             const double f = a[i * n + k] / a[k * n + k];
             for (j = k; j < n; ++j) a[i * n + j] -= f * a[k * n + j];
-            b[i] -= f * b[k];
+            for (c = 0; c < nrhs; ++c) b[i * nrhs + c] -= f * b[k * nrhs + c];
         }
     }
     for (k = n - 1; k >= 0; --k) {
-        double s = b[k];
-        for (j = k + 1; j < n; ++j) s -= a[k * n + j] * b[j];
-        b[k] = s / a[k * n + k];
+        for (c = 0; c < nrhs; ++c) {
+            double s = b[k * nrhs + c];
+            for (j = k + 1; j < n; ++j) s -= a[k * n + j] * b[j * nrhs + c];
+            b[k * nrhs + c] = s / a[k * n + k];
+        }
     }
     return HEXAPOD7_OK;
+}
+
+static int hexapod7_solve(int n, double *a, double *b)
+{
+    return hexapod7_solve_multi(n, a, b, 1);
 }
 
 int hexapod7_fk(const double *theta, const int *select, const double *params,
@@ -6140,6 +6149,119 @@ int hexapod7_fk(const double *theta, const int *select, const double *params,
         if (step <= 1e-13 * size) return HEXAPOD7_OK;
     }
     return HEXAPOD7_NO_CONVERGENCE;
+}
+
+/* Newton system of the MRP of passive actuator `passive` with `locked` held: rows g_l = 0 and
+ * F_{l+i} = 0 (a delta x delta system in the pose). Fills residual b, Jacobian a (if non-null),
+ * and the full parameter derivative gp (DOF x NPARAMS, if non-null). */
+static int hexapod7_mrp_system(const int *locked, int subset, const double *theta,
+    const double *params, const double *x, double *b, double *a, double *gp)
+{
+    double g[HEXAPOD7_M], J[HEXAPOD7_M * HEXAPOD7_NPOSE], F[HEXAPOD7_NSUBSETS];
+    double dFdx[HEXAPOD7_NPOSE], dFdp[HEXAPOD7_NPARAMS], Jp[HEXAPOD7_M * HEXAPOD7_NPARAMS];
+    int i, j;
+    hexapod7_closure_and_jacobian(x, theta, params, g, J);
+    hexapod7_indicators_gradient(subset, x, params, F, dFdx, dFdp);
+    if (gp) hexapod7_jacobian_params(x, theta, params, Jp);
+    for (i = 0; i < HEXAPOD7_DOF - 1; ++i) {
+        b[i] = g[locked[i]];
+        if (a) {
+            for (j = 0; j < HEXAPOD7_NPOSE; ++j) a[i * HEXAPOD7_NPOSE + j] = J[locked[i] * HEXAPOD7_NPOSE + j];
+        }
+        if (gp) {
+            for (j = 0; j < HEXAPOD7_NPARAMS; ++j) gp[i * HEXAPOD7_NPARAMS + j] = Jp[locked[i] * HEXAPOD7_NPARAMS + j];
+        }
+    }
+    b[HEXAPOD7_DOF - 1] = F[subset];
+    if (a) {
+        for (j = 0; j < HEXAPOD7_NPOSE; ++j) a[(HEXAPOD7_DOF - 1) * HEXAPOD7_NPOSE + j] = dFdx[j];
+    }
+    if (gp) {
+        for (j = 0; j < HEXAPOD7_NPARAMS; ++j) gp[(HEXAPOD7_DOF - 1) * HEXAPOD7_NPARAMS + j] = dFdp[j];
+    }
+    return HEXAPOD7_OK;
+}
+
+int hexapod7_mrp(int scheme, int k, const double *theta, const double *params,
+    const double *guess, double radius, double *x, double *theta_mrp, double *dtheta_dparams,
+    int *iterations)
+{
+    int locked[HEXAPOD7_DOF], driver, passive[HEXAPOD7_MAX_PASSIVE], inds[HEXAPOD7_MAX_PASSIVE];
+    int dsub, i, j, it, status;
+    double b[HEXAPOD7_DOF], a[HEXAPOD7_DOF * HEXAPOD7_DOF];
+    double gp[HEXAPOD7_DOF * HEXAPOD7_NPARAMS], th[HEXAPOD7_M];
+    double J[HEXAPOD7_M * HEXAPOD7_NPOSE], Jp[HEXAPOD7_M * HEXAPOD7_NPARAMS], g[HEXAPOD7_M];
+    double F[HEXAPOD7_NSUBSETS], dFdx[HEXAPOD7_NPOSE], dFdp[HEXAPOD7_NPARAMS];
+    double jt[HEXAPOD7_M * HEXAPOD7_M];
+    *iterations = 0;
+    if (hexapod7_scheme(scheme, locked, &driver, passive, inds, &dsub) != HEXAPOD7_OK
+        || k < 0 || k >= HEXAPOD7_MAX_PASSIVE || !(radius > 0.0))
+        return HEXAPOD7_BAD_ARGUMENT;
+    for (i = 0; i < HEXAPOD7_DOF - 1; ++i) {
+        if (!isfinite(theta[locked[i]])) return HEXAPOD7_BAD_ARGUMENT;
+    }
+    for (i = 0; i < HEXAPOD7_NPARAMS; ++i) {
+        if (!isfinite(params[i])) return HEXAPOD7_BAD_ARGUMENT;
+    }
+    for (i = 0; i < HEXAPOD7_NPOSE; ++i) {
+        if (!isfinite(guess[i])) return HEXAPOD7_BAD_ARGUMENT;
+        x[i] = guess[i];
+    }
+    /* Newton on {g_l = 0, F_{l+i} = 0}; steps longer than radius/4 are shortened */
+    for (it = 1; it <= HEXAPOD7_FK_MAX_ITER; ++it) {
+        double step = 0.0, size = 1.0, dist = 0.0;
+        hexapod7_mrp_system(locked, inds[k], theta, params, x, b, a, 0);
+        for (i = 0; i < HEXAPOD7_DOF; ++i) b[i] = -b[i];
+        status = hexapod7_solve(HEXAPOD7_DOF, a, b);
+        *iterations = it;
+        if (status != HEXAPOD7_OK) return HEXAPOD7_SINGULAR;
+        for (j = 0; j < HEXAPOD7_NPOSE; ++j) {
+            if (fabs(b[j]) > step) step = fabs(b[j]);
+        }
+        if (!isfinite(step)) return HEXAPOD7_NO_CONVERGENCE;
+        for (j = 0; j < HEXAPOD7_NPOSE; ++j) {
+            x[j] += step > 0.25 * radius ? b[j] * (0.25 * radius / step) : b[j];
+            if (fabs(x[j]) > size) size = fabs(x[j]);
+            if (fabs(x[j] - guess[j]) > dist) dist = fabs(x[j] - guess[j]);
+        }
+        if (dist > radius) return HEXAPOD7_MRP_NOT_FOUND;
+        if (step <= 1e-13 * size) break;
+    }
+    if (it > HEXAPOD7_FK_MAX_ITER) return HEXAPOD7_NO_CONVERGENCE;
+    /* readings at the MRP, and the driver must be regular there */
+    hexapod7_ik(x, params, th);
+    hexapod7_closure_and_jacobian(x, th, params, g, J);
+    hexapod7_indicators_gradient(dsub, x, params, F, dFdx, dFdp);
+    {
+        double norms = 1.0;
+        for (i = 0; i < HEXAPOD7_DOF; ++i) {
+            int leg = i < HEXAPOD7_DOF - 1 ? locked[i] : driver;
+            double r = 0.0;
+            for (j = 0; j < HEXAPOD7_NPOSE; ++j) r += J[leg * HEXAPOD7_NPOSE + j] * J[leg * HEXAPOD7_NPOSE + j];
+            norms *= sqrt(r);
+        }
+        if (!(fabs(F[dsub]) > 1e-9 * norms)) return HEXAPOD7_SINGULAR;
+    }
+    for (i = 0; i < HEXAPOD7_M; ++i) theta_mrp[i] = th[i];
+    /* implicit differentiation: dx/dparams = -a^-1 gp and
+     * dtheta_k/dparams = (r_k dx/dparams + dg_k/dparams) / (2 l_k) */
+    hexapod7_mrp_system(locked, inds[k], theta, params, x, b, a, gp);
+    for (i = 0; i < HEXAPOD7_DOF * HEXAPOD7_NPARAMS; ++i) gp[i] = -gp[i];
+    if (hexapod7_solve_multi(HEXAPOD7_DOF, a, gp, HEXAPOD7_NPARAMS) != HEXAPOD7_OK)
+        return HEXAPOD7_SINGULAR;
+    hexapod7_jacobian_params(x, th, params, Jp);
+    hexapod7_jacobian_theta(x, th, params, jt);
+    for (i = 0; i < HEXAPOD7_M; ++i) {
+        const double l2 = -jt[i * HEXAPOD7_M + i]; /* dg_i/dtheta_i = -2 l_i */
+        if (!(l2 != 0.0)) return HEXAPOD7_SINGULAR;
+        for (j = 0; j < HEXAPOD7_NPARAMS; ++j) {
+            double s = Jp[i * HEXAPOD7_NPARAMS + j];
+            int c;
+            for (c = 0; c < HEXAPOD7_NPOSE; ++c) s += J[i * HEXAPOD7_NPOSE + c] * gp[c * HEXAPOD7_NPARAMS + j];
+            dtheta_dparams[i * HEXAPOD7_NPARAMS + j] = s / l2;
+        }
+    }
+    return HEXAPOD7_OK;
 }
 
 int hexapod7_scheme(int s, int *locked, int *driver, int *passive, int *indicators,

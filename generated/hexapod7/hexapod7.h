@@ -88,6 +88,16 @@ int hexapod7_indicators_gradient(int subset, const double *x, const double *para
 int hexapod7_fk(const double *theta, const int *select, const double *params,
     const double *guess, double *x, int *iterations);
 
+/* Motion reversal point of passive actuator passive[k] of scheme `scheme` (see hexapod7_scheme)
+ * with the locked actuators at theta[locked[i]] (other entries not read): Newton on
+ * {g_l = 0, F_{l+i} = 0} from `guess`. Writes the pose x, all readings theta_mrp[7] and their
+ * parameter sensitivities dtheta_dparams[7 x 49] (implicit differentiation).
+ * HEXAPOD7_MRP_NOT_FOUND when Newton leaves the ball of `radius` (max-norm) around the guess,
+ * HEXAPOD7_SINGULAR when the MRP is not simple or the driver is singular there. */
+int hexapod7_mrp(int scheme, int k, const double *theta, const double *params,
+    const double *guess, double radius, double *x, double *theta_mrp, double *dtheta_dparams,
+    int *iterations);
+
 /* Scheme s (0..41): locked[5], driver, passive[1], the
  * indicator of each passive actuator, and the driver's subset (regular at the MRP). */
 int hexapod7_scheme(int s, int *locked, int *driver, int *passive, int *indicators,

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..description import RobotDescription, load
+from ..errors import MrpgenError
 from ..model import SymbolicModel, derive
 from ..package import load_package
 from .functions import function_specs
@@ -68,7 +69,10 @@ def write(result: BuildResult, out_dir: Path) -> None:
 
 def compile_c(out_dir: Path):
     """Compile and load the generated C through the generated binding."""
-    return load_package(out_dir).c_library()
+    try:
+        return load_package(out_dir).c_library()
+    except RuntimeError as exc:  # CompilerNotFound or a compiler failure
+        raise MrpgenError(f"{out_dir}: C library not built: {exc}") from None
 
 
 def build(path: str | Path, out_dir: str | Path | None = None, compile: bool = True

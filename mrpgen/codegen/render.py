@@ -63,7 +63,8 @@ def context(model: SymbolicModel, lowered: list[Lowered], model_hash: str) -> di
             "c_body": c_lines(f, c), "py_body": py_lines(f, py), "py_out": py_outputs(f, py),
         })
     ctx = {
-        "robot": robot, "robot_file": Path(robot.path).name, "name": robot.name, "NAME": robot.name.upper(),
+        "robot": robot, "robot_file": Path(robot.path).name,
+        "name": robot.name, "NAME": robot.name.upper(),
         "model_hash": model_hash, "functions": funcs,
         "total_ops": sum(f.ops for f in lowered),
         "m": robot.m, "dof": robot.dof, "rho": robot.rho, "npose": len(robot.pose_names),

@@ -110,7 +110,7 @@ def derive(robot: RobotDescription, check_samples: int = 20) -> SymbolicModel:
             minors[rows] = prog.assign(sp.Add(*terms), "M" + "_".join(map(str, rows)))
     indicators = [minors[s] for s in subs]
     grads = []
-    for si, s in enumerate(subs):
+    for si in range(len(subs)):
         dfx = prog.gradient(indicators[si], x + params, cache, name=f"g{si}_")
         grads.append((dfx[:n], dfx[n:]))
     t2 = time.perf_counter()

@@ -1,0 +1,121 @@
+"""Benchmark: build time per stage, generated C / Python call times, Pinocchio baseline.
+
+    python bench/bench.py [robots/4rpr.yaml robots/hexapod7.yaml]
+
+Prints, per robot: build time by stage (fresh output folder and compiler cache); C ns/call
+(native loop, median of 15 runs of 200k calls, bench/harness_bench.c at -O2), Python us/call
+(median of timeit repeats) for residual+Jacobian, all indicators, one indicator with its full
+gradient, all indicators plus one full gradient; and the same quantities from the Pinocchio
+reference in the same process, with the ratio Pinocchio / generated C.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import timeit
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from mrpgen.codegen.build import build  # noqa: E402
+from mrpgen.reference.pinocchio_ref import PinocchioReference  # noqa: E402
+
+QUANTITIES = ("residual_jacobian", "indicators", "indicator_gradient", "indicators_plus_gradient")
+
+
+def median_time(fn, number: int, repeat: int = 7) -> float:
+    """Median seconds per call."""
+    return statistics.median(t / number for t in timeit.repeat(fn, number=number, repeat=repeat))
+
+
+def c_times(folder: Path, name: str) -> dict[str, float]:
+    exe = Path(tempfile.mkdtemp()) / f"bench_{name}"
+    cc = os.environ.get("CC") or shutil.which("cc") or "gcc"
+    subprocess.run([cc, "-O2", "-std=c99", f'-DROBOT_HEADER="{name}.h"', f"-DPREFIX={name}",
+                    f"-DPREFIX_UPPER={name.upper()}", f"-I{folder}",
+                    str(ROOT / "bench" / "harness_bench.c"), str(folder / f"{name}.c"), "-lm",
+                    "-o", str(exe)], check=True)
+    out = subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout
+    return {k: float(v) for k, v in (line.split() for line in out.splitlines())}
+
+
+def bench(robot_file: str) -> None:
+    tmp = Path(tempfile.mkdtemp())
+    os.environ["MRPGEN_CACHE"] = str(tmp / "cache")  # compile from scratch
+    res = build(robot_file, tmp / "gen")
+    robot, pkg_dir = res.robot, tmp / "gen"
+    from mrpgen.package import load_package
+
+    pkg = load_package(pkg_dir)
+    lib = pkg.c_library()
+    stages = ", ".join(f"{k} {v:.2f} s" for k, v in res.timings.items())
+    print(f"\n{robot.name}: m={robot.m} dof={robot.dof} params={len(robot.parameters)} "
+          f"ops={res.ops}")
+    print(f"  build: {stages}; total {sum(res.timings.values()):.2f} s")
+
+    x, p = np.array(pkg.HOME), pkg.NOMINAL
+    th = pkg.ik(x)
+    ref = PinocchioReference(robot)
+    subsets = [tuple(s) for s in pkg.SUBSETS]
+    xs = [x.copy() for _ in range(2)]
+
+    def ref_grad():
+        f = ref.indicator(x, subsets[0])
+        h = 1e-6
+        gx = [(ref.indicator(x + h * e, subsets[0]) - ref.indicator(x - h * e, subsets[0]))
+              for e in np.eye(len(x))]
+        gp = [(PinocchioReference(robot, p + h * e).indicator(x, subsets[0])
+               - PinocchioReference(robot, p - h * e).indicator(x, subsets[0]))
+              for e in np.eye(len(p))]
+        return f, gx, gp
+
+    py = {
+        "residual_jacobian": lambda: pkg.closure_and_jacobian(x, th, p),
+        "indicators": lambda: pkg.indicators(x, p),
+        "indicator_gradient": lambda: pkg.indicator_gradient(0, x, p),
+        "indicators_plus_gradient": lambda: pkg.indicators_gradient(0, x, p),
+    }
+    ctypes_ = {
+        "residual_jacobian": lambda: lib.closure_and_jacobian(x, th, p),
+        "indicators": lambda: lib.indicators(x, p),
+        "indicator_gradient": lambda: lib.indicator_gradient(0, x, p),
+        "indicators_plus_gradient": lambda: lib.indicators_gradient(0, x, p),
+    }
+    pin = {
+        "residual_jacobian": lambda: (ref.closure_residual(x, th), ref.closure_jacobian_pose(x)),
+        "indicators": lambda: [ref.indicator(x, s) for s in subsets],
+        "indicator_gradient": ref_grad,
+        "indicators_plus_gradient": lambda: ([ref.indicator(x, s) for s in subsets], ref_grad()),
+    }
+    del xs
+    c = c_times(pkg_dir, robot.name)
+    print(f"  {'quantity':26s} {'C ns':>9s} {'C ctypes us':>12s} {'Python us':>10s} "
+          f"{'Pinocchio us':>13s} {'Pin/C':>9s} {'Pin/Py':>7s}")
+    for q in QUANTITIES:
+        slow = q.endswith("gradient")
+        t_py = median_time(py[q], 20 if slow else 200) * 1e6
+        t_ct = median_time(ctypes_[q], 2000) * 1e6
+        t_pin = median_time(pin[q], 2 if slow else 200, repeat=5 if slow else 7) * 1e6
+        print(f"  {q:26s} {c[q]:9.1f} {t_ct:12.2f} {t_py:10.1f} {t_pin:13.1f} "
+              f"{t_pin * 1e3 / c[q]:9.0f} {t_pin / t_py:7.1f}")
+    print("  (indicator_gradient on Pinocchio = indicator + central differences, parameters on "
+          "rebuilt models)")
+
+
+def main(argv: list[str]) -> None:
+    files = argv or [str(ROOT / "robots" / "4rpr.yaml"), str(ROOT / "robots" / "hexapod7.yaml")]
+    print("mrpgen benchmark (medians; ratios measured in this process/machine)")
+    for f in files:
+        bench(f)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])

@@ -1,0 +1,106 @@
+"""Generated MRP locator (C and Python) against closed forms, Pinocchio and finite differences."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mrpgen.reference.pinocchio_ref import PinocchioReference
+from mrpgen.verify import is_regular
+
+
+def closed_form_4rpr(params, t1, t4):
+    """METHOD.md §7: legs 1, 4 locked fix C; the MRP of actuator 2 is where B is closest to A2."""
+    L1, L4, LH, LV, k = params
+    r1, r4 = L1 + t1, L4 + t4
+    cy = (r1**2 - r4**2 + LV**2) / (2 * LV)
+    c = np.array([np.sqrt(r1**2 - cy**2), cy])
+    return np.linalg.norm(c - [LH, 0.0]) - k
+
+
+def on_indicator_zero(pkg, subset, x0):
+    x = np.array(x0, dtype=float)
+    for _ in range(50):
+        F, gx, _ = pkg.indicators_gradient(subset, x)
+        x = x - F[subset] * gx / (gx @ gx)
+    return x
+
+
+def test_4rpr_mrp_matches_closed_form_and_its_derivatives(shipped):
+    robot, pkg = shipped
+    if robot.name != "fourrpr":
+        pytest.skip("closed form for the 4RPR")
+    s = next(i for i, sc in enumerate(pkg.SCHEMES)
+             if sc.locked == (0, 3) and sc.driver == 2)  # lock 1+4, drive 3, watch 2
+    rng = np.random.default_rng(1)
+    for impl in (pkg, pkg.c_library()):
+        for _ in range(10):
+            t1, t4 = rng.uniform(0.27, 0.33, 2)
+            p = pkg.NOMINAL + rng.uniform(-1e-3, 1e-3, 5)
+            res = impl.mrp(s, [t1, 0, 0, t4], [0.16, 0.25, -0.5], p)
+            assert res.status == pkg.OK
+            assert abs(res.theta[1] - closed_form_4rpr(p, t1, t4)) < 1e-13
+            h = 1e-6
+            fd = [(closed_form_4rpr(p + h * e, t1, t4) - closed_form_4rpr(p - h * e, t1, t4))
+                  / (2 * h) for e in np.eye(5)]
+            assert np.abs(res.dtheta_dparams[1] - fd).max() < 1e-8
+
+
+def test_mrp_is_a_reversal_of_the_pinocchio_model(shipped):
+    """At the located MRP, Pinocchio's passive rate vanishes, the locked legs close, C = Python,
+    and the sensitivities match central differences of the re-solved MRP."""
+    robot, pkg = shipped
+    lib = pkg.c_library()
+    rng = np.random.default_rng(2)
+    ref0 = PinocchioReference(robot)
+    poses = ref0.random_configurations(6, rng)
+    checked = 0
+    for x0 in poses:
+        for sc_index in range(0, len(pkg.SCHEMES), max(1, len(pkg.SCHEMES) // 6)):
+            sc = pkg.SCHEMES[sc_index]
+            xz = on_indicator_zero(pkg, sc.indicators[0], x0)
+            if np.abs(xz - x0).max() > 1.0:  # hexapod7: its MRPs lie ~0.5 (rad) away
+                continue
+            theta = pkg.ik(xz)
+            guess = xz + 0.01 * rng.uniform(-1, 1, len(xz))
+            res = pkg.mrp(sc_index, theta, guess)
+            if res.status != pkg.OK:
+                assert res.status in (pkg.SINGULAR, pkg.MRP_NOT_FOUND), pkg.STATUS[res.status]
+                assert np.all(np.isnan(res.theta))
+                continue
+            # well-conditioned MRPs only: the driver clear of its own reversal
+            rows = pkg.jacobian_pose(res.x, res.theta).reshape(robot.m, -1)
+            legs = list(sc.locked) + [sc.driver]
+            if not is_regular(rows[legs]):
+                continue
+            cres = lib.mrp(sc_index, theta, guess)
+            assert cres.status == pkg.OK
+            assert np.abs(cres.x - res.x).max() < 1e-12
+            assert np.abs(cres.dtheta_dparams - res.dtheta_dparams).max() < 1e-9
+            ref = PinocchioReference(robot)
+            rates = ref.scheme_rates(res.x, list(sc.locked), sc.driver)
+            assert abs(rates[sc.passive[0]]) < 1e-9 * max(1.0, np.abs(rates).max())
+            assert np.abs(ref.ik(res.x)[list(sc.locked)] - theta[list(sc.locked)]).max() < 1e-12
+            h = 1e-7  # central differences converge as h^2 to the implicit derivative
+            for j in rng.choice(len(pkg.NOMINAL), 3, replace=False):
+                e = np.zeros(len(pkg.NOMINAL))
+                e[j] = h
+                plus = pkg.mrp(sc_index, theta, res.x, pkg.NOMINAL + e).theta
+                minus = pkg.mrp(sc_index, theta, res.x, pkg.NOMINAL - e).theta
+                fd = (plus - minus) / (2 * h)
+                assert np.abs(fd - res.dtheta_dparams[:, j]).max() < 1e-7 * max(
+                    1.0, np.abs(fd).max())
+            checked += 1
+    assert checked >= 3
+
+
+def test_mrp_failures_are_reported(shipped):
+    robot, pkg = shipped
+    theta = pkg.ik(pkg.HOME)
+    for impl in (pkg, pkg.c_library()):
+        bad = impl.mrp(len(pkg.SCHEMES), theta)
+        assert bad.status == pkg.BAD_ARGUMENT
+        # a tiny trust radius around a far guess: no MRP there, and no made-up numbers
+        far = impl.mrp(0, theta, pkg.HOME, radius=1e-6)
+        assert far.status in (pkg.MRP_NOT_FOUND, pkg.SINGULAR)
+        assert np.all(np.isnan(far.theta))
