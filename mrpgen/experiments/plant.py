@@ -1,0 +1,261 @@
+"""Simulated plant for MRP self-calibration experiments (METHOD.md §5, §8).
+
+The plant is the "real machine": its kinematics are those of
+:class:`~mrpgen.reference.pinocchio_ref.PinocchioReference` at the TRUE parameters, and all it
+reports are encoder readings. It deliberately uses nothing of the generated code, of
+:mod:`mrpgen.model` or of :mod:`mrpgen.codegen`, so that data measured here can check the
+generated calibration code independently.
+
+A measurement (:meth:`Plant.sweep_mrp`) locks delta-1 actuators at true joint values, steps the
+driver through a range, solves every step by the reference forward kinematics of the legs
+locked + driver (continuation from the previous poses), reads all encoders, and detects the motion
+reversal of the passive encoder from the sign change of its reading increments.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from mrpgen import description as d
+from mrpgen.reference.pinocchio_ref import PinocchioReference
+
+#: Signs of the paper's plant deviation (L1, L4, LH, LV, k) = nominal + dL * signs (METHOD.md §8).
+PAPER_SIGNS = (1.0, -1.0, -1.0, -1.0, 1.0)
+
+
+@dataclass
+class Encoder:
+    """Encoder model shared by all actuators.
+
+    ``read(theta) = round(theta / dx) * dx + offsets + N(0, sigma^2)`` (no rounding when
+    ``dx == 0``). ``offsets`` is a scalar or one zero offset per actuator; it is added after
+    quantisation, as is the noise (drawn from ``rng`` on every read).
+    """
+
+    dx: float = 0.0
+    offsets: np.ndarray | float = 0.0
+    sigma: float = 0.0
+    rng: np.random.Generator = field(default_factory=lambda: np.random.default_rng(0))
+
+    def read(self, theta: Sequence[float]) -> np.ndarray:
+        """Readings of the true joint values ``theta`` (one per actuator)."""
+        th = np.asarray(theta, dtype=float)
+        out = np.round(th / self.dx) * self.dx if self.dx > 0 else th.copy()
+        out = out + np.asarray(self.offsets, dtype=float)
+        if self.sigma > 0:
+            out = out + self.rng.normal(0.0, self.sigma, size=th.shape)
+        return out
+
+
+@dataclass(frozen=True)
+class MrpRecord:
+    """One measured motion reversal point.
+
+    ``readings``: every actuator's encoder reading at the MRP instant (the only data a real
+    machine would give). The other fields are plant-side truth, for diagnostics and tests:
+    ``pose`` the true pose, ``theta_true`` the true joint values, ``driver_value`` the driver's
+    commanded (true) value, ``plateau`` the driver values of the first and last sample of the
+    passive encoder's extremal plateau (``driver_value`` is their mean).
+    """
+
+    locked: tuple[str, ...]
+    driver: str
+    passive: str
+    readings: dict[str, float]
+    pose: np.ndarray
+    kind: str  # 'min' or 'max' of the passive reading
+    dx: float
+    theta_true: dict[str, float]
+    driver_value: float
+    plateau: tuple[float, float]
+    ok: bool = True
+
+
+@dataclass(frozen=True)
+class SweepFailure:
+    """A sweep that produced no record. ``status`` is one of 'projection_failed', 'fk_failed',
+    'out_of_stroke', 'no_reversal', 'multiple_reversals'; ``reason`` says what happened."""
+
+    status: str
+    reason: str
+    ok: bool = False
+
+
+def find_reversal(values: Sequence[float]) -> tuple[int, int, str] | str:
+    """Locate the one reversal of a sampled signal from the sign change of its increments.
+
+    Zero increments (a plateau of equal readings, e.g. from quantisation) are skipped: a reversal
+    is a nonzero increment followed, after zero or more zero increments, by one of opposite sign.
+    Returns (first, last, kind): the sample indices of the extremal plateau (first == last for
+    a strict extremum) and 'min' or 'max'; or 'no_reversal' / 'multiple_reversals'.
+    """
+    inc = np.diff(np.asarray(values, dtype=float))
+    nz = np.flatnonzero(inc)
+    signs = np.sign(inc[nz])
+    changes = np.flatnonzero(signs[1:] != signs[:-1])
+    if len(changes) == 0:
+        return "no_reversal"
+    if len(changes) > 1:
+        return "multiple_reversals"
+    c = changes[0]
+    first, last = nz[c] + 1, nz[c + 1]  # increment a goes into sample a+1; b leaves sample b
+    return int(first), int(last), ("min" if signs[c] < 0 else "max")
+
+
+def paper_plant_params(robot: d.RobotDescription, dL: float = 1e-3,
+                       signs: Sequence[float] = PAPER_SIGNS) -> np.ndarray:
+    """True parameters of the paper's plant: nominal + dL * signs, in parameter order.
+
+    For the 4RPR (L1, L4, LH, LV, k) this is nominal + (dL, -dL, -dL, -dL, +dL) (METHOD.md §8).
+    """
+    nominal = robot.nominal_vector()
+    if len(signs) != len(nominal):
+        raise ValueError(f"{len(signs)} signs for {len(nominal)} parameters "
+                         f"({', '.join(robot.parameter_names)})")
+    return nominal + dL * np.asarray(signs, dtype=float)
+
+
+class Plant:
+    """A simulated machine: reference kinematics at ``true_params`` seen through ``encoder``."""
+
+    def __init__(self, robot: d.RobotDescription, true_params, encoder: Encoder | None = None):
+        self.robot = robot
+        self.ref = PinocchioReference(robot, true_params)
+        self.true_params = self.ref.params.copy()
+        self.encoder = encoder if encoder is not None else Encoder()
+        self.names = robot.actuator_names
+
+    # ---------------------------------------------------------------- helpers
+    def project(self, locked: Mapping[int, float], pose: Sequence[float], tol: float = 1e-14,
+                max_iter: int = 50) -> np.ndarray | None:
+        """Nearest-point (minimum-norm Newton) projection of ``pose`` onto the locked motion."""
+        sel = sorted(locked)
+        theta = np.zeros(self.ref.m)
+        theta[sel] = [locked[k] for k in sel]
+        x = np.array(pose, dtype=float)
+        for _ in range(max_iter):
+            g = self.ref.closure_residual(x, theta)[sel]
+            jac = self.ref.closure_jacobian_pose(x)[sel]
+            step = -np.linalg.lstsq(jac, g, rcond=None)[0]
+            x = x + step
+            if np.linalg.norm(step) <= tol * (1.0 + np.linalg.norm(x)):
+                return x
+        return None
+
+    def _out_of_stroke(self, theta: np.ndarray) -> str | None:
+        """None when every sample (rows of ``theta``) lies in every leg's stroke, else why."""
+        for k, leg in enumerate(self.robot.legs):
+            if leg.stroke:
+                lo, hi = float(theta[:, k].min()), float(theta[:, k].max())
+                if lo < leg.stroke[0] or hi > leg.stroke[1]:
+                    return (f"{leg.actuator} reaches [{lo:.6g}, {hi:.6g}], outside its stroke "
+                            f"{list(leg.stroke)}")
+        return None
+
+    # ---------------------------------------------------------------- measurement
+    def sweep_mrp(self, locked: Mapping[int, float], driver: int, passive: int,
+                  start_pose: Sequence[float], span: float, step: float = 2e-6
+                  ) -> MrpRecord | SweepFailure:
+        """Measure the MRP of ``passive`` with ``locked`` held and ``driver`` swept.
+
+        ``locked``: leg index -> TRUE joint value. ``start_pose`` is projected onto the locked
+        motion; t0 is the driver's value there, and the driver visits the grid
+        t_n = t0 + n * step, n = -N..N, N = round(span / step), each pose solved by the reference
+        fk of legs locked + driver from a secant predictor of the two previous poses (from t0
+        upwards, then from t0 downwards). At every sample all encoders are read; the MRP is the
+        midpoint (by sample index) of the passive encoder's extremal plateau. When that midpoint
+        falls between two samples, the driver is set to the mean of their values and the plant is
+        solved and read there. Returns an :class:`MrpRecord` or a :class:`SweepFailure`.
+        """
+        ref, m = self.ref, self.ref.m
+        lock = sorted(locked)
+        if len(lock) != ref.dof - 1 or driver in lock or passive in lock or driver == passive \
+                or not all(0 <= k < m for k in [*lock, driver, passive]):
+            raise ValueError(f"bad scheme: locked={lock}, driver={driver}, passive={passive}")
+        subset = [*lock, driver]
+        x0 = self.project(locked, start_pose)
+        if x0 is None:
+            return SweepFailure("projection_failed",
+                                "start_pose could not be projected onto the locked motion")
+        t0 = float(ref.ik(x0)[driver])
+        n_half = int(round(span / step))
+        grid = t0 + step * np.arange(-n_half, n_half + 1)
+        theta = np.zeros(m)
+        theta[lock] = [locked[k] for k in lock]
+
+        def solve(t: float, guess: np.ndarray) -> tuple[np.ndarray, str]:
+            theta[driver] = t
+            return ref.fk(theta, subset, guess)
+
+        poses = np.empty((len(grid), ref.n_pose))
+        poses[n_half] = x0
+        for direction in (1, -1):
+            prev, before = x0, x0
+            for n in range(n_half + direction, n_half + direction * (n_half + 1), direction):
+                pose, status = solve(grid[n], 2.0 * prev - before)
+                if status != "ok":
+                    return SweepFailure("fk_failed", f"fk {status} at {self.names[driver]} = "
+                                        f"{grid[n]:.9g} (sample {n} of {len(grid)})")
+                poses[n], before, prev = pose, prev, pose
+        true_theta = np.array([ref.ik(p) for p in poses])
+        bad = self._out_of_stroke(true_theta)
+        if bad:
+            return SweepFailure("out_of_stroke", f"the sweep leaves the stroke: {bad}")
+        readings = np.array([self.encoder.read(t) for t in true_theta])
+        found = find_reversal(readings[:, passive])
+        if isinstance(found, str):
+            return SweepFailure(found, f"{found.replace('_', ' ')} of {self.names[passive]} for "
+                                f"{self.names[driver]} in [{grid[0]:.9g}, {grid[-1]:.9g}]")
+        first, last, kind = found
+        mid2 = first + last  # twice the midpoint index
+        if mid2 % 2 == 0:
+            t_mid = grid[mid2 // 2]
+            pose, th, read = poses[mid2 // 2], true_theta[mid2 // 2], readings[mid2 // 2]
+        else:
+            t_mid = 0.5 * (grid[mid2 // 2] + grid[mid2 // 2 + 1])
+            pose, status = solve(t_mid, 0.5 * (poses[mid2 // 2] + poses[mid2 // 2 + 1]))
+            if status != "ok":
+                return SweepFailure("fk_failed", f"fk {status} at the plateau midpoint")
+            th = ref.ik(pose)
+            read = self.encoder.read(th)
+        return MrpRecord(
+            locked=tuple(self.names[k] for k in lock), driver=self.names[driver],
+            passive=self.names[passive], readings=dict(zip(self.names, map(float, read))),
+            pose=np.array(pose), kind=kind, dx=float(self.encoder.dx),
+            theta_true=dict(zip(self.names, map(float, th))), driver_value=float(t_mid),
+            plateau=(float(grid[first]), float(grid[last])))
+
+
+def write_csv(records: Sequence[MrpRecord], path: str | Path,
+              robot: d.RobotDescription | None = None) -> None:
+    """Write records in the data contract: ``locked`` (names joined by '+'), ``driver``,
+    ``passive``, one column per actuator (its reading at the MRP), ``dx``.
+
+    Actuator columns follow ``robot.actuator_names`` when ``robot`` is given, else the readings
+    order of the first record. Floats are written as Python's shortest round-trip repr.
+    """
+    records = list(records)
+    if robot is not None:
+        names = list(robot.actuator_names)
+    elif records:
+        names = list(records[0].readings)
+    else:
+        raise ValueError("write_csv needs a robot to name the columns of an empty record list")
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["locked", "driver", "passive", *names, "dx"])
+        for r in records:
+            if not r.ok:
+                raise TypeError(f"not a record: {r!r}")
+            w.writerow(["+".join(r.locked), r.driver, r.passive,
+                        *(_fmt(r.readings[n]) for n in names), _fmt(r.dx)])
+
+
+def _fmt(v: float) -> str:
+    return repr(float(v)) if math.isfinite(v) else str(v)
