@@ -22,11 +22,13 @@ def _small_power(printer, expr: sp.Pow, mul: str, inv: str, sqrt: str) -> str | 
     return None
 
 
-class CPrinter(C99CodePrinter):
-    """C99 with integer powers as products and exact double literals."""
+class _Numeric:
+    """Shared by both printers: integer powers as products, exact double literals."""
+
+    sqrt_name = "sqrt"
 
     def _print_Pow(self, expr):
-        out = _small_power(self, expr, "*", "1.0", "sqrt")
+        out = _small_power(self, expr, "*", "1.0", self.sqrt_name)
         return out if out is not None else super()._print_Pow(expr)
 
     def _print_Rational(self, expr):
@@ -39,21 +41,14 @@ class CPrinter(C99CodePrinter):
         return repr(float(expr))
 
 
-class PyPrinter(PythonCodePrinter):
+class CPrinter(_Numeric, C99CodePrinter):
+    """C99 for straight-line numeric code."""
+
+
+class PyPrinter(_Numeric, PythonCodePrinter):
     """Scalar Python with the math module."""
+
+    sqrt_name = "math.sqrt"
 
     def __init__(self):
         super().__init__({"fully_qualified_modules": True, "standard": "python3"})
-
-    def _print_Pow(self, expr):
-        out = _small_power(self, expr, "*", "1.0", "math.sqrt")
-        return out if out is not None else super()._print_Pow(expr)
-
-    def _print_Rational(self, expr):
-        return f"({float(expr.p)!r}/{float(expr.q)!r})"
-
-    def _print_Integer(self, expr):
-        return f"{float(expr.p)!r}" if abs(expr.p) < 2**53 else str(expr.p)
-
-    def _print_Float(self, expr):
-        return repr(float(expr))
