@@ -224,7 +224,27 @@ class _Loader:
         return value
 
     def number(self, value, place: str) -> float:
-        return ex.evaluate(self.expression(value, place, frozenset()), {})
+        """A plain number or a constant expression (``sqrt(3)/2``); no parameter names."""
+        try:
+            parsed = ex.parse(value, frozenset())
+        except ex.ExprError as exc:
+            if isinstance(value, str) and str(exc).startswith("undefined parameter"):
+                raise self.err(place, f"{exc}: a number is expected here (constant "
+                               "expressions such as sqrt(3)/2 are allowed, parameter names "
+                               "are not)") from None
+            raise self.err(place, str(exc)) from None
+        return self.value(parsed, {}, place, value)
+
+    def value(self, parsed: ex.Expr, env: Mapping[str, float], place: str, text) -> float:
+        """Evaluate ``parsed``; a math error (1/0, sqrt(-1), overflow) names the place."""
+        try:
+            result = ex.evaluate(parsed, env)
+        except (ArithmeticError, ValueError) as exc:
+            raise self.err(place, f"cannot evaluate {text!r} at the nominal parameter values: "
+                           f"{exc}") from None
+        if not math.isfinite(result):
+            raise self.err(place, f"{text!r} is not finite at the nominal parameter values")
+        return result
 
     def expression(self, value, place: str, names: frozenset[str]) -> ex.Expr:
         try:
@@ -248,24 +268,25 @@ class _Loader:
         name = self.ident(doc["name"], "name", "robot name")
         title = self.text(doc.get("title", name), "title")
         space = doc["space"]
-        if space not in SPACES:
+        if not isinstance(space, str) or space not in SPACES:
             raise self.err("space", f"expected 'planar' or 'spatial', got {space!r}")
         dim = SPACES[space]
         dof = self.integer(doc["dof"], "dof")
         taken: dict[str, str] = {}
 
         params = self.parameters(doc["parameters"], taken)
-        pnames = frozenset(p.name for p in params)
-        base = self.points(doc["base"], "base", dim, pnames, taken)
-        platform = self.points(doc["platform"], "platform", dim, pnames, taken)
-        legs = self.legs(doc["legs"], space, base, platform, pnames, taken)
+        env = {p.name: p.nominal for p in params}
+        base = self.points(doc["base"], "base", dim, env, taken)
+        platform = self.points(doc["platform"], "platform", dim, env, taken)
+        legs = self.legs(doc["legs"], space, base, platform, env, taken)
 
         home = self.mapping(doc["home"], "home", HOME_KEYS)
         pose_names = POSE_NAMES[space]
         pose = home["pose"]
         if not isinstance(pose, list) or len(pose) != len(pose_names):
+            got = f"{len(pose)} values" if isinstance(pose, list) else _kind(pose)
             raise self.err("home.pose", f"expected a list of {len(pose_names)} numbers "
-                           f"({', '.join(pose_names)})")
+                           f"({', '.join(pose_names)}), got {got}")
         pose_v = tuple(self.number(v, f"home.pose[{i + 1}]") for i, v in enumerate(pose))
 
         digest = hashlib.sha256(Path(self.src.path).read_bytes()).hexdigest()[:16]
@@ -296,7 +317,7 @@ class _Loader:
             out.append(Parameter(key, nominal, calibrate, unit, docs))
         return tuple(out)
 
-    def points(self, value, where, dim, pnames, taken) -> dict[str, tuple[ex.Expr, ...]]:
+    def points(self, value, where, dim, env, taken) -> dict[str, tuple[ex.Expr, ...]]:
         if not isinstance(value, dict) or not value:
             raise self.err(where, f"expected a non-empty mapping point name -> [{dim} "
                            "coordinates]")
@@ -305,14 +326,16 @@ class _Loader:
             place = f"{where}.{key}"
             self.ident(key, place, "point name")
             if not isinstance(coords, list) or len(coords) != dim:
-                raise self.err(place, f"expected a list of {dim} coordinates, got "
-                               f"{_kind(coords)}")
+                got = f"{len(coords)} values" if isinstance(coords, list) else _kind(coords)
+                raise self.err(place, f"expected a list of {dim} coordinates, got {got}")
             self.unique([key], [place], f"a {where} point", taken)
-            out[key] = tuple(self.expression(c, f"{place}[{i + 1}]", pnames)
+            out[key] = tuple(self.expression(c, f"{place}[{i + 1}]", frozenset(env))
                              for i, c in enumerate(coords))
+            for i, (c, parsed) in enumerate(zip(coords, out[key], strict=True)):
+                self.value(parsed, env, f"{place}[{i + 1}]", c)
         return out
 
-    def legs(self, value, space, base, platform, pnames, taken) -> tuple[Leg, ...]:
+    def legs(self, value, space, base, platform, env, taken) -> tuple[Leg, ...]:
         if not isinstance(value, list) or not value:
             raise self.err("legs", "expected a non-empty list of legs")
         out = []
@@ -331,7 +354,7 @@ class _Loader:
             if not isinstance(joints, list) or not joints:
                 raise self.err(f"{place}.joints", "expected a list of joint types")
             for j, jt in enumerate(joints):
-                if jt not in JOINT_TYPES[space]:
+                if not isinstance(jt, str) or jt not in JOINT_TYPES[space]:
                     raise self.err(f"{place}.joints[{j + 1}]", f"unknown {space} joint type "
                                    f"{jt!r} (allowed: {', '.join(sorted(JOINT_TYPES[space]))})")
             act = self.integer(spec["actuated"], f"{place}.actuated")
@@ -346,7 +369,8 @@ class _Loader:
                                "joint, position 2, actuated)")
             actuator = self.ident(spec["actuator"], f"{place}.actuator", "actuator name")
             self.unique([actuator], [f"{place}.actuator"], "an actuator", taken)
-            offset = self.expression(spec["offset"], f"{place}.offset", pnames)
+            offset = self.expression(spec["offset"], f"{place}.offset", frozenset(env))
+            self.value(offset, env, f"{place}.offset", spec["offset"])
             stroke = spec.get("stroke")
             if stroke is not None:
                 if not isinstance(stroke, list) or len(stroke) != 2:
@@ -408,5 +432,7 @@ def _join(place: str, key: str) -> str:
 def _kind(value) -> str:
     if value is None:
         return "nothing"
+    if isinstance(value, str) and len(value) > 40:
+        return f"text {value[:40]!r}..."
     return {dict: "a mapping", list: "a list", str: f"text {value!r}", bool: "a boolean",
             int: "an integer", float: "a number"}.get(type(value), type(value).__name__)

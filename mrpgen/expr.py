@@ -81,12 +81,20 @@ def parse(value: object, names: frozenset[str] | set[str]) -> Expr:
         tree = ast.parse(value.strip(), mode="eval")
     except SyntaxError as exc:
         raise ExprError(f"cannot parse expression {value!r}: {exc.msg}") from None
+    except (ValueError, RecursionError, MemoryError) as exc:  # e.g. NUL bytes, deep nesting
+        raise ExprError(f"cannot parse expression {value!r}: {exc}") from None
     return _convert(tree.body, value, frozenset(names))
 
 
 def _convert(node: ast.AST, text: str, names: frozenset[str]) -> Expr:
     if isinstance(node, ast.Constant) and type(node.value) in (int, float):
-        return Num(float(node.value))
+        try:
+            number = float(node.value)
+        except OverflowError:
+            number = math.inf
+        if not math.isfinite(number):
+            raise ExprError(f"number {ast.unparse(node)[:40]!r} is not finite in {text!r}")
+        return Num(number)
     if isinstance(node, ast.Name):
         if node.id in names:
             return Name(node.id)
@@ -102,7 +110,9 @@ def _convert(node: ast.AST, text: str, names: frozenset[str]) -> Expr:
     if (isinstance(node, ast.Call) and isinstance(node.func, ast.Name)
             and node.func.id in FUNCTIONS and len(node.args) == 1 and not node.keywords):
         return Call(node.func.id, _convert(node.args[0], text, names))
-    raise ExprError(f"not allowed in an expression: {ast.unparse(node)!r} in {text!r} "
+    part = ast.unparse(node)
+    where = "" if part == text.strip() else f" in {text!r}"
+    raise ExprError(f"not allowed in an expression: {part!r}{where} "
                     f"(allowed: numbers, parameter names, + - * / **, "
                     f"{', '.join(sorted(FUNCTIONS))}, pi)")
 
@@ -139,7 +149,7 @@ def evaluate(expr: Expr, env: Mapping[str, float]) -> float:
         return a * b
     if expr.op == "/":
         return a / b
-    return a**b
+    return math.pow(a, b)  # real power: ValueError (not a complex result) for (-8) ** (1/3)
 
 
 def to_sympy(expr: Expr, symbols: Mapping[str, object]):

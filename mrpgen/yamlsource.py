@@ -9,6 +9,11 @@ import yaml
 
 from .errors import RobotFileError
 
+#: Limits on the converted document (a robot file is small): nesting depth, and number of values
+#: after alias expansion (guards against recursive aliases and "billion laughs" files).
+MAX_DEPTH = 50
+MAX_NODES = 100_000
+
 
 @dataclass
 class Source:
@@ -47,7 +52,12 @@ def read(path: str | Path) -> Source:
         mark = getattr(exc, "problem_mark", None)
         line = mark.line + 1 if mark else None
         problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        context = getattr(exc, "context", None)
+        if context:
+            problem = f"{context}, {problem}"
         raise RobotFileError(path, "", f"YAML syntax error: {problem}", line) from None
+    except RecursionError:
+        raise RobotFileError(path, "", "YAML nested too deeply") from None
     if node is None:
         raise RobotFileError(path, "", "empty document: expected a YAML robot description")
     src = Source(path, None)
@@ -56,26 +66,54 @@ def read(path: str | Path) -> Source:
     return src
 
 
-def _convert(node: yaml.Node, place: str, src: Source, constructor: yaml.SafeLoader) -> object:
-    src.lines.setdefault(place, node.start_mark.line + 1)
+def _convert(node: yaml.Node, place: str, src: Source, constructor: yaml.SafeLoader,
+             active: tuple[int, ...] = (), count: list[int] | None = None) -> object:
+    """Plain Python value of ``node``; ``active`` holds the ids of the enclosing nodes."""
+    count = [0] if count is None else count
+    count[0] += 1
+    line = node.start_mark.line + 1
+    if id(node) in active:
+        raise RobotFileError(src.path, place, "recursive alias (a value contains itself)", line)
+    if len(active) > MAX_DEPTH:
+        raise RobotFileError(src.path, place[:60] + "...", f"nested more than {MAX_DEPTH} "
+                             "levels deep", line)
+    if count[0] > MAX_NODES:
+        raise RobotFileError(src.path, place, f"more than {MAX_NODES} values after expanding "
+                             "aliases", line)
+    src.lines.setdefault(place, line)
+    active = (*active, id(node))
+    plain = {yaml.MappingNode: "tag:yaml.org,2002:map", yaml.SequenceNode: "tag:yaml.org,2002:seq"}
+    if type(node) in plain and node.tag != plain[type(node)]:
+        raise RobotFileError(src.path, place or "top level", f"bad value: tag {node.tag!r} is "
+                             "not allowed", line)
     if isinstance(node, yaml.MappingNode):
         out: dict[str, object] = {}
+        key_lines: dict[str, int] = {}
         for key_node, value_node in node.value:
             if not isinstance(key_node, yaml.ScalarNode):
                 raise RobotFileError(src.path, place or "top level", "mapping keys must be "
                                      "plain names", key_node.start_mark.line + 1)
-            key = str(constructor.construct_object(key_node))
+            key = str(_scalar(key_node, place or "top level", src, constructor))
             sub = f"{place}.{key}" if place else key
+            if not key.isprintable():
+                raise RobotFileError(src.path, place or "top level", f"mapping key {key!r} "
+                                     "is not a plain name", key_node.start_mark.line + 1)
             if key in out:
-                raise RobotFileError(src.path, sub, "duplicate key",
-                                     key_node.start_mark.line + 1)
-            out[key] = _convert(value_node, sub, src, constructor)
+                raise RobotFileError(src.path, sub, f"duplicate key {key!r} (first given on "
+                                     f"line {key_lines[key]})", key_node.start_mark.line + 1)
+            key_lines[key] = key_node.start_mark.line + 1
+            out[key] = _convert(value_node, sub, src, constructor, active, count)
         return out
     if isinstance(node, yaml.SequenceNode):
-        return [_convert(item, f"{place}[{i + 1}]", src, constructor)
+        return [_convert(item, f"{place}[{i + 1}]", src, constructor, active, count)
                 for i, item in enumerate(node.value)]
+    return _scalar(node, place, src, constructor)
+
+
+def _scalar(node: yaml.Node, place: str, src: Source, constructor: yaml.SafeLoader) -> object:
     try:
         return constructor.construct_object(node)
     except yaml.YAMLError as exc:
-        raise RobotFileError(src.path, place, f"bad value: {exc}",
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise RobotFileError(src.path, place, f"bad value: {problem}",
                              node.start_mark.line + 1) from None

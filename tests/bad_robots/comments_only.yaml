@@ -1,0 +1,2 @@
+# Bad robot: nothing but comments.
+# mrpgen: 1
