@@ -12,9 +12,9 @@ import hashlib
 import keyword
 import math
 import re
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Mapping
 
 import numpy as np
 
@@ -385,7 +385,8 @@ class _Loader:
 
     # consistency at the home pose -------------------------------------------------------
     def check_home(self, robot: RobotDescription, home: dict) -> None:
-        lengths = np.linalg.norm(leg_vectors(robot, robot.home_pose), axis=1)
+        with np.errstate(over="ignore", invalid="ignore"):
+            lengths = np.linalg.norm(leg_vectors(robot, robot.home_pose), axis=1)
         readings = home.get("theta")
         if readings is not None:
             if not isinstance(readings, dict):
@@ -396,6 +397,9 @@ class _Loader:
         for k, leg in enumerate(robot.legs):
             place = f"legs[{k + 1}]"
             off = robot.offset(leg)
+            if not (math.isfinite(lengths[k]) and lengths[k] < 1e100):
+                raise self.err(place, f"leg {leg.name} has a non-finite or absurd length "
+                               "at the home pose (check the coordinates)")
             if lengths[k] < 1e-9:
                 raise self.err(place, f"leg {leg.name} has zero length at the home pose")
             theta = lengths[k] - off

@@ -1,4 +1,4 @@
-"""Strict YAML reading: plain Python values plus the line of every place, duplicate keys rejected."""
+"""Strict YAML reading: plain values plus the line of every place; duplicate keys rejected."""
 
 from __future__ import annotations
 
