@@ -56,13 +56,14 @@ SCHEMES = [
     Scheme((2, 3), 1, (0,), (2,), 3, "lock theta3+theta4, drive theta2, watch theta1"),
 ]
 
-OK, NO_CONVERGENCE, SINGULAR, BAD_ARGUMENT, MRP_NOT_FOUND = range(5)
-STATUS = {0: "ok", 1: "no_convergence", 2: "singular", 3: "bad_argument", 4: "mrp_not_found"}
+OK, NO_CONVERGENCE, SINGULAR, BAD_ARGUMENT, MRP_NOT_FOUND, RANK_DEFICIENT, NO_RECORDS = range(7)
+STATUS = {0: "ok", 1: "no_convergence", 2: "singular", 3: "bad_argument", 4: "mrp_not_found",
+          5: "rank_deficient", 6: "no_records"}
 FK_MAX_ITER = 50
 
 
 def _floats(v, n, what):
-    out = [float(a) for a in v]
+    out = v.tolist() if type(v) is np.ndarray and v.dtype == np.float64 else [float(a) for a in v]
     if len(out) != n:
         raise ValueError(f"{what}: expected {n} values, got {len(out)}")
     return out
@@ -702,29 +703,42 @@ _INDICATORS_GRADIENTS = [_indicators_gradient_0, _indicators_gradient_1, _indica
 
 
 def _solve(a, b):
-    """Solve a x = b (lists; a n x n), partial pivoting; None when a pivot < 1e-13 max|a|."""
-    n = len(b)
+    """Solve a x = b (lists; a n x n; b a vector or n x nrhs rows), partial pivoting as in the
+    C; None when a pivot falls below 1e-13 max|a|."""
+    n = len(a)
+    multi = isinstance(b[0], list)
     a = [row[:] for row in a]
-    b = b[:]
-    scale = max(abs(v) for row in a for v in row)
+    b = [row[:] for row in b] if multi else [[v] for v in b]
+    scale = max(max(map(abs, row)) for row in a)
     if not scale > 0.0:
         return None
     for k in range(n):
-        p = max(range(k, n), key=lambda i: abs(a[i][k]))
-        if not abs(a[p][k]) > 1e-13 * scale:
+        p, best = k, abs(a[k][k])
+        for i in range(k + 1, n):
+            if abs(a[i][k]) > best:
+                p, best = i, abs(a[i][k])
+        if not best > 1e-13 * scale:
             return None
         if p != k:
             a[k], a[p] = a[p], a[k]
             b[k], b[p] = b[p], b[k]
+        ak, bk, piv = a[k], b[k], a[k][k]
         for i in range(k + 1, n):
-            f = a[i][k] / a[k][k]
-            for j in range(k, n):
-                a[i][j] -= f * a[k][j]
-            b[i] -= f * b[k]
+            f = a[i][k] / piv
+            if f != 0.0:
+                ai, bi = a[i], b[i]
+                for j in range(k, n):
+                    ai[j] -= f * ak[j]
+                for c in range(len(bk)):
+                    bi[c] -= f * bk[c]
     for k in range(n - 1, -1, -1):
-        s = b[k] - sum(a[k][j] * b[j] for j in range(k + 1, n))
-        b[k] = s / a[k][k]
-    return b
+        ak, bk = a[k], b[k]
+        for c in range(len(bk)):
+            s = bk[c]
+            for j in range(k + 1, n):
+                s -= ak[j] * b[j][c]
+            bk[c] = s / ak[k]
+    return b if multi else [row[0] for row in b]
 
 
 class FKResult(NamedTuple):
@@ -829,10 +843,10 @@ def mrp(scheme, theta, guess=None, params=None, k=0, radius=0.25):
     if not abs(F[sc.driver_subset]) > 1e-9 * float(np.prod(np.linalg.norm(J[rows], axis=1))):
         return fail(SINGULAR, it)
     b, a, gp = _mrp_system(sc.locked, subset, theta, p, x, with_params=True)
-    cols = [_solve(a, (-gp[:, j]).tolist()) for j in range(NPARAMS)]
-    if any(c is None for c in cols):
+    dx = _solve(a, (-gp).tolist())
+    if dx is None:
         return fail(SINGULAR, it)
-    dx = np.array(cols).T  # NPOSE x NPARAMS
+    dx = np.array(dx)  # NPOSE x NPARAMS
     Jp = jacobian_params(x, th, p).reshape(M, NPARAMS)
     two_l = -np.diag(jacobian_theta(x, th, p).reshape(M, M))
     if not np.all(two_l != 0.0):

@@ -19,6 +19,8 @@ const char *fourrpr_status_name(int status)
     case FOURRPR_SINGULAR: return "singular";
     case FOURRPR_BAD_ARGUMENT: return "bad_argument";
     case FOURRPR_MRP_NOT_FOUND: return "mrp_not_found";
+    case FOURRPR_RANK_DEFICIENT: return "rank_deficient";
+    case FOURRPR_NO_RECORDS: return "no_records";
     default: return "unknown";
     }
 }
@@ -1058,4 +1060,295 @@ const char *fourrpr_pose_name(int i)
 {
     static const char *const names[FOURRPR_NPOSE] = { "x", "y", "phi" };
     return (i >= 0 && i < FOURRPR_NPOSE) ? names[i] : 0;
+}
+
+int fourrpr_fit_pose(const double *theta, const double *params, const double *guess,
+    double *x)
+{
+    double g[FOURRPR_M], J[FOURRPR_M * FOURRPR_NPOSE];
+    double a[FOURRPR_NPOSE * FOURRPR_NPOSE], b[FOURRPR_NPOSE];
+    int i, j, r, it;
+    for (i = 0; i < FOURRPR_NPOSE; ++i) x[i] = guess[i];
+    for (it = 0; it < 20; ++it) {
+        double step = 0.0, size = 1.0;
+        fourrpr_closure_and_jacobian(x, theta, params, g, J);
+        for (i = 0; i < FOURRPR_NPOSE; ++i) {
+            b[i] = 0.0;
+            for (r = 0; r < FOURRPR_M; ++r) b[i] -= J[r * FOURRPR_NPOSE + i] * g[r];
+            for (j = 0; j < FOURRPR_NPOSE; ++j) {
+                double s = 0.0;
+                for (r = 0; r < FOURRPR_M; ++r) s += J[r * FOURRPR_NPOSE + i] * J[r * FOURRPR_NPOSE + j];
+                a[i * FOURRPR_NPOSE + j] = s;
+            }
+        }
+        if (fourrpr_solve(FOURRPR_NPOSE, a, b) != FOURRPR_OK) return FOURRPR_SINGULAR;
+        for (i = 0; i < FOURRPR_NPOSE; ++i) {
+            x[i] += b[i];
+            if (fabs(b[i]) > step) step = fabs(b[i]);
+            if (fabs(x[i]) > size) size = fabs(x[i]);
+        }
+        if (!isfinite(step)) return FOURRPR_NO_CONVERGENCE;
+        /* a starting guess for mrp, which refines it */
+        if (step <= 1e-8 * size) return FOURRPR_OK;
+    }
+    return FOURRPR_NO_CONVERGENCE;
+}
+
+long fourrpr_calibrate_work_size(int n, int use_driver)
+{
+    const long nres = (long)n * (1 + (use_driver != 0));
+    return 2L * n * FOURRPR_NPOSE + 2L * nres * (FOURRPR_NPARAMS + 1);
+}
+
+/* Residuals e[nres] and scaled Jacobian A[nres x ncal] (columns cols) of the used records at p;
+ * poses are the Newton starts (updated). Returns OK or the status of the first failing record. */
+static int fourrpr_calib_eval(int n, const int *scheme, const int *k, const double *readings,
+    const double *weights, const int *record_status, const int *cols, int ncal, int use_driver,
+    const double *p, double *poses, double *e, double *A, int *nres)
+{
+    double th[FOURRPR_M], sens[FOURRPR_M * FOURRPR_NPARAMS], x[FOURRPR_NPOSE];
+    int locked[FOURRPR_DOF], driver, passive[FOURRPR_MAX_PASSIVE], inds[FOURRPR_MAX_PASSIVE];
+    int dsub, r, c, it, status, row = 0;
+    for (r = 0; r < n; ++r) {
+        const double *t = readings + (long)r * FOURRPR_M;
+        const double w = weights ? sqrt(weights[r]) : 1.0;
+        int q;
+        if (record_status[r] != FOURRPR_OK) continue;
+        status = fourrpr_mrp(scheme[r], k[r], t, p, poses + (long)r * FOURRPR_NPOSE, 0.25, x,
+                                th, sens, &it);
+        if (status != FOURRPR_OK) return status;
+        for (c = 0; c < FOURRPR_NPOSE; ++c) poses[(long)r * FOURRPR_NPOSE + c] = x[c];
+        fourrpr_scheme(scheme[r], locked, &driver, passive, inds, &dsub);
+        for (q = 0; q <= (use_driver != 0); ++q) {
+            const int i = q == 0 ? passive[k[r]] : driver;
+            e[row] = w * (t[i] - th[i]);
+            for (c = 0; c < ncal; ++c) A[(long)row * ncal + c] = -w * sens[i * FOURRPR_NPARAMS + cols[c]];
+            ++row;
+        }
+    }
+    *nres = row;
+    return FOURRPR_OK;
+}
+
+/* One-sided Jacobi SVD of A (rows x n, row-major, overwritten by U * diag(sv)): V (n x n) and
+ * sv[n] (column norms at convergence, not sorted). */
+static void fourrpr_jacobi_svd(double *A, long rows, int n, double *V, double *sv)
+{
+    int i, j, sweep;
+    long r;
+    for (i = 0; i < n * n; ++i) V[i] = 0.0;
+    for (i = 0; i < n; ++i) V[i * n + i] = 1.0;
+    for (sweep = 0; sweep < 60; ++sweep) {
+        double off = 0.0;
+        for (i = 0; i < n - 1; ++i) {
+            for (j = i + 1; j < n; ++j) {
+                double alpha = 0.0, beta = 0.0, gamma = 0.0, zeta, t, c, s;
+                for (r = 0; r < rows; ++r) {
+                    alpha += A[r * n + i] * A[r * n + i];
+                    beta += A[r * n + j] * A[r * n + j];
+                    gamma += A[r * n + i] * A[r * n + j];
+                }
+                if (gamma == 0.0 || fabs(gamma) <= 1e-15 * sqrt(alpha * beta)) continue;
+                if (fabs(gamma) / sqrt(alpha * beta) > off) off = fabs(gamma) / sqrt(alpha * beta);
+                zeta = (beta - alpha) / (2.0 * gamma);
+                t = (zeta >= 0 ? 1.0 : -1.0) / (fabs(zeta) + sqrt(1.0 + zeta * zeta));
+                c = 1.0 / sqrt(1.0 + t * t);
+                s = c * t;
+                for (r = 0; r < rows; ++r) {
+                    const double ai = A[r * n + i], aj = A[r * n + j];
+                    A[r * n + i] = c * ai - s * aj;
+                    A[r * n + j] = s * ai + c * aj;
+                }
+                for (r = 0; r < n; ++r) {
+                    const double vi = V[r * n + i], vj = V[r * n + j];
+                    V[r * n + i] = c * vi - s * vj;
+                    V[r * n + j] = s * vi + c * vj;
+                }
+            }
+        }
+        if (off <= 1e-15) break;
+    }
+    for (i = 0; i < n; ++i) {
+        double s2 = 0.0;
+        for (r = 0; r < rows; ++r) s2 += A[r * n + i] * A[r * n + i];
+        sv[i] = sqrt(s2);
+    }
+}
+
+int fourrpr_calibrate(int n, const int *scheme, const int *k, const double *readings,
+    const double *weights, const int *cal, int use_driver, const double *params0, int max_iter,
+    double *params, double *sigma, double *residuals, int *record_status, double *history,
+    fourrpr_calibration_info *info, double *work)
+{
+    const long nmax = (long)n * (1 + (use_driver != 0));
+    double *poses = work, *poses2 = work + (long)n * FOURRPR_NPOSE;
+    double *e = poses2 + (long)n * FOURRPR_NPOSE, *A = e + nmax;
+    double *e2 = A + nmax * FOURRPR_NPARAMS, *A2 = e2 + nmax;
+    double V[FOURRPR_NPARAMS * FOURRPR_NPARAMS], sv[FOURRPR_NPARAMS], scale[FOURRPR_NPARAMS];
+    double trial[FOURRPR_NPARAMS], step[FOURRPR_NPARAMS], proj[FOURRPR_NPARAMS];
+    double lam = 0.0, cost, smax;
+    int cols[FOURRPR_NPARAMS], ncal = 0, nres = 0, nres2 = 0, r, c, j, it, status, used = 0;
+    int result = FOURRPR_NO_CONVERGENCE;
+    long q;
+    if (n < 0 || !info || (n > 0 && (!scheme || !k || !readings || !record_status || !work))
+        || !params0 || !params || !sigma || max_iter < 0)
+        return FOURRPR_BAD_ARGUMENT;
+    for (j = 0; j < FOURRPR_NPARAMS; ++j) {
+        params[j] = params0[j];
+        sigma[j] = NAN;
+        info->null_vector[j] = 0.0;
+        if (!isfinite(params0[j])) return FOURRPR_BAD_ARGUMENT;
+        if (cal[j]) cols[ncal++] = j;
+    }
+    info->iterations = 0;
+    info->rank = 0;
+    info->records_used = 0;
+    info->condition = HUGE_VAL;
+    info->rms_first = info->rms_last = NAN;
+    if (ncal == 0) return FOURRPR_BAD_ARGUMENT;
+    /* starting poses from the readings alone; records with no MRP near them are excluded */
+    for (r = 0; r < n; ++r) {
+        double home[FOURRPR_NPOSE], x[FOURRPR_NPOSE], th[FOURRPR_M], sens[FOURRPR_M * FOURRPR_NPARAMS];
+        int i, finite = 1;
+        for (i = 0; i < FOURRPR_M; ++i) finite = finite && isfinite(readings[(long)r * FOURRPR_M + i]);
+        if (!finite || (weights && !(weights[r] > 0.0))) {
+            record_status[r] = FOURRPR_BAD_ARGUMENT;
+            continue;
+        }
+        fourrpr_home(home);
+        fourrpr_fit_pose(readings + (long)r * FOURRPR_M, params0, home, poses + (long)r * FOURRPR_NPOSE);
+        record_status[r] = fourrpr_mrp(scheme[r], k[r], readings + (long)r * FOURRPR_M, params0,
+                                          poses + (long)r * FOURRPR_NPOSE, 0.25, x, th, sens, &it);
+        if (record_status[r] == FOURRPR_OK) {
+            for (i = 0; i < FOURRPR_NPOSE; ++i) poses[(long)r * FOURRPR_NPOSE + i] = x[i];
+            ++used;
+        }
+    }
+    info->records_used = used;
+    if (used == 0) return FOURRPR_NO_RECORDS;
+    status = fourrpr_calib_eval(n, scheme, k, readings, weights, record_status, cols, ncal,
+                                   use_driver, params, poses, e, A, &nres);
+    if (status != FOURRPR_OK) return status;
+    cost = 0.0;
+    for (q = 0; q < nres; ++q) cost += e[q] * e[q];
+    info->rms_first = info->rms_last = sqrt(cost / nres);
+    if (history) {
+        for (j = 0; j < FOURRPR_NPARAMS; ++j) history[j] = params[j];
+        history[FOURRPR_NPARAMS] = info->rms_first;
+    }
+    for (it = 1; it <= max_iter; ++it) {
+        int accepted = 0, tries, rank = 0;
+        double biggest = 0.0, size = 1.0, cost2 = 0.0;
+        /* column scaling, SVD of the scaled Jacobian (A is kept: the SVD works on a copy in A2) */
+        for (c = 0; c < ncal; ++c) {
+            double s2 = 0.0;
+            for (q = 0; q < nres; ++q) s2 += A[q * ncal + c] * A[q * ncal + c];
+            scale[c] = s2 > 0.0 ? sqrt(s2) : 1.0;
+        }
+        for (q = 0; q < nres; ++q) {
+            for (c = 0; c < ncal; ++c) A2[q * ncal + c] = A[q * ncal + c] / scale[c];
+        }
+        fourrpr_jacobi_svd(A2, nres, ncal, V, sv);
+        smax = 0.0;
+        for (c = 0; c < ncal; ++c) {
+            if (sv[c] > smax) smax = sv[c];
+        }
+        {
+            double smin = HUGE_VAL;
+            int cmin = 0;
+            for (c = 0; c < ncal; ++c) {
+                if (sv[c] > 1e-9 * smax) ++rank;
+                if (sv[c] < smin) {
+                    smin = sv[c];
+                    cmin = c;
+                }
+            }
+            info->rank = rank;
+            info->condition = smin > 0.0 ? smax / smin : HUGE_VAL;
+            if (rank < ncal) {
+                for (j = 0; j < ncal; ++j) info->null_vector[cols[j]] = V[j * ncal + cmin] / scale[j];
+                result = FOURRPR_RANK_DEFICIENT;
+                break;
+            }
+        }
+        /* proj_c = (A2 column c) . e / sv_c^2 ... step = -V diag(sv^2 / (sv^2 + lam)) proj */
+        for (c = 0; c < ncal; ++c) {
+            double s = 0.0;
+            for (q = 0; q < nres; ++q) s += A2[q * ncal + c] * e[q];
+            proj[c] = s;
+        }
+        for (tries = 0; tries < 30; ++tries) {
+            for (j = 0; j < FOURRPR_NPARAMS; ++j) step[j] = 0.0;
+            biggest = 0.0;
+            size = 1.0;
+            for (j = 0; j < ncal; ++j) {
+                double s = 0.0;
+                for (c = 0; c < ncal; ++c) s += V[j * ncal + c] * proj[c] / (sv[c] * sv[c] + lam);
+                step[cols[j]] = -s / scale[j];
+            }
+            for (j = 0; j < FOURRPR_NPARAMS; ++j) {
+                trial[j] = params[j] + step[j];
+                if (fabs(step[j]) > biggest) biggest = fabs(step[j]);
+                if (fabs(params[j]) > size) size = fabs(params[j]);
+            }
+            for (q = 0; q < (long)n * FOURRPR_NPOSE; ++q) poses2[q] = poses[q];
+            status = fourrpr_calib_eval(n, scheme, k, readings, weights, record_status, cols,
+                                           ncal, use_driver, trial, poses2, e2, A2, &nres2);
+            if (status == FOURRPR_OK) {
+                cost2 = 0.0;
+                for (q = 0; q < nres2; ++q) cost2 += e2[q] * e2[q];
+                if (biggest <= 1e-13 * size || cost2 <= cost * (1.0 + 1e-9)) {
+                    accepted = 1;
+                    break;
+                }
+            }
+            lam = lam * 10.0 > 1e-6 * smax * smax ? lam * 10.0 : 1e-6 * smax * smax;
+        }
+        if (!accepted) break;
+        lam = lam > 1e-12 * smax * smax ? lam / 10.0 : 0.0;
+        for (j = 0; j < FOURRPR_NPARAMS; ++j) params[j] = trial[j];
+        for (q = 0; q < (long)n * FOURRPR_NPOSE; ++q) poses[q] = poses2[q];
+        for (q = 0; q < nres; ++q) e[q] = e2[q];
+        for (q = 0; q < nres * ncal; ++q) A[q] = A2[q];
+        cost = cost2;
+        info->iterations = it;
+        info->rms_last = sqrt(cost / nres);
+        if (history) {
+            for (j = 0; j < FOURRPR_NPARAMS; ++j) history[it * (FOURRPR_NPARAMS + 1) + j] = params[j];
+            history[it * (FOURRPR_NPARAMS + 1) + FOURRPR_NPARAMS] = info->rms_last;
+        }
+        if (biggest <= 1e-13 * size || cost == 0.0) {
+            result = FOURRPR_OK;
+            break;
+        }
+    }
+    if (result != FOURRPR_RANK_DEFICIENT && nres > ncal) {
+        /* sigma_a^2 = s^2 sum_c V_ac^2 / sv_c^2 / scale_a^2, from the SVD at the estimate */
+        const double s2 = cost / (nres - ncal);
+        for (c = 0; c < ncal; ++c) {
+            double s = 0.0;
+            for (q = 0; q < nres; ++q) s += A[q * ncal + c] * A[q * ncal + c];
+            scale[c] = s > 0.0 ? sqrt(s) : 1.0;
+        }
+        for (q = 0; q < nres; ++q) {
+            for (c = 0; c < ncal; ++c) A2[q * ncal + c] = A[q * ncal + c] / scale[c];
+        }
+        fourrpr_jacobi_svd(A2, nres, ncal, V, sv);
+        for (j = 0; j < ncal; ++j) {
+            double s = 0.0;
+            for (c = 0; c < ncal; ++c) s += V[j * ncal + c] * V[j * ncal + c] / (sv[c] * sv[c]);
+            sigma[cols[j]] = sqrt(s2 * s) / scale[j];
+        }
+    }
+    if (residuals) {
+        long row = 0;
+        for (r = 0; r < n; ++r) {
+            const double w = weights ? sqrt(weights[r]) : 1.0;
+            for (c = 0; c <= (use_driver != 0); ++c) {
+                residuals[(long)r * (1 + (use_driver != 0)) + c] =
+                    record_status[r] == FOURRPR_OK ? e[row++] / w : NAN;
+            }
+        }
+    }
+    return result;
 }

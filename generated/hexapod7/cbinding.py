@@ -27,6 +27,13 @@ _D = ctypes.POINTER(ctypes.c_double)
 _I = ctypes.POINTER(ctypes.c_int)
 
 
+class CalibrationInfo(ctypes.Structure):
+    _fields_ = [("iterations", ctypes.c_int), ("rank", ctypes.c_int),
+                ("records_used", ctypes.c_int), ("condition", ctypes.c_double),
+                ("rms_first", ctypes.c_double), ("rms_last", ctypes.c_double),
+                ("null_vector", ctypes.c_double * NPARAMS)]
+
+
 class CompilerNotFound(RuntimeError):
     """No C compiler: set CC or install gcc/clang."""
 
@@ -157,6 +164,41 @@ class CLibrary:
         if status != 0:
             th[:], sens[:] = np.nan, np.nan
         return MRPResult(x, th, sens, int(status), int(it.value))
+
+    def calibrate(self, schemes, readings, passive=None, weights=None, params0=None,
+                  calibrate=None, use_driver=False, max_iter=20):
+        """The C calibration driver: returns a dict (status, parameters, sigma, history, rank,
+        condition, records_used, record_status, residuals, null_vector, rms_first, rms_last)."""
+        from . import CALIBRATE, PARAMETERS, STATUS
+
+        readings = np.ascontiguousarray(readings, dtype=float).reshape(-1, M)
+        n = len(readings)
+        sch = np.ascontiguousarray(schemes, dtype=np.intc)
+        kk = np.ascontiguousarray(np.zeros(n) if passive is None else passive, dtype=np.intc)
+        w = None if weights is None else np.ascontiguousarray(weights, dtype=float)
+        names = [q for q, c in zip(PARAMETERS, CALIBRATE) if c] if calibrate is None else calibrate
+        cal = np.ascontiguousarray([int(q in names) for q in PARAMETERS], dtype=np.intc)
+        p0 = _in(params0, NPARAMS)
+        out, sig = np.empty(NPARAMS), np.empty(NPARAMS)
+        nper = 2 if use_driver else 1
+        res, rst = np.empty(n * nper), np.empty(n, dtype=np.intc)
+        hist = np.full((max_iter + 1, NPARAMS + 1), np.nan)
+        self._lib.hexapod7_calibrate_work_size.restype = ctypes.c_long
+        work = np.empty(self._lib.hexapod7_calibrate_work_size(ctypes.c_int(n), ctypes.c_int(nper - 1)))
+        info = CalibrationInfo()
+        status = self._lib.hexapod7_calibrate(
+            ctypes.c_int(n), sch.ctypes.data_as(_I), kk.ctypes.data_as(_I),
+            readings.ctypes.data_as(_D), None if w is None else w.ctypes.data_as(_D),
+            cal.ctypes.data_as(_I), ctypes.c_int(nper - 1), p0.ctypes.data_as(_D),
+            ctypes.c_int(max_iter), out.ctypes.data_as(_D), sig.ctypes.data_as(_D),
+            res.ctypes.data_as(_D), rst.ctypes.data_as(_I), hist.ctypes.data_as(_D),
+            ctypes.byref(info), work.ctypes.data_as(_D))
+        return {"status": STATUS.get(status, str(status)), "parameters": out, "sigma": sig,
+                "history": hist[: info.iterations + 1], "rank": info.rank,
+                "condition": info.condition, "records_used": info.records_used,
+                "record_status": [STATUS.get(int(v), str(v)) for v in rst],
+                "residuals": res.reshape(n, nper), "null_vector": np.array(info.null_vector),
+                "rms_first": info.rms_first, "rms_last": info.rms_last}
 
     def fk(self, theta, select, guess=None, params=None):
         """Forward kinematics, as the Python fk: FKResult(x, status, iterations)."""

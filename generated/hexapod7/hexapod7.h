@@ -30,7 +30,9 @@ enum hexapod7_status {
     HEXAPOD7_NO_CONVERGENCE = 1,
     HEXAPOD7_SINGULAR = 2,
     HEXAPOD7_BAD_ARGUMENT = 3,
-    HEXAPOD7_MRP_NOT_FOUND = 4
+    HEXAPOD7_MRP_NOT_FOUND = 4,
+    HEXAPOD7_RANK_DEFICIENT = 5,
+    HEXAPOD7_NO_RECORDS = 6
 };
 
 /* Name of a status code ("ok", "no_convergence", ...). */
@@ -97,6 +99,38 @@ int hexapod7_fk(const double *theta, const int *select, const double *params,
 int hexapod7_mrp(int scheme, int k, const double *theta, const double *params,
     const double *guess, double radius, double *x, double *theta_mrp, double *dtheta_dparams,
     int *iterations);
+
+/* Calibration summary written by hexapod7_calibrate. */
+typedef struct {
+    int iterations;       /* Gauss-Newton / Levenberg-Marquardt iterations taken */
+    int rank;             /* rank of the (column-scaled) identification Jacobian */
+    int records_used;     /* records with a model MRP near their readings */
+    double condition;     /* its condition number (scaled columns) */
+    double rms_first;     /* rms residual at params0 (weighted) */
+    double rms_last;      /* rms residual at the estimate */
+    double null_vector[HEXAPOD7_NPARAMS]; /* unidentifiable combination when rank deficient */
+} hexapod7_calibration_info;
+
+/* Doubles of workspace hexapod7_calibrate needs for n records. */
+long hexapod7_calibrate_work_size(int n, int use_driver);
+
+/* Calibrate the parameters flagged in cal[49] from n MRP records: record r is scheme
+ * scheme[r], passive actuator passive[scheme][k[r]], all 7 readings readings[r * 7 + .],
+ * weight weights[r] (null: 1). Residuals: measured - model MRP reading of the passive actuator
+ * (and of the driver when use_driver). Gauss-Newton with Levenberg-Marquardt fallback from
+ * params0; writes params (estimate, all 49), sigma (standard deviations, NaN where
+ * undetermined), residuals[r * (1 + use_driver) + .] at the estimate, record_status[r] (OK, or
+ * why the record was excluded), history[(max_iter + 1) * (49 + 1)] (parameters and rms
+ * per iteration, may be null) and info. Returns OK, NO_CONVERGENCE, RANK_DEFICIENT (info->
+ * null_vector names the combination; params stays at params0), NO_RECORDS or BAD_ARGUMENT. */
+int hexapod7_calibrate(int n, const int *scheme, const int *k, const double *readings,
+    const double *weights, const int *cal, int use_driver, const double *params0, int max_iter,
+    double *params, double *sigma, double *residuals, int *record_status, double *history,
+    hexapod7_calibration_info *info, double *work);
+
+/* Pose that best fits all 7 readings (Gauss-Newton on the closure from guess). */
+int hexapod7_fit_pose(const double *theta, const double *params, const double *guess,
+    double *x);
 
 /* Scheme s (0..41): locked[5], driver, passive[1], the
  * indicator of each passive actuator, and the driver's subset (regular at the MRP). */

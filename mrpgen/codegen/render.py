@@ -95,4 +95,5 @@ def render(model: SymbolicModel, lowered: list[Lowered], model_hash: str) -> dic
         f"{n}.c": env.get_template("c/robot.c.j2").render(ctx),
         "__init__.py": env.get_template("python/robot.py.j2").render(ctx),
         "cbinding.py": env.get_template("python/cbinding.py.j2").render(ctx),
+        "calibration.py": env.get_template("python/calibration.py.j2").render(ctx),
     }

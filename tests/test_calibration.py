@@ -1,0 +1,97 @@
+"""Generated calibration driver (Python and C): convergence, agreement, rank deficiency, and the
+paper's Eq. (3) as printed (which does not move: METHOD.md §6)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import ROOT
+
+from mrpgen.package import load_package
+
+PKG = load_package(ROOT / "generated" / "fourrpr")
+CAL = __import__(PKG.__name__ + ".calibration", fromlist=["calibrate"])
+TRUE = PKG.NOMINAL + 1e-3 * np.array([1, -1, -1, -1, 1])  # METHOD.md §8
+SCHEME_32 = next(i for i, s in enumerate(PKG.SCHEMES) if s.locked == (0, 3) and s.driver == 2)
+SCHEME_23 = next(i for i, s in enumerate(PKG.SCHEMES) if s.locked == (0, 3) and s.driver == 1)
+
+
+def exact_records(params, n=4):
+    """Exact MRP readings of the model at `params` (lock 1+4; 3->2 and 2->3)."""
+    schemes, readings = [], []
+    for s, phi in ((SCHEME_32, -0.5), (SCHEME_23, -0.4)):
+        for t1 in np.linspace(0.27, 0.33, n):
+            for t4 in np.linspace(0.27, 0.33, n):
+                out = PKG.mrp(s, [t1, 0, 0, t4], [0.16, 0.25, phi], params)
+                assert out.status == PKG.OK
+                schemes.append(s)
+                readings.append(out.theta)
+    return schemes, np.array(readings)
+
+
+def mean_error(p):
+    return float(np.mean(np.abs(np.asarray(p) - TRUE)))
+
+
+def test_exact_data_converge_to_machine_precision():
+    schemes, readings = exact_records(TRUE)
+    res = CAL.calibrate(schemes, readings)
+    assert res.status == "converged" and res.rank == 5 and res.records_used == 32
+    errors = [mean_error(list(h["parameters"].values())) for h in res.iterations]
+    assert errors[0] == pytest.approx(1e-3)
+    assert min(errors[:5]) <= 1e-12  # within 4 iterations
+    lib = PKG.c_library()
+    c = lib.calibrate(schemes, readings)
+    assert c["status"] == "ok" and c["rank"] == 5
+    assert np.abs(c["parameters"] - np.array(list(res.parameters.values()))).max() < 1e-13
+    assert [mean_error(h[:5]) for h in c["history"]][:5] == pytest.approx(errors[:5], abs=1e-12)
+
+
+def test_driver_readings_as_second_residual():
+    schemes, readings = exact_records(TRUE, 3)
+    res = CAL.calibrate(schemes, readings, use_driver=True)
+    assert res.status == "converged" and mean_error(list(res.parameters.values())) < 1e-12
+    assert res.residuals.shape == (18, 2)
+
+
+def test_rank_deficiency_is_named_not_hidden():
+    schemes, readings = exact_records(TRUE, 2)
+    res = CAL.calibrate(schemes[:3], readings[:3])
+    assert res.status == "rank_deficient" and res.rank == 3
+    assert "cannot identify the combinations" in res.message and "L1" in res.unidentifiable
+    c = PKG.c_library().calibrate(schemes[:3], readings[:3])
+    assert c["status"] == "rank_deficient" and np.abs(c["null_vector"]).max() > 0
+    assert np.allclose(c["parameters"], PKG.NOMINAL)  # no made-up estimate
+
+
+def test_records_without_mrp_are_reported():
+    schemes, readings = exact_records(TRUE, 2)
+    bad = readings.copy()
+    bad[0, 0] = 5.0  # a locked reading the mechanism cannot have
+    res = CAL.calibrate(schemes, bad)
+    assert res.records_used == len(schemes) - 1
+    assert [r for r, _ in res.records_excluded] == [0]
+
+
+def test_paper_eq3_as_printed_does_not_move():
+    """Eq. (3) with F(theta_i, theta_l; pi) = theta_i - theta0_i(theta_l; pi) (an indicator that
+    vanishes exactly at the model MRP, dF/dtheta_i = 1): y = dF/dtheta_i * (theta_hat - theta0)
+    - F(theta_hat) is identically 0, so the step is 0; the consistent y = -F(theta_hat) with
+    M = dF/dpi converges (it is the Gauss-Newton on MRP values)."""
+    schemes, readings = exact_records(TRUE)
+    p = PKG.NOMINAL.copy()
+    y_lit, y_con, M = [], [], []
+    for s, t in zip(schemes, readings, strict=True):
+        sc = PKG.SCHEMES[s]
+        x, _ = CAL.fit_pose(t)
+        out = PKG.mrp(s, t, x, p)
+        i = sc.passive[0]
+        F_hat = t[i] - out.theta[i]
+        y_lit.append(1.0 * (t[i] - out.theta[i]) - F_hat)
+        y_con.append(-F_hat)
+        M.append(-out.dtheta_dparams[i])
+    M = np.array(M)
+    step_lit = np.linalg.lstsq(M, np.array(y_lit), rcond=None)[0]
+    step_con = np.linalg.lstsq(M, np.array(y_con), rcond=None)[0]
+    assert np.abs(step_lit).max() == 0.0
+    assert mean_error(p + step_con) < 0.1 * mean_error(p)  # one Gauss-Newton step: 1e-3 -> 5e-5
