@@ -146,7 +146,8 @@ def calibrate(schemes, readings, passive=None, weights=None, params0=None, calib
         rank = int(np.sum(sv > RANK_TOL * sv[0])) if sv.size and sv[0] > 0 else 0
         cond = float(sv[0] / sv[-1]) if sv.size and sv[-1] > 0 else math.inf
         if rank < len(cols):
-            combos = [_combination(v / scale, names) for v in vt[rank:]]
+            null = np.linalg.svd(Js, full_matrices=True)[2][rank:]  # null space, all of it
+            combos = [_combination(v / scale, names) for v in null]
             combo = "; ".join(combos)
             status = "rank_deficient"
             message = (f"identification Jacobian has rank {rank} < {len(cols)}: these records "
