@@ -24,7 +24,9 @@ def test_generated_files_are_reproduced(robot_file: Path, update: bool, monkeypa
         target = folder / name
         assert target.exists(), f"{target} missing: run `pytest --update` or `mrpgen build`"
         assert target.read_text() == text, f"{target} differs from a fresh build"
-    extra = {p.name for p in folder.iterdir() if p.is_file()} - set(result.files)
+    built = (".o", ".a", ".so", "_calibrate")  # products of the generated Makefile
+    extra = {p.name for p in folder.iterdir() if p.is_file() and not p.name.endswith(built)}
+    extra -= set(result.files)
     assert not extra, f"unexpected files in {folder}: {extra}"
 
 

@@ -889,7 +889,8 @@ int fourrpr_mrp(int scheme, int k, const double *theta, const double *params,
     const double *guess, double radius, double *x, double *theta_mrp, double *dtheta_dparams,
     int *iterations)
 {
-    int locked[FOURRPR_DOF], driver, passive[FOURRPR_MAX_PASSIVE], inds[FOURRPR_MAX_PASSIVE];
+    int locked[FOURRPR_DOF] = {0}, driver = 0, passive[FOURRPR_MAX_PASSIVE] = {0};
+    int inds[FOURRPR_MAX_PASSIVE] = {0};
     int dsub, i, j, it, status;
     double b[FOURRPR_DOF], a[FOURRPR_DOF * FOURRPR_DOF];
     double gp[FOURRPR_DOF * FOURRPR_NPARAMS], th[FOURRPR_M];
@@ -1107,7 +1108,8 @@ static int fourrpr_calib_eval(int n, const int *scheme, const int *k, const doub
     const double *p, double *poses, double *e, double *A, int *nres)
 {
     double th[FOURRPR_M], sens[FOURRPR_M * FOURRPR_NPARAMS], x[FOURRPR_NPOSE];
-    int locked[FOURRPR_DOF], driver, passive[FOURRPR_MAX_PASSIVE], inds[FOURRPR_MAX_PASSIVE];
+    int locked[FOURRPR_DOF] = {0}, driver = 0, passive[FOURRPR_MAX_PASSIVE] = {0};
+    int inds[FOURRPR_MAX_PASSIVE] = {0};
     int dsub, r, c, it, status, row = 0;
     for (r = 0; r < n; ++r) {
         const double *t = readings + (long)r * FOURRPR_M;

@@ -6188,7 +6188,8 @@ int hexapod7_mrp(int scheme, int k, const double *theta, const double *params,
     const double *guess, double radius, double *x, double *theta_mrp, double *dtheta_dparams,
     int *iterations)
 {
-    int locked[HEXAPOD7_DOF], driver, passive[HEXAPOD7_MAX_PASSIVE], inds[HEXAPOD7_MAX_PASSIVE];
+    int locked[HEXAPOD7_DOF] = {0}, driver = 0, passive[HEXAPOD7_MAX_PASSIVE] = {0};
+    int inds[HEXAPOD7_MAX_PASSIVE] = {0};
     int dsub, i, j, it, status;
     double b[HEXAPOD7_DOF], a[HEXAPOD7_DOF * HEXAPOD7_DOF];
     double gp[HEXAPOD7_DOF * HEXAPOD7_NPARAMS], th[HEXAPOD7_M];
@@ -6492,7 +6493,8 @@ static int hexapod7_calib_eval(int n, const int *scheme, const int *k, const dou
     const double *p, double *poses, double *e, double *A, int *nres)
 {
     double th[HEXAPOD7_M], sens[HEXAPOD7_M * HEXAPOD7_NPARAMS], x[HEXAPOD7_NPOSE];
-    int locked[HEXAPOD7_DOF], driver, passive[HEXAPOD7_MAX_PASSIVE], inds[HEXAPOD7_MAX_PASSIVE];
+    int locked[HEXAPOD7_DOF] = {0}, driver = 0, passive[HEXAPOD7_MAX_PASSIVE] = {0};
+    int inds[HEXAPOD7_MAX_PASSIVE] = {0};
     int dsub, r, c, it, status, row = 0;
     for (r = 0; r < n; ++r) {
         const double *t = readings + (long)r * HEXAPOD7_M;

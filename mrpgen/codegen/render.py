@@ -93,6 +93,8 @@ def render(model: SymbolicModel, lowered: list[Lowered], model_hash: str) -> dic
     return {
         f"{n}.h": env.get_template("c/robot.h.j2").render(ctx),
         f"{n}.c": env.get_template("c/robot.c.j2").render(ctx),
+        f"{n}_calibrate.c": env.get_template("c/calibrate_main.c.j2").render(ctx),
+        "Makefile": env.get_template("c/Makefile.j2").render(ctx),
         "__init__.py": env.get_template("python/robot.py.j2").render(ctx),
         "cbinding.py": env.get_template("python/cbinding.py.j2").render(ctx),
         "calibration.py": env.get_template("python/calibration.py.j2").render(ctx),
