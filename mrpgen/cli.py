@@ -50,6 +50,90 @@ def cmd_schemes(args) -> int:
     return 0
 
 
+def _assignments(items: list[str], what: str, allowed: tuple[str, ...]) -> dict[str, float]:
+    out = {}
+    for item in items or []:
+        name, sep, value = item.partition("=")
+        if not sep or name not in allowed:
+            raise MrpgenError(f"{what} {item!r}: expected NAME=VALUE with NAME one of "
+                              f"{', '.join(allowed)}")
+        try:
+            out[name] = float(value)
+        except ValueError:
+            raise MrpgenError(f"{what} {item!r}: {value!r} is not a number") from None
+    return out
+
+
+def _generated(robot, folder: str | None):
+    from pathlib import Path
+
+    from .codegen.build import model_hash
+    from .package import load_package
+
+    pkg = load_package(Path(folder) if folder else Path("generated") / robot.name)
+    if pkg.MODEL_HASH != model_hash(robot):
+        raise MrpgenError(f"generated/{robot.name} was built from a different robot file: run "
+                          f"`mrpgen build {robot.path}`")
+    return pkg
+
+
+def cmd_mrp(args) -> int:
+    import numpy as np
+
+    from .description import load
+    from .model.schemes import scheme_label
+
+    robot = load(args.robot)
+    pkg = _generated(robot, args.generated)
+    names = robot.actuator_names
+    locked = _assignments(args.lock, "--lock", names)
+    params = pkg.NOMINAL.copy()
+    for name, value in _assignments(args.param, "--param", robot.parameter_names).items():
+        params[robot.parameter_names.index(name)] = value
+    for flag, value in (("--driver", args.driver), ("--passive", args.passive)):
+        if value not in names:
+            raise MrpgenError(f"{flag} {value!r}: not an actuator ({', '.join(names)})")
+    lock_idx = tuple(sorted(names.index(n) for n in locked))
+    matches = [i for i, s in enumerate(pkg.SCHEMES) if s.locked == lock_idx
+               and s.driver == names.index(args.driver) and names.index(args.passive) in s.passive]
+    if len(locked) != robot.dof - 1 or not matches:
+        raise MrpgenError(f"no scheme locks {'+'.join(locked) or 'nothing'}, drives {args.driver} "
+                          f"and watches {args.passive} (lock {robot.dof - 1} actuators; see "
+                          f"`mrpgen schemes {args.robot}`)")
+    s = matches[0]
+    sc = pkg.SCHEMES[s]
+    k = sc.passive.index(names.index(args.passive))
+    theta = np.zeros(robot.m)
+    for n, v in locked.items():
+        theta[names.index(n)] = v
+    if args.guess:
+        if len(args.guess) != len(robot.pose_names):
+            raise MrpgenError(f"--guess: expected {len(robot.pose_names)} numbers "
+                              f"({', '.join(robot.pose_names)})")
+        found = [pkg.mrp(s, theta, args.guess, params, k)]
+    else:  # along the curve through the home pose (assembly branch), nearest first
+        found = pkg.find_mrps(s, theta, None, params, k) or [
+            pkg.mrp(s, theta, None, params, k)]
+    res = found[0]
+    status = pkg.STATUS[res.status]
+    out = {"scheme": scheme_label(sc, names), "status": status,
+           "theta": dict(zip(names, map(float, res.theta))),
+           "pose": [float(v) for v in res.x], "pose_names": list(robot.pose_names),
+           "others_on_curve": len(found) - 1}
+    if args.json:
+        print(json.dumps(out, indent=2))
+    else:
+        print(f"{robot.name}: {out['scheme']}: {status}")
+        if res.status == pkg.OK:
+            readings = out["theta"].items()
+            print("  MRP readings: " + ", ".join(f"{n} = {v:.12g}" for n, v in readings))
+            print("  pose: " + ", ".join(f"{n} = {v:.12g}" for n, v in
+                                         zip(robot.pose_names, out["pose"])))
+            if len(found) > 1:
+                print(f"  ({len(found) - 1} more MRP(s) of {args.passive} on this curve)")
+    return 0 if res.status == pkg.OK else 1
+
+
 def cmd_verify(args) -> int:
     from .verify import verify
 
@@ -69,6 +153,19 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("robot")
     s.add_argument("--json", action="store_true")
     s.set_defaults(func=cmd_schemes)
+    m = sub.add_parser("mrp", help="locate the model MRP of a passive actuator")
+    m.add_argument("robot")
+    m.add_argument("--lock", action="append", metavar="NAME=VALUE", help="a locked actuator "
+                   "and its reading (dof-1 of them)")
+    m.add_argument("--driver", required=True)
+    m.add_argument("--passive", required=True)
+    m.add_argument("--guess", type=float, nargs="+", help="start pose (default: search along "
+                   "the curve through the home pose)")
+    m.add_argument("--param", action="append", metavar="NAME=VALUE",
+                   help="a parameter value other than nominal")
+    m.add_argument("-g", "--generated", help="generated folder (default generated/<robot>)")
+    m.add_argument("--json", action="store_true")
+    m.set_defaults(func=cmd_mrp)
     v = sub.add_parser("verify", help="check generated C and Python against Pinocchio")
     v.add_argument("robot")
     v.add_argument("-g", "--generated", help="generated folder (default generated/<robot>)")

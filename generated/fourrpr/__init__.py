@@ -855,6 +855,88 @@ def mrp(scheme, theta, guess=None, params=None, k=0, radius=0.25):
     return MRPResult(np.array(x), th, sens, OK, it)
 
 
+class Curve(NamedTuple):
+    poses: np.ndarray  # (n, NPOSE) points of the 1-DOF curve, in order
+    theta: np.ndarray  # (n, M) all actuator readings along it
+    indicators: np.ndarray  # (n, len(passive)) indicator of each passive actuator
+    status: int  # OK, or why the trace stopped early (SINGULAR: locked legs singular)
+
+
+def _project(locked, theta, p, x):
+    """Newton (minimum norm) onto the curve g_locked = 0; None if it fails."""
+    x = np.array(x, dtype=float)
+    for _ in range(30):
+        g, J = closure_and_jacobian(x, theta, p)
+        J = J.reshape(M, NPOSE)[list(locked)]
+        r = g[list(locked)]
+        try:
+            dx = -J.T @ np.linalg.solve(J @ J.T, r)
+        except np.linalg.LinAlgError:
+            return None
+        x = x + dx
+        if np.abs(dx).max() <= 1e-14 * max(1.0, np.abs(x).max()):
+            return x
+    return None
+
+
+def _tangent(locked, theta, p, x, previous=None):
+    J = closure_and_jacobian(x, theta, p)[1].reshape(M, NPOSE)[list(locked)]
+    _, sv, vt = np.linalg.svd(J)
+    if len(sv) and sv[-1] < 1e-10 * sv[0]:
+        return None
+    t = vt[-1]
+    if previous is not None and t @ previous < 0:
+        t = -t
+    return t
+
+
+def trace(scheme, theta, start=None, params=None, step=0.002, n_steps=500, direction=1.0):
+    """Trace the 1-DOF curve of SCHEMES[scheme] with the locked actuators at theta[locked], by
+    arc-length continuation (predictor-corrector) from `start` (default HOME, projected onto the
+    curve). Regular through the reversals of the passive and of the driver. `step` is the arc
+    length per point in pose coordinates; `direction` +1/-1 picks the way along the curve."""
+    sc = SCHEMES[scheme]
+    theta = np.array(_floats(theta, M, "theta"))
+    p = np.array(_params(params))
+    x = _project(sc.locked, theta, p, HOME if start is None else start)
+    if x is None:
+        return Curve(np.zeros((0, NPOSE)), np.zeros((0, M)), np.zeros((0, len(sc.passive))),
+                     NO_CONVERGENCE)
+    t = _tangent(sc.locked, theta, p, x)
+    if t is None:
+        return Curve(x[None], ik(x, p)[None], np.zeros((1, len(sc.passive))), SINGULAR)
+    t = t * direction
+    poses, status = [x], OK
+    for _ in range(n_steps):
+        y = _project(sc.locked, theta, p, x + step * t)
+        t2 = None if y is None else _tangent(sc.locked, theta, p, y, t)
+        if y is None or t2 is None or np.abs(y - x).max() > 3 * step:
+            status = SINGULAR if t2 is None and y is not None else NO_CONVERGENCE
+            break
+        x, t = y, t2
+        poses.append(x)
+    poses = np.array(poses)
+    readings = np.array([ik(q, p) for q in poses])
+    inds = np.array([[indicators(q, p)[s] for s in sc.indicators] for q in poses])
+    return Curve(poses, readings, inds, status)
+
+
+def find_mrps(scheme, theta, start=None, params=None, k=0, length=1.5, step=0.002):
+    """Every MRP of passive actuator k on the curve through `start`, within arc length `length`
+    each way: sign changes of its indicator along `trace`, refined by `mrp`. Sorted by arc
+    length from the start (nearest first); each an MRPResult."""
+    found = []
+    for direction in (1.0, -1.0):
+        curve = trace(scheme, theta, start, params, step, int(length / step), direction)
+        f = curve.indicators[:, k]
+        for j in range(len(f) - 1):
+            if f[j] == 0.0 or f[j] * f[j + 1] < 0.0:
+                res = mrp(scheme, theta, curve.poses[j], params, k, radius=4 * step)
+                if res.ok and not any(np.abs(res.x - q.x).max() < 1e-9 for _, q in found):
+                    found.append((j * step, res))
+    return [r for _, r in sorted(found, key=lambda t: t[0])]
+
+
 def c_library():
     """The compiled C library with the same functions (compiled on first use, cached)."""
     from .cbinding import load
