@@ -134,6 +134,23 @@ def cmd_mrp(args) -> int:
     return 0 if res.status == pkg.OK else 1
 
 
+def cmd_calibrate(args) -> int:
+    from . import calibrate as cal
+    from .description import load
+
+    robot = load(args.robot)
+    pkg = _generated(robot, args.generated)
+    names = args.calibrate.split(",") if args.calibrate else None
+    out = cal.run(robot, pkg, args.data, args.use_driver, names, args.engine, args.max_iter)
+    if args.plot:
+        cal.plot(out, args.plot)
+    if args.json:
+        print(cal.dump(out))
+    else:
+        cal.print_report(out)
+    return 0 if out["status"] == "converged" else 1
+
+
 def cmd_verify(args) -> int:
     from .verify import verify
 
@@ -166,6 +183,19 @@ def parser() -> argparse.ArgumentParser:
     m.add_argument("-g", "--generated", help="generated folder (default generated/<robot>)")
     m.add_argument("--json", action="store_true")
     m.set_defaults(func=cmd_mrp)
+    c = sub.add_parser("calibrate", help="estimate the parameters from measured MRPs (CSV)")
+    c.add_argument("robot")
+    c.add_argument("data", help="measurement CSV (docs/data-format.md)")
+    c.add_argument("--use-driver", action="store_true", help="the driver reading at the MRP "
+                   "as a second residual")
+    c.add_argument("--calibrate", metavar="NAME,NAME", help="parameters to estimate (default: "
+                   "those the robot file marks)")
+    c.add_argument("--engine", choices=("python", "c"), default="python")
+    c.add_argument("--max-iter", type=int, default=20)
+    c.add_argument("--plot", metavar="PNG")
+    c.add_argument("-g", "--generated", help="generated folder (default generated/<robot>)")
+    c.add_argument("--json", action="store_true")
+    c.set_defaults(func=cmd_calibrate)
     v = sub.add_parser("verify", help="check generated C and Python against Pinocchio")
     v.add_argument("robot")
     v.add_argument("-g", "--generated", help="generated folder (default generated/<robot>)")
