@@ -104,3 +104,29 @@ def test_mrp_failures_are_reported(shipped):
         far = impl.mrp(0, theta, pkg.HOME, radius=1e-6)
         assert far.status in (pkg.MRP_NOT_FOUND, pkg.SINGULAR)
         assert np.all(np.isnan(far.theta))
+
+
+def test_sensitivities_match_the_pinocchio_reference(shipped):
+    """Generated d(theta0)/d(params) vs central differences of MRPs located on rebuilt Pinocchio
+    models (mrpgen.reference.calibration_ref: no generated code)."""
+    from mrpgen.reference import calibration_ref
+
+    robot, pkg = shipped
+    rng = np.random.default_rng(5)
+    ref = PinocchioReference(robot)
+    for x0 in ref.random_configurations(20, rng):
+        sc_index = int(rng.integers(len(pkg.SCHEMES)))
+        sc = pkg.SCHEMES[sc_index]
+        xz = on_indicator_zero(pkg, sc.indicators[0], x0)
+        theta = pkg.ik(xz)
+        res = pkg.mrp(sc_index, theta, xz)
+        rows = pkg.jacobian_pose(res.x, res.theta).reshape(robot.m, -1)
+        if res.status != pkg.OK or not is_regular(rows[list(sc.locked) + [sc.driver]]):
+            continue
+        x, th = calibration_ref.mrp(ref, sc.locked, sc.passive[0], theta, xz)
+        assert np.abs(x - res.x).max() < 1e-10 and np.abs(th - res.theta).max() < 1e-12
+        sens = calibration_ref.sensitivities(robot, pkg.NOMINAL, sc.locked, sc.passive[0],
+                                             theta, x)
+        assert np.abs(sens - res.dtheta_dparams).max() < 1e-7 * max(1.0, np.abs(sens).max())
+        return
+    pytest.skip("no regular MRP found near the samples")
