@@ -789,16 +789,14 @@ class MRPResult(NamedTuple):
         return self.status == OK
 
 
-def _mrp_system(locked, subset, theta, p, x, with_params=False):
+def _mrp_system(locked, subset, theta, p, x):
+    """Newton system of the MRP: residual [g_locked, F_subset] and its pose Jacobian."""
     g, J = closure_and_jacobian(x, theta, p)
-    F, dFdx, dFdp = indicators_gradient(subset, x, p)
+    F, dFdx, _ = indicators_gradient(subset, x, p)
     J = J.reshape(M, NPOSE)
     b = [float(g[i]) for i in locked] + [float(F[subset])]
     a = [J[i].tolist() for i in locked] + [dFdx.tolist()]
-    if not with_params:
-        return b, a, None
-    Jp = jacobian_params(x, theta, p).reshape(M, NPARAMS)
-    return b, a, np.vstack([Jp[list(locked)], dFdp])
+    return b, a
 
 
 def mrp(scheme, theta, guess=None, params=None, k=0, radius=0.25):
@@ -820,7 +818,7 @@ def mrp(scheme, theta, guess=None, params=None, k=0, radius=0.25):
         return fail(BAD_ARGUMENT, 0)
     guess0, subset = x[:], sc.indicators[k]
     for it in range(1, FK_MAX_ITER + 1):
-        b, a, _ = _mrp_system(sc.locked, subset, theta, p, x)
+        b, a = _mrp_system(sc.locked, subset, theta, p, x)
         step = _solve(a, [-v for v in b])
         if step is None:
             return fail(SINGULAR, it)
@@ -835,19 +833,22 @@ def mrp(scheme, theta, guess=None, params=None, k=0, radius=0.25):
             break
     else:
         return fail(NO_CONVERGENCE, FK_MAX_ITER)
+    # one evaluation of each derived function serves the driver check, the system and the
+    # sensitivities (at convergence th[locked] equals the locked readings)
     th = ik(x, p)
-    g, J = closure_and_jacobian(x, th, p)
-    J = J.reshape(M, NPOSE)
-    F, _, _ = indicators_gradient(sc.driver_subset, x, p)
+    J = closure_and_jacobian(x, th, p)[1].reshape(M, NPOSE)
+    F, dFdx, dFdp = indicators_gradient(subset, x, p)
     rows = list(sc.locked) + [sc.driver]
     if not abs(F[sc.driver_subset]) > 1e-9 * float(np.prod(np.linalg.norm(J[rows], axis=1))):
         return fail(SINGULAR, it)
-    b, a, gp = _mrp_system(sc.locked, subset, theta, p, x, with_params=True)
+    Jp = jacobian_params(x, th, p).reshape(M, NPARAMS)
+    locked = list(sc.locked)
+    a = J[locked].tolist() + [dFdx.tolist()]
+    gp = np.vstack([Jp[locked], dFdp])
     dx = _solve(a, (-gp).tolist())
     if dx is None:
         return fail(SINGULAR, it)
     dx = np.array(dx)  # NPOSE x NPARAMS
-    Jp = jacobian_params(x, th, p).reshape(M, NPARAMS)
     two_l = -np.diag(jacobian_theta(x, th, p).reshape(M, M))
     if not np.all(two_l != 0.0):
         return fail(SINGULAR, it)

@@ -32,10 +32,11 @@ def fit_pose(theta, guess=None, params=None, max_iter=20):
     for _ in range(max_iter):
         g, J = closure_and_jacobian(x, theta, p)
         J = J.reshape(M, NPOSE)
-        step = _solve((J.T @ J).tolist(), (-(J.T @ g)).tolist())
-        if step is None:
+        try:  # a starting guess only: numpy's solver is fine here (no status parity needed)
+            step = np.linalg.solve(J.T @ J, -(J.T @ g))
+        except np.linalg.LinAlgError:
             return x, 2  # singular
-        x = x + np.array(step)
+        x = x + step
         if not np.all(np.isfinite(x)):
             return x, NO_CONVERGENCE
         # a starting guess for `mrp`, which refines it: 1e-8 is plenty (normal equations square
@@ -59,12 +60,13 @@ class Calibration(NamedTuple):
     message: str
 
 
-def _model(records, p, poses, use_driver):
-    """Residual vector, Jacobian (all parameters), per-record status; updates poses."""
+def _model(records, p, poses, use_driver, solved=None):
+    """Residual vector, Jacobian (all parameters), per-record status; updates poses.
+    `solved`: MRPResults already computed at p (one per record)."""
     res, jac, bad = [], [], []
     for r, (s, k, t) in enumerate(records):
         sc = SCHEMES[s]
-        out = mrp(s, t, poses[r], p, k)
+        out = solved[r] if solved is not None else mrp(s, t, poses[r], p, k)
         if out.status != OK:
             bad.append((r, STATUS[out.status]))
             continue
@@ -105,7 +107,7 @@ def calibrate(schemes, readings, passive=None, weights=None, params0=None, calib
         raise ValueError(f"unknown parameters: {', '.join(unknown)}")
     cols = [PARAMETERS.index(q) for q in names]
     # starting poses from the readings alone; records without an MRP near them are excluded
-    excluded, records, poses, index = [], [], [], []
+    excluded, records, poses, index, first = [], [], [], [], []
     for r in range(n):
         if not 0 <= schemes[r] < len(SCHEMES) or not 0 <= passive[r] < len(SCHEMES[schemes[r]].passive):
             excluded.append((r, "bad scheme or passive index"))
@@ -121,10 +123,11 @@ def calibrate(schemes, readings, passive=None, weights=None, params0=None, calib
         records.append((schemes[r], passive[r], readings[r]))
         poses.append(out.x)
         index.append(r)
+        first.append(out)
     rows_w = np.repeat(np.sqrt(w[index]), 2 if use_driver else 1) if index else np.ones(0)
 
-    def evaluate(params):
-        e, J, bad = _model(records, params, poses, use_driver)
+    def evaluate(params, solved=None):
+        e, J, bad = _model(records, params, poses, use_driver, solved)
         return e * rows_w if not bad else None, (J[:, cols] * rows_w[:, None]) if not bad else None, bad
 
     history, status, message, lam = [], "no_convergence", "", 0.0
@@ -133,7 +136,7 @@ def calibrate(schemes, readings, passive=None, weights=None, params0=None, calib
         return Calibration("no_records", dict(zip(PARAMETERS, p)), {q: math.nan for q in names},
                            [], 0, math.inf, 0, excluded, np.zeros(0), "",
                            "no record has a model MRP near its readings")
-    e, J, bad = evaluate(p)
+    e, J, bad = evaluate(p, first)  # the screening already solved every MRP at params0
     if bad:
         raise RuntimeError(f"records lost their MRP at the start: {bad}")
     history.append({"iteration": 0, "parameters": dict(zip(PARAMETERS, p.tolist())),
