@@ -67,10 +67,10 @@ def case(robot):
             "start": np.array([c[0], c[1], phi + 0.01])}
 
 
-def sweep(robot, case, encoder=None, span=1.5e-3, step=2e-6, start=None):
+def sweep(robot, case, encoder=None, span=1.5e-3, step=2e-6, start=None, refine=True):
     p = Plant(robot, case["params"], encoder or Encoder())
     return p.sweep_mrp(case["locked"], DRIVER, PASSIVE,
-                       case["start"] if start is None else start, span, step)
+                       case["start"] if start is None else start, span, step, refine=refine)
 
 
 def test_closed_form_is_consistent(case):
@@ -81,7 +81,7 @@ def test_closed_form_is_consistent(case):
 
 def test_exact_encoders_match_closed_form(robot, case):
     step = 2e-6
-    rec = sweep(robot, case, step=step)
+    rec = sweep(robot, case, step=step, refine=False)
     assert isinstance(rec, MrpRecord) and rec.ok
     assert (rec.locked, rec.driver, rec.passive, rec.kind) == (("theta1", "theta4"), "theta3",
                                                                "theta2", "min")
@@ -97,6 +97,13 @@ def test_exact_encoders_match_closed_form(robot, case):
         assert abs(rec.readings[name] - case["locked"][k]) < 1e-12
     assert rec.readings == rec.theta_true
     assert rec.plateau[0] == rec.plateau[1] == rec.driver_value
+
+
+def test_exact_encoders_refined_to_rounding(robot, case):
+    """With exact encoders the extremum is located by golden section: exact to rounding."""
+    rec = sweep(robot, case)
+    assert abs(rec.readings["theta2"] - case["theta2"]) < 1e-14
+    assert rec.plateau[0] - 2e-6 <= rec.driver_value <= rec.plateau[1] + 2e-6
 
 
 def test_quantised_reading_and_plateau_midpoint(robot, case):

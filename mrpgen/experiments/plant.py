@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from mrpgen import description as d
+from mrpgen.errors import NumericalFailure
 from mrpgen.reference.pinocchio_ref import PinocchioReference
 
 #: Signs of the paper's plant deviation (L1, L4, LH, LV, k) = nominal + dL * signs (METHOD.md §8).
@@ -160,8 +161,8 @@ class Plant:
 
     # ---------------------------------------------------------------- measurement
     def sweep_mrp(self, locked: Mapping[int, float], driver: int, passive: int,
-                  start_pose: Sequence[float], span: float, step: float = 2e-6
-                  ) -> MrpRecord | SweepFailure:
+                  start_pose: Sequence[float], span: float, step: float = 2e-6,
+                  refine: bool = True) -> MrpRecord | SweepFailure:
         """Measure the MRP of ``passive`` with ``locked`` held and ``driver`` swept.
 
         ``locked``: leg index -> TRUE joint value. ``start_pose`` is projected onto the locked
@@ -171,7 +172,9 @@ class Plant:
         upwards, then from t0 downwards). At every sample all encoders are read; the MRP is the
         midpoint (by sample index) of the passive encoder's extremal plateau. When that midpoint
         falls between two samples, the driver is set to the mean of their values and the plant is
-        solved and read there. Returns an :class:`MrpRecord` or a :class:`SweepFailure`.
+        solved and read there. With exact encoders (dx = 0, no noise) and ``refine``, the extremum
+        is then located by golden-section search on the driver value instead (readings exact to
+        rounding). Returns an :class:`MrpRecord` or a :class:`SweepFailure`.
         """
         ref, m = self.ref, self.ref.m
         lock = sorted(locked)
@@ -214,7 +217,43 @@ class Plant:
                                 f"{self.names[driver]} in [{grid[0]:.9g}, {grid[-1]:.9g}]")
         first, last, kind = found
         mid2 = first + last  # twice the midpoint index
-        if mid2 % 2 == 0:
+        if self.encoder.dx == 0 and self.encoder.sigma == 0 and refine:
+            # exact encoders: locate the extremum itself (golden section on the driver value,
+            # Pinocchio fk at every trial), so exact data are exact to rounding, not to step^2
+            lo, hi = max(first - 1, 0), min(last + 1, len(grid) - 1)
+            sign = 1.0 if kind == "min" else -1.0
+            near = {}
+
+            def value(t: float) -> float:
+                j = int(np.clip(np.searchsorted(grid, t), lo, hi))
+                pose_t, status_t = solve(t, near.get("pose", poses[j]))
+                if status_t != "ok":
+                    raise NumericalFailure("fk_failed", f"fk {status_t} while refining")
+                near["pose"] = pose_t
+                return sign * float(ref.ik(pose_t)[passive])
+
+            a, b = float(grid[lo]), float(grid[hi])
+            g = (math.sqrt(5.0) - 1.0) / 2.0
+            c, e = b - g * (b - a), a + g * (b - a)
+            fc, fe = value(c), value(e)
+            for _ in range(200):
+                if b - a <= 1e-12 * max(1.0, abs(a)):
+                    break
+                if fc < fe:
+                    b, e, fe = e, c, fc
+                    c = b - g * (b - a)
+                    fc = value(c)
+                else:
+                    a, c, fc = c, e, fe
+                    e = a + g * (b - a)
+                    fe = value(e)
+            t_mid = 0.5 * (a + b)
+            pose, status = solve(t_mid, near["pose"])
+            if status != "ok":
+                return SweepFailure("fk_failed", f"fk {status} at the refined extremum")
+            th = ref.ik(pose)
+            read = self.encoder.read(th)
+        elif mid2 % 2 == 0:
             t_mid = grid[mid2 // 2]
             pose, th, read = poses[mid2 // 2], true_theta[mid2 // 2], readings[mid2 // 2]
         else:
