@@ -190,3 +190,18 @@ def test_paper_params_and_csv(robot, case, tmp_path):
     assert rows[1][:3] == ["theta1+theta4", "theta3", "theta2"] and len(rows) == 3
     assert [float(v) for v in rows[1][3:7]] == [rec.readings[n] for n in robot.actuator_names]
     assert float(rows[1][7]) == 1e-4
+
+
+@pytest.mark.parametrize("dx", [0.0, 1e-4, 1e-3])
+def test_event_mode_is_the_limit_of_the_dense_sweep(robot, case, dx):
+    """mrp_events (bisection on the count boundaries) agrees with a fine dense sweep."""
+    enc = Encoder(dx=dx, phase=0.37 * dx)
+    span = 8e-3 if dx >= 1e-3 else 3e-3
+    dense = sweep(robot, case, enc, span=span, step=2e-6)
+    plant = Plant(robot, case["params"], enc)
+    fast = plant.mrp_events(case["locked"], DRIVER, PASSIVE, case["start"], span)
+    assert isinstance(dense, MrpRecord) and isinstance(fast, MrpRecord), (dense, fast)
+    assert fast.readings["theta2"] == dense.readings["theta2"]
+    assert abs(fast.driver_value - dense.driver_value) <= 2e-6
+    for name in ("theta1", "theta3", "theta4"):
+        assert abs(fast.readings[name] - dense.readings[name]) <= max(dx, 1e-9)

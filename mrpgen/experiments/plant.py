@@ -34,20 +34,24 @@ PAPER_SIGNS = (1.0, -1.0, -1.0, -1.0, 1.0)
 class Encoder:
     """Encoder model shared by all actuators.
 
-    ``read(theta) = round(theta / dx) * dx + offsets + N(0, sigma^2)`` (no rounding when
-    ``dx == 0``). ``offsets`` is a scalar or one zero offset per actuator; it is added after
-    quantisation, as is the noise (drawn from ``rng`` on every read).
+    ``read(theta) = round((theta + phase) / dx) * dx - phase + offsets + N(0, sigma^2)`` (no
+    rounding when ``dx == 0``). ``phase`` (scalar or per actuator, in [0, dx)) is where the
+    encoder's counts sit relative to the joint zero: it changes which true values share a count
+    without biasing the readings. ``offsets`` (scalar or per actuator) are zero offsets added
+    after quantisation, as is the noise (drawn from ``rng`` on every read).
     """
 
     dx: float = 0.0
     offsets: np.ndarray | float = 0.0
     sigma: float = 0.0
     rng: np.random.Generator = field(default_factory=lambda: np.random.default_rng(0))
+    phase: np.ndarray | float = 0.0
 
     def read(self, theta: Sequence[float]) -> np.ndarray:
         """Readings of the true joint values ``theta`` (one per actuator)."""
         th = np.asarray(theta, dtype=float)
-        out = np.round(th / self.dx) * self.dx if self.dx > 0 else th.copy()
+        ph = np.asarray(self.phase, dtype=float)
+        out = np.round((th + ph) / self.dx) * self.dx - ph if self.dx > 0 else th.copy()
         out = out + np.asarray(self.offsets, dtype=float)
         if self.sigma > 0:
             out = out + self.rng.normal(0.0, self.sigma, size=th.shape)
@@ -269,6 +273,120 @@ class Plant:
             pose=np.array(pose), kind=kind, dx=float(self.encoder.dx),
             theta_true=dict(zip(self.names, map(float, th))), driver_value=float(t_mid),
             plateau=(float(grid[first]), float(grid[last])))
+
+
+    def mrp_events(self, locked: Mapping[int, float], driver: int, passive: int,
+                   start_pose: Sequence[float], span: float, samples: int = 40
+                   ) -> MrpRecord | SweepFailure:
+        """The limit of :meth:`sweep_mrp` for an infinitely fine sweep, at ~200 fk solves.
+
+        The driver range t0 +- span is scanned coarsely (``samples`` each way, continuation) to
+        bracket the one reversal of the passive joint; golden section locates the true extremum
+        t*; with a quantising encoder, bisection then finds the driver values where the passive
+        reading leaves its extremal count on either side (the joint value crosses the cell
+        boundary), and the record is read at their midpoint. No noise (sigma must be 0).
+        """
+        if self.encoder.sigma > 0:
+            raise ValueError("mrp_events needs a noise-free encoder; use sweep_mrp")
+        ref, m = self.ref, self.ref.m
+        lock = sorted(locked)
+        subset = [*lock, driver]
+        x0 = self.project(locked, start_pose)
+        if x0 is None:
+            return SweepFailure("projection_failed", "start_pose not on the locked motion")
+        theta = np.zeros(m)
+        theta[lock] = [locked[k] for k in lock]
+        solved: dict[float, np.ndarray] = {}
+
+        def pose_at(t: float) -> np.ndarray:
+            near = min(solved, key=lambda u: abs(u - t)) if solved else None
+            theta[driver] = t
+            pose, status = ref.fk(theta, subset, x0 if near is None else solved[near])
+            if status != "ok":
+                raise NumericalFailure("fk_failed", f"fk {status} at {self.names[driver]} = "
+                                       f"{t:.9g}")
+            solved[t] = pose
+            return pose
+
+        def joint(t: float) -> float:
+            return float(ref.ik(pose_at(t))[passive])
+
+        t0 = float(ref.ik(x0)[driver])
+        solved[t0] = x0
+        h = span / samples
+        try:
+            grid = [t0]
+            for direction in (1, -1):  # continuation outwards from t0
+                for n in range(1, samples + 1):
+                    grid.append(t0 + direction * n * h)
+                    joint(grid[-1])
+            grid = sorted(grid)
+            values = np.array([joint(t) for t in grid])
+            inc = np.sign(np.diff(values))
+            changes = np.nonzero(inc[1:] != inc[:-1])[0]
+            if len(changes) != 1:
+                status = "no_reversal" if len(changes) == 0 else "multiple_reversals"
+                return SweepFailure(status, f"{status.replace('_', ' ')} of "
+                                    f"{self.names[passive]} for {self.names[driver]} in "
+                                    f"[{grid[0]:.9g}, {grid[-1]:.9g}]")
+            j = int(changes[0]) + 1
+            kind = "min" if inc[j - 1] < 0 else "max"
+            sign = 1.0 if kind == "min" else -1.0
+            a, b = grid[j - 1], grid[j + 1]
+            g = (math.sqrt(5.0) - 1.0) / 2.0
+            c, e = b - g * (b - a), a + g * (b - a)
+            fc, fe = sign * joint(c), sign * joint(e)
+            while b - a > 1e-12 * max(1.0, abs(a)):
+                if fc < fe:
+                    b, e, fe = e, c, fc
+                    c = b - g * (b - a)
+                    fc = sign * joint(c)
+                else:
+                    a, c, fc = c, e, fe
+                    e = a + g * (b - a)
+                    fe = sign * joint(e)
+            t_star = 0.5 * (a + b)
+            t_mid, edges = t_star, (t_star, t_star)
+            dx = self.encoder.dx
+            if dx > 0:
+                ph = float(np.broadcast_to(np.asarray(self.encoder.phase, dtype=float),
+                                           (m,))[passive])
+                level = round((joint(t_star) + ph) / dx)
+                boundary = (level + 0.5 * sign) * dx - ph  # the reading changes beyond this
+                edges = []
+                for direction in (-1, 1):
+                    inside, outside = t_star, None
+                    for n in range(1, 4 * samples + 1):
+                        t = t_star + direction * n * h / 4
+                        if sign * (joint(t) - boundary) >= 0:
+                            outside = t
+                            break
+                        inside = t
+                    if outside is None:
+                        return SweepFailure("no_reversal", "the extremal count of "
+                                            f"{self.names[passive]} does not end within span")
+                    for _ in range(60):
+                        mid = 0.5 * (inside + outside)
+                        if sign * (joint(mid) - boundary) >= 0:
+                            outside = mid
+                        else:
+                            inside = mid
+                    edges.append(0.5 * (inside + outside))
+                t_mid = 0.5 * (edges[0] + edges[1])
+            pose = pose_at(t_mid)
+        except NumericalFailure as exc:
+            return SweepFailure("fk_failed", str(exc))
+        th = ref.ik(pose)
+        bad = self._out_of_stroke(th[None, :])
+        if bad:
+            return SweepFailure("out_of_stroke", f"the MRP is out of stroke: {bad}")
+        read = self.encoder.read(th)
+        return MrpRecord(
+            locked=tuple(self.names[k] for k in lock), driver=self.names[driver],
+            passive=self.names[passive], readings=dict(zip(self.names, map(float, read))),
+            pose=np.array(pose), kind=kind, dx=float(self.encoder.dx),
+            theta_true=dict(zip(self.names, map(float, th))), driver_value=float(t_mid),
+            plateau=(float(edges[0]), float(edges[1])))
 
 
 def write_csv(records: Sequence[MrpRecord], path: str | Path,
