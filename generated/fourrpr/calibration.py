@@ -24,11 +24,10 @@ from . import (HOME, M, MRP_NOT_FOUND, NO_CONVERGENCE, NOMINAL, NPARAMS, NPOSE, 
 RANK_TOL = 1e-9  # singular values below RANK_TOL * largest (scaled columns) count as zero
 
 
-def fit_pose(theta, guess=None, params=None, max_iter=20):
-    """Pose that best fits all M readings (least squares on the closure), Gauss-Newton from
-    `guess` (default HOME, i.e. the assembly branch). Returns (x, status)."""
-    x = np.array(HOME if guess is None else guess, dtype=float)
-    p = NOMINAL if params is None else np.asarray(params, dtype=float)
+FIT_STARTS = 8  # orientations tried by fit_pose: the last pose angle turned by 2 pi k / 8
+
+
+def _fit_from(theta, x, p, max_iter):
     for _ in range(max_iter):
         g, J = closure_and_jacobian(x, theta, p)
         J = J.reshape(M, NPOSE)
@@ -44,6 +43,30 @@ def fit_pose(theta, guess=None, params=None, max_iter=20):
         if np.abs(step).max() <= 1e-8 * max(1.0, np.abs(x).max()):
             return x, OK
     return x, NO_CONVERGENCE
+
+
+def fit_pose(theta, guess=None, params=None, max_iter=20):
+    """Pose that best fits all M readings (least squares on the closure): Gauss-Newton from
+    `guess` (default HOME) and from FIT_STARTS - 1 more starts with the last pose angle turned
+    by multiples of 2 pi / FIT_STARTS (one start can end in a local minimum: another
+    orientation); the smallest residual wins. Returns (x, status)."""
+    x0 = np.array(HOME if guess is None else guess, dtype=float)
+    p = NOMINAL if params is None else np.asarray(params, dtype=float)
+    best = None
+    for k in range(FIT_STARTS):
+        start = x0.copy()
+        start[-1] += 2.0 * math.pi * k / FIT_STARTS
+        x, st = _fit_from(theta, start, p, max_iter)
+        if st != OK:
+            continue
+        cost = float(np.sum(closure_and_jacobian(x, theta, p)[0] ** 2))
+        if best is None or cost < best[0] * (1 - 1e-9):
+            best = (cost, x)
+    if best is None:
+        return x0, NO_CONVERGENCE
+    x = best[1].copy()
+    x[-1] = x0[-1] + math.remainder(x[-1] - x0[-1], 2.0 * math.pi)  # the turn nearest the guess
+    return x, OK
 
 
 class Calibration(NamedTuple):

@@ -1063,13 +1063,11 @@ const char *fourrpr_pose_name(int i)
     return (i >= 0 && i < FOURRPR_NPOSE) ? names[i] : 0;
 }
 
-int fourrpr_fit_pose(const double *theta, const double *params, const double *guess,
-    double *x)
+static int fourrpr_fit_from(const double *theta, const double *params, double *x)
 {
     double g[FOURRPR_M], J[FOURRPR_M * FOURRPR_NPOSE];
     double a[FOURRPR_NPOSE * FOURRPR_NPOSE], b[FOURRPR_NPOSE];
     int i, j, r, it;
-    for (i = 0; i < FOURRPR_NPOSE; ++i) x[i] = guess[i];
     for (it = 0; it < 20; ++it) {
         double step = 0.0, size = 1.0;
         fourrpr_closure_and_jacobian(x, theta, params, g, J);
@@ -1093,6 +1091,39 @@ int fourrpr_fit_pose(const double *theta, const double *params, const double *gu
         if (step <= 1e-8 * size) return FOURRPR_OK;
     }
     return FOURRPR_NO_CONVERGENCE;
+}
+
+int fourrpr_fit_pose(const double *theta, const double *params, const double *guess,
+    double *x)
+{
+    /* Gauss-Newton from guess and from 7 more starts with the last pose angle turned by
+     * multiples of 2 pi / 8 (one start can end in a local minimum: another orientation); the
+     * smallest residual wins, reported on the turn nearest the guess */
+    const double two_pi = 6.283185307179586;
+    double best = HUGE_VAL, y[FOURRPR_NPOSE], g[FOURRPR_M], J[FOURRPR_M * FOURRPR_NPOSE];
+    int i, k, found = 0;
+    for (k = 0; k < 8; ++k) {
+        double cost = 0.0;
+        for (i = 0; i < FOURRPR_NPOSE; ++i) y[i] = guess[i];
+        y[FOURRPR_NPOSE - 1] += two_pi * k / 8.0;
+        if (fourrpr_fit_from(theta, params, y) != FOURRPR_OK) continue;
+        fourrpr_closure_and_jacobian(y, theta, params, g, J);
+        for (i = 0; i < FOURRPR_M; ++i) cost += g[i] * g[i];
+        if (cost < best * (1.0 - 1e-9)) {
+            best = cost;
+            found = 1;
+            for (i = 0; i < FOURRPR_NPOSE; ++i) x[i] = y[i];
+        }
+    }
+    if (!found) {
+        for (i = 0; i < FOURRPR_NPOSE; ++i) x[i] = guess[i];
+        return FOURRPR_NO_CONVERGENCE;
+    }
+    {
+        const double d = x[FOURRPR_NPOSE - 1] - guess[FOURRPR_NPOSE - 1];
+        x[FOURRPR_NPOSE - 1] = guess[FOURRPR_NPOSE - 1] + (d - two_pi * floor(d / two_pi + 0.5));
+    }
+    return FOURRPR_OK;
 }
 
 long fourrpr_calibrate_work_size(int n, int use_driver)

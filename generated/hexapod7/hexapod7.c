@@ -6448,13 +6448,11 @@ const char *hexapod7_pose_name(int i)
     return (i >= 0 && i < HEXAPOD7_NPOSE) ? names[i] : 0;
 }
 
-int hexapod7_fit_pose(const double *theta, const double *params, const double *guess,
-    double *x)
+static int hexapod7_fit_from(const double *theta, const double *params, double *x)
 {
     double g[HEXAPOD7_M], J[HEXAPOD7_M * HEXAPOD7_NPOSE];
     double a[HEXAPOD7_NPOSE * HEXAPOD7_NPOSE], b[HEXAPOD7_NPOSE];
     int i, j, r, it;
-    for (i = 0; i < HEXAPOD7_NPOSE; ++i) x[i] = guess[i];
     for (it = 0; it < 20; ++it) {
         double step = 0.0, size = 1.0;
         hexapod7_closure_and_jacobian(x, theta, params, g, J);
@@ -6478,6 +6476,39 @@ int hexapod7_fit_pose(const double *theta, const double *params, const double *g
         if (step <= 1e-8 * size) return HEXAPOD7_OK;
     }
     return HEXAPOD7_NO_CONVERGENCE;
+}
+
+int hexapod7_fit_pose(const double *theta, const double *params, const double *guess,
+    double *x)
+{
+    /* Gauss-Newton from guess and from 7 more starts with the last pose angle turned by
+     * multiples of 2 pi / 8 (one start can end in a local minimum: another orientation); the
+     * smallest residual wins, reported on the turn nearest the guess */
+    const double two_pi = 6.283185307179586;
+    double best = HUGE_VAL, y[HEXAPOD7_NPOSE], g[HEXAPOD7_M], J[HEXAPOD7_M * HEXAPOD7_NPOSE];
+    int i, k, found = 0;
+    for (k = 0; k < 8; ++k) {
+        double cost = 0.0;
+        for (i = 0; i < HEXAPOD7_NPOSE; ++i) y[i] = guess[i];
+        y[HEXAPOD7_NPOSE - 1] += two_pi * k / 8.0;
+        if (hexapod7_fit_from(theta, params, y) != HEXAPOD7_OK) continue;
+        hexapod7_closure_and_jacobian(y, theta, params, g, J);
+        for (i = 0; i < HEXAPOD7_M; ++i) cost += g[i] * g[i];
+        if (cost < best * (1.0 - 1e-9)) {
+            best = cost;
+            found = 1;
+            for (i = 0; i < HEXAPOD7_NPOSE; ++i) x[i] = y[i];
+        }
+    }
+    if (!found) {
+        for (i = 0; i < HEXAPOD7_NPOSE; ++i) x[i] = guess[i];
+        return HEXAPOD7_NO_CONVERGENCE;
+    }
+    {
+        const double d = x[HEXAPOD7_NPOSE - 1] - guess[HEXAPOD7_NPOSE - 1];
+        x[HEXAPOD7_NPOSE - 1] = guess[HEXAPOD7_NPOSE - 1] + (d - two_pi * floor(d / two_pi + 0.5));
+    }
+    return HEXAPOD7_OK;
 }
 
 long hexapod7_calibrate_work_size(int n, int use_driver)
