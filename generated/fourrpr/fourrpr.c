@@ -1104,9 +1104,13 @@ int fourrpr_fit_pose(const double *theta, const double *params, const double *gu
     int i, k, found = 0;
     for (k = 0; k < 8; ++k) {
         double cost = 0.0;
+        int st, finite;
         for (i = 0; i < FOURRPR_NPOSE; ++i) y[i] = guess[i];
         y[FOURRPR_NPOSE - 1] += two_pi * k / 8.0;
-        if (fourrpr_fit_from(theta, params, y) != FOURRPR_OK) continue;
+        st = fourrpr_fit_from(theta, params, y); /* unconverged fits are guesses too */
+        finite = st != FOURRPR_SINGULAR;
+        for (i = 0; i < FOURRPR_NPOSE; ++i) finite = finite && isfinite(y[i]);
+        if (!finite) continue;
         fourrpr_closure_and_jacobian(y, theta, params, g, J);
         for (i = 0; i < FOURRPR_M; ++i) cost += g[i] * g[i];
         if (cost < best * (1.0 - 1e-9)) {

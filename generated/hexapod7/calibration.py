@@ -56,8 +56,8 @@ def fit_pose(theta, guess=None, params=None, max_iter=20):
     for k in range(FIT_STARTS):
         start = x0.copy()
         start[-1] += 2.0 * math.pi * k / FIT_STARTS
-        x, st = _fit_from(theta, start, p, max_iter)
-        if st != OK:
+        x, _ = _fit_from(theta, start, p, max_iter)  # unconverged fits are guesses too
+        if not np.all(np.isfinite(x)):
             continue
         cost = float(np.sum(closure_and_jacobian(x, theta, p)[0] ** 2))
         if best is None or cost < best[0] * (1 - 1e-9):

@@ -6489,9 +6489,13 @@ int hexapod7_fit_pose(const double *theta, const double *params, const double *g
     int i, k, found = 0;
     for (k = 0; k < 8; ++k) {
         double cost = 0.0;
+        int st, finite;
         for (i = 0; i < HEXAPOD7_NPOSE; ++i) y[i] = guess[i];
         y[HEXAPOD7_NPOSE - 1] += two_pi * k / 8.0;
-        if (hexapod7_fit_from(theta, params, y) != HEXAPOD7_OK) continue;
+        st = hexapod7_fit_from(theta, params, y); /* unconverged fits are guesses too */
+        finite = st != HEXAPOD7_SINGULAR;
+        for (i = 0; i < HEXAPOD7_NPOSE; ++i) finite = finite && isfinite(y[i]);
+        if (!finite) continue;
         hexapod7_closure_and_jacobian(y, theta, params, g, J);
         for (i = 0; i < HEXAPOD7_M; ++i) cost += g[i] * g[i];
         if (cost < best * (1.0 - 1e-9)) {
