@@ -49,14 +49,15 @@ def fit_pose(theta, guess=None, params=None, max_iter=20):
     """Pose that best fits all M readings (least squares on the closure): Gauss-Newton from
     `guess` (default HOME) and from FIT_STARTS - 1 more starts with the last pose angle turned
     by multiples of 2 pi / FIT_STARTS (one start can end in a local minimum: another
-    orientation); the smallest residual wins. Returns (x, status)."""
+    orientation): 5 steps from each, then the smallest residual is refined. Returns
+    (x, status)."""
     x0 = np.array(HOME if guess is None else guess, dtype=float)
     p = NOMINAL if params is None else np.asarray(params, dtype=float)
     best = None
     for k in range(FIT_STARTS):
         start = x0.copy()
         start[-1] += 2.0 * math.pi * k / FIT_STARTS
-        x, _ = _fit_from(theta, start, p, max_iter)  # unconverged fits are guesses too
+        x, _ = _fit_from(theta, start, p, 5)  # a few steps each; unconverged fits count too
         if not np.all(np.isfinite(x)):
             continue
         cost = float(np.sum(closure_and_jacobian(x, theta, p)[0] ** 2))
@@ -64,7 +65,7 @@ def fit_pose(theta, guess=None, params=None, max_iter=20):
             best = (cost, x)
     if best is None:
         return x0, NO_CONVERGENCE
-    x = best[1].copy()
+    x, _ = _fit_from(theta, best[1].copy(), p, max_iter)  # then refine the best one
     x[-1] = x0[-1] + math.remainder(x[-1] - x0[-1], 2.0 * math.pi)  # the turn nearest the guess
     return x, OK
 

@@ -1063,12 +1063,12 @@ const char *fourrpr_pose_name(int i)
     return (i >= 0 && i < FOURRPR_NPOSE) ? names[i] : 0;
 }
 
-static int fourrpr_fit_from(const double *theta, const double *params, double *x)
+static int fourrpr_fit_from(const double *theta, const double *params, double *x, int max_iter)
 {
     double g[FOURRPR_M], J[FOURRPR_M * FOURRPR_NPOSE];
     double a[FOURRPR_NPOSE * FOURRPR_NPOSE], b[FOURRPR_NPOSE];
     int i, j, r, it;
-    for (it = 0; it < 20; ++it) {
+    for (it = 0; it < max_iter; ++it) {
         double step = 0.0, size = 1.0;
         fourrpr_closure_and_jacobian(x, theta, params, g, J);
         for (i = 0; i < FOURRPR_NPOSE; ++i) {
@@ -1097,8 +1097,8 @@ int fourrpr_fit_pose(const double *theta, const double *params, const double *gu
     double *x)
 {
     /* Gauss-Newton from guess and from 7 more starts with the last pose angle turned by
-     * multiples of 2 pi / 8 (one start can end in a local minimum: another orientation); the
-     * smallest residual wins, reported on the turn nearest the guess */
+     * multiples of 2 pi / 8 (one start can end in a local minimum: another orientation): 5 steps
+     * each, then the smallest residual is refined, reported on the turn nearest the guess */
     const double two_pi = 6.283185307179586;
     double best = HUGE_VAL, y[FOURRPR_NPOSE], g[FOURRPR_M], J[FOURRPR_M * FOURRPR_NPOSE];
     int i, k, found = 0;
@@ -1107,7 +1107,7 @@ int fourrpr_fit_pose(const double *theta, const double *params, const double *gu
         int st, finite;
         for (i = 0; i < FOURRPR_NPOSE; ++i) y[i] = guess[i];
         y[FOURRPR_NPOSE - 1] += two_pi * k / 8.0;
-        st = fourrpr_fit_from(theta, params, y); /* unconverged fits are guesses too */
+        st = fourrpr_fit_from(theta, params, y, 5); /* unconverged fits count too */
         finite = st != FOURRPR_SINGULAR;
         for (i = 0; i < FOURRPR_NPOSE; ++i) finite = finite && isfinite(y[i]);
         if (!finite) continue;
@@ -1123,6 +1123,7 @@ int fourrpr_fit_pose(const double *theta, const double *params, const double *gu
         for (i = 0; i < FOURRPR_NPOSE; ++i) x[i] = guess[i];
         return FOURRPR_NO_CONVERGENCE;
     }
+    fourrpr_fit_from(theta, params, x, 20); /* refine the best start */
     {
         const double d = x[FOURRPR_NPOSE - 1] - guess[FOURRPR_NPOSE - 1];
         x[FOURRPR_NPOSE - 1] = guess[FOURRPR_NPOSE - 1] + (d - two_pi * floor(d / two_pi + 0.5));

@@ -6448,12 +6448,12 @@ const char *hexapod7_pose_name(int i)
     return (i >= 0 && i < HEXAPOD7_NPOSE) ? names[i] : 0;
 }
 
-static int hexapod7_fit_from(const double *theta, const double *params, double *x)
+static int hexapod7_fit_from(const double *theta, const double *params, double *x, int max_iter)
 {
     double g[HEXAPOD7_M], J[HEXAPOD7_M * HEXAPOD7_NPOSE];
     double a[HEXAPOD7_NPOSE * HEXAPOD7_NPOSE], b[HEXAPOD7_NPOSE];
     int i, j, r, it;
-    for (it = 0; it < 20; ++it) {
+    for (it = 0; it < max_iter; ++it) {
         double step = 0.0, size = 1.0;
         hexapod7_closure_and_jacobian(x, theta, params, g, J);
         for (i = 0; i < HEXAPOD7_NPOSE; ++i) {
@@ -6482,8 +6482,8 @@ int hexapod7_fit_pose(const double *theta, const double *params, const double *g
     double *x)
 {
     /* Gauss-Newton from guess and from 7 more starts with the last pose angle turned by
-     * multiples of 2 pi / 8 (one start can end in a local minimum: another orientation); the
-     * smallest residual wins, reported on the turn nearest the guess */
+     * multiples of 2 pi / 8 (one start can end in a local minimum: another orientation): 5 steps
+     * each, then the smallest residual is refined, reported on the turn nearest the guess */
     const double two_pi = 6.283185307179586;
     double best = HUGE_VAL, y[HEXAPOD7_NPOSE], g[HEXAPOD7_M], J[HEXAPOD7_M * HEXAPOD7_NPOSE];
     int i, k, found = 0;
@@ -6492,7 +6492,7 @@ int hexapod7_fit_pose(const double *theta, const double *params, const double *g
         int st, finite;
         for (i = 0; i < HEXAPOD7_NPOSE; ++i) y[i] = guess[i];
         y[HEXAPOD7_NPOSE - 1] += two_pi * k / 8.0;
-        st = hexapod7_fit_from(theta, params, y); /* unconverged fits are guesses too */
+        st = hexapod7_fit_from(theta, params, y, 5); /* unconverged fits count too */
         finite = st != HEXAPOD7_SINGULAR;
         for (i = 0; i < HEXAPOD7_NPOSE; ++i) finite = finite && isfinite(y[i]);
         if (!finite) continue;
@@ -6508,6 +6508,7 @@ int hexapod7_fit_pose(const double *theta, const double *params, const double *g
         for (i = 0; i < HEXAPOD7_NPOSE; ++i) x[i] = guess[i];
         return HEXAPOD7_NO_CONVERGENCE;
     }
+    hexapod7_fit_from(theta, params, x, 20); /* refine the best start */
     {
         const double d = x[HEXAPOD7_NPOSE - 1] - guess[HEXAPOD7_NPOSE - 1];
         x[HEXAPOD7_NPOSE - 1] = guess[HEXAPOD7_NPOSE - 1] + (d - two_pi * floor(d / two_pi + 0.5));
