@@ -1,0 +1,582 @@
+"""Experiment design for MRP self-calibration of planar RA-PKM (METHOD.md §4, §8).
+
+For a workspace point P and an actuation scheme (locked legs l, driver j, passive i),
+:func:`design_point` finds the pose x at which the platform point of the passive leg is at P and
+the NOMINAL model has an MRP of i (F_{l+i}(x) = 0), and returns the locked values
+theta_l = ik(x)[l] that make the machine pass through that MRP. It uses only the generated
+package (``ik``, ``fk``, ``closure``, ``indicators``, ``indicators_gradient``, ``jacobian_pose``,
+``mrp``) and the robot description (platform and base points), so it works for any generated
+planar robot. :func:`simulate_dataset` then measures the designed MRPs on the simulated plant
+(:mod:`mrpgen.experiments.plant`, Pinocchio at the true parameters).
+
+Design of one point (P fixed; unknowns x, y, phi):
+
+1. With C = P - R(phi) b (b: the passive leg's platform point) "platform point at P" holds for
+   every phi, and F_{l+i} is a function of phi alone. It is sampled at 1 degree over a full
+   turn; every sign change is bisected, then polished by Newton on the 3 equations
+   {C + R(phi) b - P = 0, F_{l+i}(x) = 0}.
+2. Assembly branch: the root nearest ``guess`` (default HOME) in the distance
+   |C - C_g|^2 + (L_c wrap(phi - phi_g))^2, L_c the platform size (largest |platform point|);
+   it must have every platform point strictly inside the convex hull of the base points
+   (METHOD.md §7), else the point is rejected (no silent jump to a far-away MRP). C -> B -> D
+   keeps the orientation of HOME for every pose (a pose is a rotation, never a mirror image).
+   Roots where the locked legs alone are singular (F vanishes there for every phi of the lock)
+   are discarded. For the default point sets of the 4RPR the choice is the "closest" MRP: the
+   passive point on the segment from C to its base point, B closest to A2 (paper Fig. 2b);
+   :attr:`DesignPoint.kind` says 'min' or 'max' in general.
+3. Rejections (:class:`Rejected`, with a reason): no root or no convergence; off the branch; an
+   actuator outside its stroke (``pkg.STROKES``); the driver near its own reversal or another
+   singularity (normalised driver indicator eta < ``min_driver_indicator``, default 0.1);
+   ``pkg.mrp`` from x not confirming x, or zero curvature (not a simple MRP); the extremal
+   plateau of the passive reading not fitting between the MRP and the nearest limit of the
+   driver's travel (below).
+
+Acceptance figures (fields of :class:`DesignPoint`):
+
+* ``driver_indicator`` eta = |det r~_{l+j}| / prod |r~_k|: Hadamard ratio of the locked +
+  driver rows of the pose Jacobian with the phi column divided by L_c (all columns lengths);
+  1 for orthogonal rows, 0 at the driver's own reversal.
+* ``clearance``: driver travel from the MRP to the nearest of (the driver's own reversal,
+  another reversal of the passive, a leg leaving its stroke), min over both directions along
+  the locked 1-DOF curve (traced by continuation). The largest usable sweep half-range.
+* ``curvature`` kappa = d2 theta_i / d theta_j^2 at the MRP: theta_i ~ theta_i* + kappa / 2
+  (theta_j - theta_j*)^2, so an encoder of resolution dx shows its extremal count over at most
+  +-sqrt(2 dx / |kappa|) of driver travel. The sweep half-range is :meth:`DesignPoint.span` =
+  sqrt(2 dx / |kappa|) + margin (margin 5 mm: covers the shift of the true MRP from the nominal
+  one, up to 2.8 mm for the paper plant, and leaves samples beyond the plateau). A point is
+  accepted when clearance >= span(dx) + margin for the ``dx`` it is designed for (default
+  1e-3 m, the coarsest of the paper).
+
+Default point sets of the paper experiment (lock theta1 + theta4; METHOD.md §8;
+docs/experiment-design.md). The MRPs of theta2 and theta3 coincide (the driver is at its own
+reversal) where the angle A2-C-A3 is 60 degrees, a band through the left half of the
+0.5 x 0.5 m base, and the driver travel between them grows towards the right edge, which itself
+bounds the points (platform inside the base). Hence the points of B (scheme "drive theta3, watch
+theta2") lie right of centre and below the mid-line, and the points of D (scheme "drive theta2,
+watch theta3") are their mirror images in the mid-line y = LV / 2 (the robot is symmetric under
+that mirror with legs 2 <-> 3 and 1 <-> 4):
+
+* grid: 4 x 4, centre (0.37, 0.16), half-width 0.03 m: x in {0.34, 0.36, 0.38, 0.40},
+  y in {0.13, 0.15, 0.17, 0.19} for B;
+* circle: 20 points, centre (0.37, 0.16), radius 0.04 m;
+* D: the same with y -> 0.5 - y (centre (0.37, 0.34)).
+
+At the nominal parameters every one of these 72 design points is accepted at dx = 1e-3 with
+eta >= 0.51, clearance >= 19.6 mm of driver travel, actuator readings in [0.164, 0.462] m
+(stroke [0.02, 0.75]) and the platform >= 12.6 mm inside the base rectangle.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from types import ModuleType
+
+import numpy as np
+
+from mrpgen import description as d
+from mrpgen.errors import MrpgenError
+from mrpgen.experiments.plant import Encoder, MrpRecord, Plant
+
+#: Defaults of the acceptance tests (see the module docstring).
+MIN_DRIVER_INDICATOR = 0.1
+MARGIN = 5e-3  # m of driver travel
+DESIGN_DX = 1e-3  # the coarsest encoder resolution of the paper experiment
+
+#: The schemes of the paper experiment (pkg.SCHEMES labels), passive actuator -> label.
+PAPER_SCHEMES = {"theta2": "lock theta1+theta4, drive theta3, watch theta2",
+                 "theta3": "lock theta1+theta4, drive theta2, watch theta3"}
+#: Default point sets of the paper experiment (4RPR, nominal LV = 0.5): passive actuator ->
+#: centre of the grid and of the circle of the passive platform point (B for theta2, D for
+#: theta3: the mirror image in y = 0.25).
+PAPER_CENTER = {"theta2": (0.37, 0.16), "theta3": (0.37, 0.34)}
+PAPER_GRID = (4, 0.03)  # n, half-width [m]
+PAPER_CIRCLE = (20, 0.04)  # N, radius [m]
+
+
+@dataclass(frozen=True)
+class DesignPoint:
+    """An accepted design point: the NOMINAL model has an MRP of ``passive`` at ``pose``.
+
+    ``locked`` maps the locked legs to the values to lock them at; ``theta`` are all actuator
+    readings at the MRP (nominal model); ``kind`` is 'min' or 'max' of the passive reading.
+    ``driver_indicator``, ``clearance`` (m of driver travel), ``clearance_limit`` (what limits
+    it), ``curvature`` (d2 theta_i / d theta_j^2, 1/m): see the module docstring.
+    """
+
+    P: np.ndarray
+    scheme: int
+    label: str
+    driver: int
+    passive: int
+    pose: np.ndarray
+    theta: np.ndarray
+    locked: dict[int, float]
+    kind: str
+    curvature: float
+    driver_indicator: float
+    clearance: float
+    clearance_limit: str
+    ok: bool = True
+
+    def span(self, dx: float, margin: float = MARGIN) -> float:
+        """Sweep half-range [m of driver travel] for encoder resolution ``dx``:
+        sqrt(2 dx / |kappa|) (half the widest possible extremal plateau) + ``margin``."""
+        return math.sqrt(2.0 * dx / abs(self.curvature)) + margin
+
+
+@dataclass(frozen=True)
+class Rejected:
+    """A point that gives no design point or no record, and why. ``stage``: 'design' or
+    'plant' (the plant sweep failed; ``reason`` then starts with the plant's status)."""
+
+    P: np.ndarray
+    reason: str
+    stage: str = "design"
+    ok: bool = False
+
+
+# ----------------------------------------------------------------------------- point sets
+
+def grid_points(n: int, center: Sequence[float], half_width: float) -> np.ndarray:
+    """n x n equidistant grid over the square center +- half_width, rows (x, y); x fastest."""
+    if n < 1:
+        raise ValueError(f"grid needs n >= 1, got {n}")
+    c = np.asarray(center, dtype=float)
+    t = np.linspace(-half_width, half_width, n) if n > 1 else np.zeros(1)
+    gx, gy = np.meshgrid(c[0] + t, c[1] + t)
+    return np.column_stack([gx.ravel(), gy.ravel()])
+
+
+def circle_points(N: int, center: Sequence[float], radius: float) -> np.ndarray:
+    """N points equally spaced on the circle, counter-clockwise from angle 0, rows (x, y)."""
+    if N < 1:
+        raise ValueError(f"circle needs N >= 1, got {N}")
+    a = 2.0 * np.pi * np.arange(N) / N
+    return np.asarray(center, dtype=float) + radius * np.column_stack([np.cos(a), np.sin(a)])
+
+
+def paper_points(kind: str, passive: str = "theta2") -> np.ndarray:
+    """Default point set of the paper experiment: ``kind`` 'grid' (4 x 4) or 'circle' (20) of
+    the passive platform point of scheme ``PAPER_SCHEMES[passive]`` (B for 'theta2', D for
+    'theta3')."""
+    if passive not in PAPER_CENTER:
+        raise ValueError(f"passive must be one of {sorted(PAPER_CENTER)}, got {passive!r}")
+    if kind == "grid":
+        return grid_points(PAPER_GRID[0], PAPER_CENTER[passive], PAPER_GRID[1])
+    if kind == "circle":
+        return circle_points(PAPER_CIRCLE[0], PAPER_CENTER[passive], PAPER_CIRCLE[1])
+    raise ValueError(f"kind must be 'grid' or 'circle', got {kind!r}")
+
+
+def read_points(path: str | Path) -> np.ndarray:
+    """Points from a CSV file with a header naming columns ``x`` and ``y`` (other columns are
+    ignored). Every problem is a one-line :class:`MrpgenError` naming the file and line."""
+    try:
+        with open(path, newline="") as fh:
+            rows = list(csv.reader(fh))
+    except OSError as exc:
+        raise MrpgenError(f"{path}: cannot read points: {exc.strerror or exc}") from None
+    except (UnicodeDecodeError, csv.Error) as exc:
+        raise MrpgenError(f"{path}: not a CSV text file: {exc}") from None
+    rows = [(n, r) for n, r in enumerate(rows, 1) if any(c.strip() for c in r)]
+    if not rows:
+        raise MrpgenError(f"{path}: empty file (expected a header 'x,y' and one point a line)")
+    line, header = rows[0]
+    names = [c.strip().lower() for c in header]
+    if "x" not in names or "y" not in names:
+        raise MrpgenError(f"{path}:{line}: the header must name columns 'x' and 'y', got "
+                          f"{','.join(header)!r}")
+    ix, iy = names.index("x"), names.index("y")
+    out = []
+    for line, row in rows[1:]:
+        if len(row) != len(header):
+            raise MrpgenError(f"{path}:{line}: {len(row)} fields, the header has {len(header)}")
+        try:
+            p = (float(row[ix]), float(row[iy]))
+        except ValueError:
+            raise MrpgenError(f"{path}:{line}: x and y must be numbers, got "
+                              f"{row[ix].strip()!r}, {row[iy].strip()!r}") from None
+        if not all(map(math.isfinite, p)):
+            raise MrpgenError(f"{path}:{line}: x and y must be finite, got {p[0]}, {p[1]}")
+        out.append(p)
+    if not out:
+        raise MrpgenError(f"{path}: no points after the header")
+    return np.array(out)
+
+
+# ----------------------------------------------------------------------------- design
+
+def scheme_index(pkg: ModuleType, scheme: int | str) -> int:
+    """Index into ``pkg.SCHEMES`` of a scheme given by index or by label."""
+    labels = [s.label for s in pkg.SCHEMES]
+    if isinstance(scheme, str):
+        if scheme not in labels:
+            raise ValueError(f"no scheme {scheme!r} (schemes: {'; '.join(labels)})")
+        return labels.index(scheme)
+    if not 0 <= int(scheme) < len(labels):
+        raise ValueError(f"scheme {scheme} outside 0..{len(labels) - 1}")
+    return int(scheme)
+
+
+def design_point(pkg: ModuleType, robot: d.RobotDescription, scheme: int | str,
+                 P: Sequence[float], params: Sequence[float] | None = None,
+                 guess: Sequence[float] | None = None, *, k: int = 0, dx: float = DESIGN_DX,
+                 margin: float = MARGIN, min_driver_indicator: float = MIN_DRIVER_INDICATOR
+                 ) -> DesignPoint | Rejected:
+    """The locked values for which the model at ``params`` (default nominal) has an MRP of
+    passive actuator ``SCHEMES[scheme].passive[k]`` with its platform point at ``P``.
+
+    ``guess`` (default ``pkg.HOME``) selects the assembly branch: the MRP pose nearest to it,
+    which must have the platform inside the base polygon. ``dx`` (the encoder resolution the
+    point must serve), ``margin`` and ``min_driver_indicator`` set the acceptance tests (module
+    docstring). Returns a :class:`DesignPoint` or a :class:`Rejected`.
+    """
+    if robot.space != "planar":
+        raise ValueError(f"design_point supports planar robots, {robot.name} is {robot.space}")
+    idx = scheme_index(pkg, scheme)
+    sc = pkg.SCHEMES[idx]
+    passive, subset, driver = sc.passive[k], sc.indicators[k], sc.driver
+    P = np.asarray(P, dtype=float)
+    if P.shape != (2,) or not np.all(np.isfinite(P)) or not dx >= 0:
+        raise ValueError(f"P must be a finite point (x, y) and dx >= 0, got P = {P}, dx = {dx}")
+    p = np.asarray(pkg.NOMINAL if params is None else params, dtype=float)
+    g = np.asarray(pkg.HOME if guess is None else guess, dtype=float)
+    here = f"{robot.actuator_names[passive]} at P = ({P[0]:.6g}, {P[1]:.6g})"
+
+    def reject(reason: str) -> Rejected:
+        return Rejected(P, f"{here}: {reason}")
+
+    geo = _Geometry(robot, p)
+    b = robot.platform_point(robot.legs[passive].platform, p)
+    roots = _poses_at(pkg, subset, P, b, p, g[2])
+    if not roots:
+        legs = "+".join(robot.actuator_names[q] for q in pkg.SUBSETS[subset])
+        return reject(f"no pose with {robot.legs[passive].platform} = P and F({legs}) = 0 "
+                      "(no root over a full turn, or Newton did not converge)")
+    roots = [x for x in roots if geo.lock_regular(pkg, sc, x) > 1e-8]  # else F = 0 by the lock
+    if not roots:
+        return reject("F = 0 only where the locked legs are singular")
+    x = min(roots, key=lambda x: geo.distance(x, g))
+    if not geo.inside(x):
+        return reject(f"off the assembly branch: the MRP pose nearest the guess, "
+                      f"{np.array2string(x, precision=4)}, has the platform outside the base "
+                      f"polygon ({len(roots)} MRP pose(s) in all)")
+    theta = pkg.ik(x, p)
+    bad = [f"{robot.actuator_names[q]} = {theta[q]:.6g} outside [{lo:g}, {hi:g}]"
+           for q, (lo, hi) in enumerate(pkg.STROKES) if not lo <= theta[q] <= hi]
+    if bad:
+        return reject("stroke: " + "; ".join(bad))
+    eta = geo.driver_indicator(pkg, sc, x)
+    if eta < min_driver_indicator:
+        return reject(f"driver {robot.actuator_names[driver]} near its own reversal or a "
+                      f"singularity: normalised indicator {eta:.3g} < {min_driver_indicator:g}")
+    res = pkg.mrp(idx, theta, guess=x, params=p, k=k)
+    if not res.ok or np.max(np.abs(res.x - x)) > 1e-9 or abs(res.theta[passive]
+                                                              - theta[passive]) > 1e-9:
+        what = pkg.STATUS[res.status] if not res.ok else f"converged to {np.round(res.x, 9)}"
+        return reject(f"not a simple MRP: pkg.mrp from the design pose: {what}")
+    kappa = _curvature(pkg, sc, passive, x, theta, p)
+    if not math.isfinite(kappa):
+        return reject(f"fk of the locked legs + driver {robot.actuator_names[driver]} fails "
+                      "within +-0.1 mm of driver travel from the MRP (driver at a reversal)")
+    if not abs(kappa) > 1e-6:
+        return reject(f"not a simple MRP: d2 {robot.actuator_names[passive]} / d "
+                      f"{robot.actuator_names[driver]}^2 = {kappa:.3g}")
+    clearance, limit = _clearance(pkg, sc, passive, subset, x, p, geo.length)
+    need = math.sqrt(2.0 * dx / abs(kappa)) + 2.0 * margin
+    if clearance < need:
+        return reject(f"driver {robot.actuator_names[driver]} too close to a limit: "
+                      f"{clearance * 1e3:.3g} mm of travel to {limit}, a sweep at dx = {dx:g} "
+                      f"needs {need * 1e3:.3g} mm (plateau + 2 x margin)")
+    return DesignPoint(P=P, scheme=idx, label=sc.label, driver=driver, passive=passive,
+                       pose=np.asarray(x), theta=theta,
+                       locked={q: float(theta[q]) for q in sc.locked},
+                       kind="min" if kappa > 0 else "max", curvature=kappa,
+                       driver_indicator=eta, clearance=clearance, clearance_limit=limit)
+
+
+class _Geometry:
+    """Base polygon, platform points and the length scale L_c of a planar robot at params."""
+
+    def __init__(self, robot: d.RobotDescription, params: np.ndarray):
+        self.params = params
+        self.platform = np.array([robot.platform_point(n, params) for n in robot.platform_points])
+        self.length = float(max(np.linalg.norm(self.platform, axis=1).max(), 1e-9))
+        self.hull = _convex_hull(np.array([robot.base_point(n, params)
+                                           for n in robot.base_points]))
+
+    def points(self, x: np.ndarray) -> np.ndarray:
+        """All platform points in the base frame at pose x."""
+        c, s = math.cos(x[2]), math.sin(x[2])
+        return x[:2] + self.platform @ np.array([[c, s], [-s, c]])
+
+    def margin(self, x: np.ndarray) -> float:
+        """Smallest distance of a platform point inside the base hull (negative: outside;
+        +inf when the base points span no polygon)."""
+        h = self.hull
+        if len(h) < 3:
+            return math.inf
+        edges = np.roll(h, -1, axis=0) - h
+        normals = np.column_stack([-edges[:, 1], edges[:, 0]])  # inward for a CCW hull
+        normals /= np.linalg.norm(normals, axis=1)[:, None]
+        dist = self.points(x) @ normals.T - np.sum(h * normals, axis=1)
+        return float(dist.min())
+
+    def inside(self, x: np.ndarray) -> bool:
+        return self.margin(x) > 0.0
+
+    def distance(self, x: np.ndarray, g: np.ndarray) -> float:
+        """Pose distance with the angle difference (wrapped) times L_c."""
+        dphi = (x[2] - g[2] + math.pi) % (2.0 * math.pi) - math.pi
+        return float(np.hypot(np.linalg.norm(x[:2] - g[:2]), self.length * dphi))
+
+    def _rows(self, pkg: ModuleType, x: np.ndarray, rows: list[int]) -> np.ndarray:
+        jac = np.asarray(pkg.jacobian_pose(x, pkg.ik(x, self.params), self.params))
+        return jac.reshape(pkg.M, pkg.NPOSE)[rows] / np.array([1.0, 1.0, self.length])
+
+    def lock_regular(self, pkg: ModuleType, sc, x: np.ndarray) -> float:
+        """Smallest / largest singular value of the locked rows (scaled as below): 0 where the
+        locked legs alone are singular (then every F_{l+i} vanishes, with no MRP)."""
+        sv = np.linalg.svd(self._rows(pkg, x, list(sc.locked)), compute_uv=False)
+        return float(sv[-1] / sv[0]) if sv[0] > 0 else 0.0
+
+    def driver_indicator(self, pkg: ModuleType, sc, x: np.ndarray) -> float:
+        """Hadamard ratio of the locked + driver rows, phi column divided by L_c."""
+        jac = self._rows(pkg, x, list(pkg.SUBSETS[sc.driver_subset]))
+        return float(abs(np.linalg.det(jac)) / np.prod(np.linalg.norm(jac, axis=1)))
+
+
+def _convex_hull(pts: np.ndarray) -> np.ndarray:
+    """Counter-clockwise convex hull (Andrew's monotone chain) of 2-D points."""
+    pts = sorted(map(tuple, pts))
+    if len(pts) < 3:
+        return np.array(pts)
+
+    def half(seq):
+        out: list = []
+        for q in seq:
+            while len(out) >= 2 and ((out[-1][0] - out[-2][0]) * (q[1] - out[-2][1])
+                                     - (out[-1][1] - out[-2][1]) * (q[0] - out[-2][0])) <= 0:
+                out.pop()
+            out.append(q)
+        return out[:-1]
+
+    return np.array(half(pts) + half(list(reversed(pts))))
+
+
+def _rot(phi: float, b: np.ndarray) -> np.ndarray:
+    c, s = math.cos(phi), math.sin(phi)
+    return np.array([c * b[0] - s * b[1], s * b[0] + c * b[1]])
+
+
+def _poses_at(pkg: ModuleType, subset: int, P: np.ndarray, b: np.ndarray, p: np.ndarray,
+              phi0: float, samples: int = 360) -> list[np.ndarray]:
+    """All poses with C + R(phi) b = P and F_subset = 0: sign changes of F over a full turn of
+    phi (from phi0 - pi), bisected, then Newton on the 3 equations. Unconverged roots are
+    dropped."""
+
+    def pose(phi: float) -> np.ndarray:
+        return np.array([*(P - _rot(phi, b)), phi])
+
+    def f(phi: float) -> float:
+        return float(pkg.indicators(pose(phi), p)[subset])
+
+    phis = phi0 + np.linspace(-math.pi, math.pi, samples + 1)
+    vals = [f(a) for a in phis]
+    roots = []
+    for a, fa, c, fc in zip(phis[:-1], vals[:-1], phis[1:], vals[1:]):
+        if fa == 0.0:
+            roots.append(a)
+            continue
+        if fa * fc >= 0.0:
+            continue
+        for _ in range(60):
+            mid = 0.5 * (a + c)
+            fm = f(mid)
+            if fm == 0.0 or mid in (a, c):
+                a = c = mid
+                break
+            a, fa, c = (mid, fm, c) if fa * fm > 0 else (a, fa, mid)
+        roots.append(0.5 * (a + c))
+    out = []
+    for phi in roots:
+        x = pose(phi)
+        for _ in range(10):
+            F, dFdx, _ = pkg.indicators_gradient(subset, x, p)
+            rb = _rot(x[2], b)
+            res = np.array([x[0] + rb[0] - P[0], x[1] + rb[1] - P[1], F[subset]])
+            jac = np.array([[1.0, 0.0, -rb[1]], [0.0, 1.0, rb[0]], dFdx])
+            try:
+                step = np.linalg.solve(jac, -res)
+            except np.linalg.LinAlgError:
+                break
+            x = x + step
+            if np.max(np.abs(step)) <= 1e-15 * max(1.0, np.max(np.abs(x))):
+                out.append(x)
+                break
+    return out
+
+
+def _curvature(pkg: ModuleType, sc, passive: int, x: np.ndarray, theta: np.ndarray,
+               p: np.ndarray, tau: float = 1e-4) -> float:
+    """d2 theta_passive / d theta_driver^2 at the MRP, central difference of +-tau in the
+    driver (fk of locked + driver from x); nan when fk fails."""
+    select = sorted([*sc.locked, sc.driver])
+    vals = []
+    for t in (-tau, tau):
+        th = np.array(theta, dtype=float)
+        th[sc.driver] += t
+        res = pkg.fk(th, select, x, p)
+        if not res.ok:
+            return math.nan
+        vals.append(pkg.ik(res.x, p)[passive])
+    return (vals[0] + vals[1] - 2.0 * theta[passive]) / tau**2
+
+
+def _clearance(pkg: ModuleType, sc, passive: int, subset: int, x0: np.ndarray, p: np.ndarray,
+               length: float, h: float = 2e-3, max_length: float = 4.0) -> tuple[float, str]:
+    """Driver travel from the MRP x0 to the nearest limit along the locked curve, and the limit.
+
+    The curve {g_l = 0} is traced both ways by predictor (tangent = null vector of the locked
+    rows in coordinates (x, y, L_c phi)) and minimum-norm Newton corrector, steps of ``h``, up to
+    ``max_length``. A side ends where the driver indicator changes sign (the driver's own
+    reversal, located by bisection), where the passive indicator changes sign again (another
+    reversal of the passive), or before a sample with an actuator outside its stroke.
+    """
+    names = pkg.ACTUATORS
+    locked, j, drv = list(sc.locked), sc.driver, sc.driver_subset
+    theta0 = pkg.ik(x0, p)
+    scale = np.array([1.0, 1.0, length])
+
+    def rows(x):
+        return np.asarray(pkg.jacobian_pose(x, theta0, p)).reshape(pkg.M, pkg.NPOSE)[locked]
+
+    def project(x):
+        for _ in range(30):
+            g = np.asarray(pkg.closure(x, theta0, p))[locked]
+            step = -np.linalg.lstsq(rows(x) / scale, g, rcond=None)[0] / scale
+            x = x + step
+            if np.max(np.abs(step)) <= 1e-14 * max(1.0, np.max(np.abs(x))):
+                return x
+        return None
+
+    def tangent(x):
+        return np.linalg.svd(rows(x) / scale)[2][-1]
+
+    def bisect(xa, xb, which):
+        """Point between two curve samples where indicator ``which`` changes sign."""
+        fa = pkg.indicators(xa, p)[which]
+        for _ in range(50):
+            xm = project(0.5 * (xa + xb))
+            if xm is None:
+                break
+            fm = pkg.indicators(xm, p)[which]
+            xa, xb, fa = (xm, xb, fm) if fa * fm > 0 else (xa, xm, fa)
+        return 0.5 * (xa + xb)
+
+    best = (math.inf, "")
+    t0 = tangent(x0)
+    for direction in (1.0, -1.0):
+        x, t_prev, travel, limit = x0, direction * t0, 0.0, ""
+        f_drv = pkg.indicators(x0, p)[drv]
+        f_pas = None
+        for _ in range(int(max_length / h)):
+            t = tangent(x)
+            t = t if t @ t_prev >= 0 else -t
+            xn = project(x + h * t / scale)
+            if xn is None:
+                limit = "a failure of the curve continuation"
+                break
+            th, F = pkg.ik(xn, p), pkg.indicators(xn, p)
+            out = [q for q, (lo, hi) in enumerate(pkg.STROKES) if not lo <= th[q] <= hi]
+            if out:
+                limit = f"the stroke of {names[out[0]]}"
+                break
+            if F[drv] * f_drv < 0:
+                travel = abs(pkg.ik(bisect(x, xn, drv), p)[j] - theta0[j])
+                limit = f"the reversal of the driver {names[j]}"
+                break
+            if f_pas is not None and F[subset] * f_pas < 0:
+                travel = abs(pkg.ik(bisect(x, xn, subset), p)[j] - theta0[j])
+                limit = f"another reversal of {names[passive]}"
+                break
+            f_pas = F[subset]
+            x, t_prev = xn, t
+            travel = max(travel, abs(th[j] - theta0[j]))
+        else:
+            limit = f"the end of the trace ({max_length:g} m of platform motion)"
+        best = min(best, (travel, limit))
+    return best
+
+
+# ----------------------------------------------------------------------------- plant data
+
+def default_step(dx: float) -> float:
+    """Driver step of a sweep: 1e-5 m for exact encoders (the plant then refines the extremum
+    by golden section), else dx / 10 (the record is the plateau level whatever the step)."""
+    return 1e-5 if dx <= 0 else max(1e-5, dx / 10.0)
+
+
+def simulate_dataset(robot: d.RobotDescription, pkg: ModuleType, true_params: Sequence[float],
+                     points: Sequence[Sequence[float]], scheme: int | str,
+                     encoder: Encoder | None = None, rng: np.random.Generator | None = None, *,
+                     params: Sequence[float] | None = None, span: float | None = None,
+                     step: float | None = None, margin: float = MARGIN,
+                     min_driver_indicator: float = MIN_DRIVER_INDICATOR, method: str = "sweep",
+                     snap_locked: bool = False) -> tuple[list[MrpRecord], list[Rejected]]:
+    """Design every point with the model at ``params`` (default nominal) and measure its MRP
+    on the plant (Pinocchio at ``true_params``, readings through ``encoder``).
+
+    Each sweep locks the legs at the designed (nominal) values as true joint values, starts at
+    the nominal design pose and drives +-``span`` (default :meth:`DesignPoint.span` for the
+    encoder's dx) in steps of ``step`` (default :func:`default_step`): ``Plant.sweep_mrp``.
+    ``method='events'`` uses ``Plant.mrp_events`` instead (the limit of an infinitely fine
+    sweep, ~200 fk solves a record; noise-free encoders only; ``step`` unused). Points are
+    designed for ``dx = encoder.dx``. ``snap_locked`` locks at the nearest encoder count
+    instead (as a controller holding a count would; the locked readings are then exact rather
+    than quantised). ``rng``, when given, replaces the encoder's noise generator.
+    Returns (records, rejections): every point gives exactly one of the two; a rejection says
+    whether the design or the plant measurement failed, and why.
+    """
+    if method not in ("sweep", "events"):
+        raise ValueError(f"method must be 'sweep' or 'events', got {method!r}")
+    enc = encoder if encoder is not None else Encoder()
+    if rng is not None:
+        enc = dataclasses.replace(enc, rng=rng)
+    plant = Plant(robot, true_params, enc)
+    records: list[MrpRecord] = []
+    rejections: list[Rejected] = []
+    pts = np.asarray(points, dtype=float)
+    if pts.ndim != 2 or pts.shape[1] != 2:
+        raise ValueError(f"points must be rows (x, y), got an array of shape {pts.shape}")
+    for P in pts:
+        dp = design_point(pkg, robot, scheme, P, params, dx=enc.dx, margin=margin,
+                          min_driver_indicator=min_driver_indicator)
+        if not dp.ok:
+            rejections.append(dp)
+            continue
+        locked = dict(dp.locked)
+        if snap_locked and enc.dx > 0:
+            phase = np.broadcast_to(np.asarray(enc.phase, dtype=float), (len(dp.theta),))
+            locked = {q: round((v + phase[q]) / enc.dx) * enc.dx - phase[q]
+                      for q, v in locked.items()}
+        half = span if span is not None else dp.span(enc.dx, margin)
+        if method == "events":
+            res = plant.mrp_events(locked, dp.driver, dp.passive, dp.pose, half)
+        else:
+            res = plant.sweep_mrp(locked, dp.driver, dp.passive, dp.pose, half,
+                                  step if step is not None else default_step(enc.dx))
+        here = f"{pkg.ACTUATORS[dp.passive]} at P = ({P[0]:.6g}, {P[1]:.6g})"
+        if not res.ok:
+            rejections.append(Rejected(P, f"{here}: plant {res.status}: {res.reason}", "plant"))
+        elif res.kind != dp.kind:
+            rejections.append(Rejected(P, f"{here}: plant measured a {res.kind} of the passive "
+                                       f"reading, the design predicts a {dp.kind}", "plant"))
+        else:
+            records.append(res)
+    return records, rejections

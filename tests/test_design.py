@@ -1,0 +1,218 @@
+"""Experiment design (METHOD.md §8): design points of the 4RPR paper experiment, point sets, and
+the simulated data set, whose readings check the plant (Pinocchio) against the generated code."""
+
+from __future__ import annotations
+
+import math
+import types
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mrpgen import description
+from mrpgen.errors import MrpgenError
+from mrpgen.experiments import design as D
+from mrpgen.experiments.plant import Encoder, paper_plant_params
+from mrpgen.package import load_package
+
+ROOT = Path(__file__).resolve().parent.parent
+LH = LV = 0.5
+K = 0.15
+A2, A3 = np.array([LH, 0.0]), np.array([LH, LV])
+#: passive actuator of a paper scheme -> the base point of its leg
+SCHEMES = {"theta2": A2, "theta3": A3}
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return description.load(ROOT / "robots" / "4rpr.yaml")
+
+
+@pytest.fixture(scope="module")
+def pkg():
+    return load_package(ROOT / "generated" / "fourrpr")
+
+
+def vertices(pose):
+    """C, B, D of the 4RPR platform at pose (METHOD.md §7)."""
+    c, phi = np.asarray(pose[:2]), pose[2]
+    e = lambda a: np.array([math.cos(a), math.sin(a)])  # noqa: E731
+    return c, c + K * e(phi), c + K * e(phi + math.pi / 3)
+
+
+@pytest.fixture(scope="module")
+def designs(robot, pkg):
+    """passive -> kind -> design results of the default point sets."""
+    return {pas: {kind: [D.design_point(pkg, robot, D.PAPER_SCHEMES[pas], P)
+                         for P in D.paper_points(kind, pas)] for kind in ("grid", "circle")}
+            for pas in SCHEMES}
+
+
+@pytest.mark.parametrize("passive", list(SCHEMES))
+@pytest.mark.parametrize("kind", ["grid", "circle"])
+def test_default_sets_fully_accepted(designs, passive, kind):
+    res = designs[passive][kind]
+    assert len(res) == (16 if kind == "grid" else 20)
+    assert all(r.ok for r in res), [r.reason for r in res if not r.ok]
+    # the documented acceptance figures (module docstring, docs/experiment-design.md)
+    assert min(r.driver_indicator for r in res) >= 0.51
+    assert min(r.clearance for r in res) >= 19.5e-3
+    assert all(r.clearance >= r.span(1e-3) + D.MARGIN for r in res)
+    theta = np.array([r.theta for r in res])
+    assert 0.16 <= theta.min() and theta.max() <= 0.47
+    assert {r.kind for r in res} == {"min"}
+    assert {r.clearance_limit for r in res} == {
+        f"the reversal of the driver {'theta3' if passive == 'theta2' else 'theta2'}"}
+
+
+@pytest.mark.parametrize("passive", list(SCHEMES))
+def test_design_points_are_the_mrps(pkg, designs, passive):
+    """Passive point at P, F = 0, pkg.mrp confirms from a perturbed guess, and the geometry of
+    METHOD.md §7: the passive point lies on the segment from C to its base point."""
+    for r in designs[passive]["grid"] + designs[passive]["circle"]:
+        sc = pkg.SCHEMES[r.scheme]
+        C, B, Dv = vertices(r.pose)
+        point = B if passive == "theta2" else Dv
+        np.testing.assert_allclose(point, r.P, rtol=0, atol=1e-12)
+        assert abs(pkg.indicators(r.pose)[sc.indicators[0]]) < 1e-15
+        res = pkg.mrp(r.scheme, r.theta, guess=r.pose + [0.01, -0.01, 0.05])
+        assert res.ok
+        np.testing.assert_allclose(res.x, r.pose, rtol=0, atol=1e-12)
+        assert abs(res.theta[r.passive] - r.theta[r.passive]) < 1e-12
+        u, v = point - C, SCHEMES[passive] - point
+        assert abs(u[0] * v[1] - u[1] * v[0]) < 1e-14 and u @ v > 0  # closest-type MRP
+        np.testing.assert_allclose(r.theta[[0, 3]], [np.linalg.norm(C),
+                                                     np.linalg.norm(C - [0, LV])], atol=1e-15)
+        assert r.locked == {0: r.theta[0], 3: r.theta[3]}
+
+
+def test_clearance_matches_closed_form(designs):
+    """With legs 1, 4 locked C is fixed and the driver ranges over [rho - k, rho + k]."""
+    for passive, base in (("theta2", A3), ("theta3", A2)):
+        for r in designs[passive]["grid"]:
+            rho = np.linalg.norm(r.pose[:2] - base)
+            t = r.theta[r.driver]
+            assert abs(r.clearance - min(t - (rho - K), rho + K - t)) < 1e-12
+
+
+@pytest.mark.parametrize("P, words", [
+    ((0.6, 0.25), "outside the base polygon"),           # beyond the right edge
+    ((0.2, 0.2), "theta3"),                               # MRPs of 2 and 3 (nearly) coincide
+    ((0.3, 0.2), "11.4 mm of travel to the reversal of the driver theta3"),
+    ((0.0, 0.25), "outside the base polygon"),           # C = A1 + ...: on the left edge
+])
+def test_rejected_with_reason(robot, pkg, P, words):
+    r = D.design_point(pkg, robot, D.PAPER_SCHEMES["theta2"], P)
+    assert not r.ok and isinstance(r, D.Rejected) and r.stage == "design"
+    assert words in r.reason and "theta2 at P" in r.reason
+
+
+def test_driver_reversal_rejection_names_the_threshold(robot, pkg):
+    r = D.design_point(pkg, robot, D.PAPER_SCHEMES["theta2"], (0.3, 0.05))
+    assert not r.ok and "normalised indicator 0.0988 < 0.1" in r.reason
+    # the same point passes a laxer threshold and is then rejected for its short travel
+    r = D.design_point(pkg, robot, D.PAPER_SCHEMES["theta2"], (0.3, 0.05),
+                       min_driver_indicator=0.05)
+    assert not r.ok and "too close to a limit" in r.reason
+
+
+def test_stroke_rejection(robot, pkg):
+    narrow = types.SimpleNamespace(**{k: getattr(pkg, k) for k in dir(pkg)
+                                      if not k.startswith("__")})
+    narrow.STROKES = np.array([[0.02, 0.75], [0.02, 0.2], [0.02, 0.75], [0.02, 0.75]])
+    r = D.design_point(narrow, robot, D.PAPER_SCHEMES["theta2"], (0.34, 0.19))
+    assert not r.ok and "stroke: theta2 = " in r.reason and "[0.02, 0.2]" in r.reason
+
+
+def test_point_sets(tmp_path):
+    g = D.grid_points(4, (0.37, 0.16), 0.03)
+    assert g.shape == (16, 2)
+    np.testing.assert_allclose(sorted(set(np.round(g[:, 0], 12))), [0.34, 0.36, 0.38, 0.40])
+    np.testing.assert_allclose(sorted(set(np.round(g[:, 1], 12))), [0.13, 0.15, 0.17, 0.19])
+    c = D.circle_points(20, (0.37, 0.16), 0.04)
+    assert c.shape == (20, 2)
+    np.testing.assert_allclose(np.linalg.norm(c - [0.37, 0.16], axis=1), 0.04, atol=1e-15)
+    mirror = g * [1, -1] + [0, LV]
+    np.testing.assert_allclose(sorted(map(tuple, D.paper_points("grid", "theta3"))),
+                               sorted(map(tuple, mirror)), atol=1e-15)
+    path = tmp_path / "p.csv"
+    path.write_text("x,y,label\n0.35,0.15,a\n\n0.36, 0.17 ,b\n")
+    np.testing.assert_array_equal(D.read_points(path), [[0.35, 0.15], [0.36, 0.17]])
+
+
+@pytest.mark.parametrize("text, message", [
+    ("", "empty file"),
+    ("a,b\n1,2\n", ":1: the header must name columns 'x' and 'y'"),
+    ("x,y\n", "no points after the header"),
+    ("x,y\n0.3,0.2\n0.3\n", ":3: 1 fields, the header has 2"),
+    ("x,y\n0.3,abc\n", ":2: x and y must be numbers, got '0.3', 'abc'"),
+    ("x,y\n0.3,nan\n", ":2: x and y must be finite"),
+])
+def test_read_points_errors(tmp_path, text, message):
+    path = tmp_path / "bad.csv"
+    path.write_text(text)
+    with pytest.raises(MrpgenError) as exc:
+        D.read_points(path)
+    assert message in str(exc.value) and "\n" not in str(exc.value)
+    with pytest.raises(MrpgenError, match="cannot read points"):
+        D.read_points(tmp_path / "missing.csv")
+
+
+@pytest.mark.parametrize("passive", list(SCHEMES))
+def test_simulated_exact_data_match_generated_mrp(robot, pkg, passive):
+    """Plant (Pinocchio, true parameters) against the generated MRP locator at the true
+    parameters: the passive reading agrees to 1e-9 (in fact to rounding)."""
+    true = paper_plant_params(robot)
+    points = D.paper_points("grid", passive)[[0, 5, 10, 15]]
+    records, rejections = D.simulate_dataset(robot, pkg, true, points, D.PAPER_SCHEMES[passive],
+                                             Encoder(dx=0.0))
+    assert rejections == [] and len(records) == 4
+    idx = D.scheme_index(pkg, D.PAPER_SCHEMES[passive])
+    for rec, P in zip(records, points):
+        dp = D.design_point(pkg, robot, idx, P)
+        readings = [rec.readings[n] for n in pkg.ACTUATORS]
+        np.testing.assert_allclose(readings[0:4:3], [dp.locked[0], dp.locked[3]], atol=1e-15)
+        res = pkg.mrp(idx, readings, dp.pose, params=true)
+        assert res.ok
+        assert abs(res.theta[dp.passive] - rec.readings[passive]) < 1e-9
+        # the plant's MRP is not the nominal one: the data carry the parameter error
+        assert abs(rec.readings[passive] - dp.theta[dp.passive]) > 1e-4
+
+
+def test_quantised_plateau_fits_the_sweep(robot, pkg):
+    """dx = 1e-3: the widest plateaus of the default grid are inside the designed span."""
+    true = paper_plant_params(robot)
+    points = D.paper_points("grid", "theta2")
+    records, rejections = D.simulate_dataset(robot, pkg, true, points,
+                                             D.PAPER_SCHEMES["theta2"], Encoder(dx=1e-3))
+    assert rejections == [] and len(records) == 16
+    for rec in records:
+        assert abs(rec.readings["theta2"] - rec.theta_true["theta2"]) <= 1e-3
+        assert rec.plateau[1] - rec.plateau[0] > 5e-3
+
+
+def test_failures_are_reported_not_dropped(robot, pkg):
+    true = paper_plant_params(robot)
+    points = [(0.6, 0.25), (0.34, 0.13)]
+    records, rejections = D.simulate_dataset(robot, pkg, true, points,
+                                             D.PAPER_SCHEMES["theta2"], Encoder(dx=1e-4),
+                                             span=2e-4)  # too short for the plateau
+    assert records == [] and [r.stage for r in rejections] == ["design", "plant"]
+    assert "plant no_reversal" in rejections[1].reason
+
+
+def test_snap_locked_gives_exact_locked_readings(robot, pkg):
+    dx = 1e-3
+    true = paper_plant_params(robot)
+    points = D.paper_points("circle", "theta3")[:2]
+    for snap in (False, True):
+        records, rejections = D.simulate_dataset(
+            robot, pkg, true, points, D.PAPER_SCHEMES["theta3"], Encoder(dx=dx),
+            method="events", snap_locked=snap)
+        assert rejections == [] and len(records) == 2
+        for rec in records:
+            for name in rec.locked:
+                assert abs(rec.readings[name] / dx - round(rec.readings[name] / dx)) < 1e-9
+                err = abs(rec.readings[name] - rec.theta_true[name])
+                assert err < 1e-12 if snap else err > 1e-9
