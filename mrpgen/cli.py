@@ -151,6 +151,93 @@ def cmd_calibrate(args) -> int:
     return 0 if out["status"] == "converged" else 1
 
 
+def cmd_simulate(args) -> int:
+    import numpy as np
+
+    from .description import load
+    from .experiments import design
+    from .experiments.fig4 import SCHEMES as PAPER_SCHEMES
+    from .experiments.plant import Encoder, paper_plant_params, write_csv
+
+    robot = load(args.robot)
+    pkg = _generated(robot, args.generated)
+    true = _assignments(args.true, "--true", robot.parameter_names)
+    if robot.name == "fourrpr" and not true:
+        params = paper_plant_params(robot)  # METHOD.md §8
+    else:
+        params = np.array([true.get(n, p) for n, p in zip(robot.parameter_names, pkg.NOMINAL)])
+    schemes = args.scheme or (list(PAPER_SCHEMES.values()) if robot.name == "fourrpr" else [])
+    if not schemes:
+        raise MrpgenError("--scheme: name the scheme(s) to measure (see `mrpgen schemes`)")
+    rng = np.random.default_rng(args.seed)
+    offsets = np.zeros(robot.m)
+    for n, v in _assignments(args.offset, "--offset", robot.actuator_names).items():
+        offsets[robot.actuator_names.index(n)] = v
+    enc = Encoder(dx=args.dx, offsets=offsets, sigma=args.noise, rng=rng,
+                  phase=rng.uniform(0.0, args.dx, robot.m) if args.random_phase else 0.0)
+    records, rejected = [], []
+    for label in schemes:
+        try:
+            s = design.scheme_index(pkg, label)
+        except (KeyError, ValueError, IndexError) as exc:
+            raise MrpgenError(f"--scheme {label!r}: {exc}") from None
+        passive = robot.actuator_names[pkg.SCHEMES[s].passive[0]]
+        if args.points in ("grid", "circle"):
+            if robot.name != "fourrpr":
+                raise MrpgenError("--points grid/circle are the 4RPR paper sets; give a CSV "
+                                  "file of points (x,y) for other robots")
+            pts = design.paper_points(args.points, passive)
+        else:
+            try:
+                pts = design.read_points(args.points)
+            except MrpgenError:
+                raise
+            except (OSError, ValueError) as exc:
+                raise MrpgenError(f"{args.points}: {exc}") from None
+        rec, rej = design.simulate_dataset(robot, pkg, params, pts, s, enc,
+                                           method=args.method)
+        records += rec
+        rejected += rej
+    write_csv(records, args.output, robot)
+    for r in rejected:
+        print(f"  rejected: {r.reason}", file=sys.stderr)
+    print(f"{len(records)} MRP records written to {args.output}"
+          f" ({len(rejected)} points rejected); plant parameters "
+          + ", ".join(f"{n} = {v:.6g}" for n, v in zip(robot.parameter_names, params)))
+    return 0 if records else 1
+
+
+def cmd_fig4(args) -> int:
+    import json as _json
+    from pathlib import Path
+
+    from .description import load
+    from .experiments import fig4
+
+    robot = load(args.robot)
+    pkg = _generated(robot, args.generated)
+    if robot.name != "fourrpr":
+        raise MrpgenError(f"{args.robot}: fig4 reproduces the paper's 4RPR experiment "
+                          "(METHOD.md §8); this robot is not the 4RPR")
+    out = Path(args.output)
+    res = fig4.run(robot, pkg, out, args.iterations)
+    print("Fig. 4 (mean |pi_v - pi_true| per iteration v), plant pi0 + (dL, -dL, -dL, -dL, dL)")
+    print((out / "fig4.md").read_text(), end="")
+    for c in res["curves"].values():
+        for f in c["failures"]:
+            print(f"  measurement failed: {f}")
+    if args.trials:
+        folder = Path(args.generated) if args.generated else Path("generated") / robot.name
+        st = fig4.offset_study(robot, folder, args.dx, args.trials, args.seed)
+        (out / "offset_study.json").write_text(_json.dumps(st, indent=2))
+        (out / "offset_study.md").write_text(fig4.study_table(st))
+        print()
+        print(fig4.study_table(st), end="")
+    print(f"wrote {out}/fig4.png, fig4.md, fig4.json" + (", offset_study.md/.json"
+                                                         if args.trials else ""))
+    return 0
+
+
 def cmd_verify(args) -> int:
     from .verify import verify
 
@@ -196,6 +283,37 @@ def parser() -> argparse.ArgumentParser:
     c.add_argument("-g", "--generated", help="generated folder (default generated/<robot>)")
     c.add_argument("--json", action="store_true")
     c.set_defaults(func=cmd_calibrate)
+    sm = sub.add_parser("simulate", help="measure MRPs on the simulated plant (Pinocchio) "
+                        "and write a measurement CSV")
+    sm.add_argument("robot")
+    sm.add_argument("--points", default="grid", help="grid, circle (the paper's 4RPR sets) or "
+                    "a CSV file of platform points x,y")
+    sm.add_argument("--scheme", action="append", help="scheme label or index (default: the "
+                    "paper's two 4RPR schemes)")
+    sm.add_argument("--dx", type=float, default=0.0, help="encoder resolution [m]")
+    sm.add_argument("--noise", type=float, default=0.0, help="Gaussian encoder noise sigma")
+    sm.add_argument("--offset", action="append", metavar="NAME=VALUE",
+                    help="encoder zero offset of an actuator")
+    sm.add_argument("--random-phase", action="store_true",
+                    help="random sub-count encoder phases (seeded)")
+    sm.add_argument("--true", action="append", metavar="NAME=VALUE", help="a plant parameter "
+                    "(default for the 4RPR: pi0 + (dL, -dL, -dL, -dL, dL), dL = 1 mm)")
+    sm.add_argument("--method", choices=("sweep", "events"), default="sweep",
+                    help="dense driver sweep, or its exact limit (faster)")
+    sm.add_argument("--seed", type=int, default=0)
+    sm.add_argument("-o", "--output", required=True)
+    sm.add_argument("-g", "--generated", help="generated folder (default generated/<robot>)")
+    sm.set_defaults(func=cmd_simulate)
+    f4 = sub.add_parser("fig4", help="the paper's experiment (Fig. 4) and the offset study")
+    f4.add_argument("robot")
+    f4.add_argument("-o", "--output", default="out", help="output folder (default out/)")
+    f4.add_argument("--iterations", type=int, default=5)
+    f4.add_argument("--trials", type=int, default=0, help="random encoder phases for the "
+                    "final-error study (0: skip; the docs use 100)")
+    f4.add_argument("--dx", type=float, default=1e-4, help="encoder resolution of the study")
+    f4.add_argument("--seed", type=int, default=0)
+    f4.add_argument("-g", "--generated", help="generated folder (default generated/<robot>)")
+    f4.set_defaults(func=cmd_fig4)
     v = sub.add_parser("verify", help="check generated C and Python against Pinocchio")
     v.add_argument("robot")
     v.add_argument("-g", "--generated", help="generated folder (default generated/<robot>)")
