@@ -130,3 +130,26 @@ def test_sensitivities_match_the_pinocchio_reference(shipped):
         assert np.abs(sens - res.dtheta_dparams).max() < 1e-7 * max(1.0, np.abs(sens).max())
         return
     pytest.skip("no regular MRP found near the samples")
+
+
+def test_trace_c_and_python_agree_and_pass_reversals(shipped):
+    """The 1-DOF curve: locked legs closed at every point, C = Python, and the trace runs
+    through the passive actuator's reversal (its indicator changes sign on the way)."""
+    robot, pkg = shipped
+    lib = pkg.c_library()
+    s = 0
+    sc = pkg.SCHEMES[s]
+    theta = pkg.ik(pkg.HOME)
+    n = 200 if robot.name == "fourrpr" else 60
+    for direction in (1, -1):
+        py = pkg.trace(s, theta, None, None, 0.01, n, direction)
+        c = lib.trace(s, theta, None, None, 0.01, n, direction)
+        assert py.status == c.status and len(py.poses) == len(c.poses)
+        assert np.abs(py.poses - c.poses).max() < 1e-12
+        g = np.array([pkg.closure(q, theta)[list(sc.locked)] for q in py.poses])
+        assert np.abs(g).max() < 1e-12
+    if robot.name == "fourrpr":
+        f = py.indicators[:, 0]
+        assert np.any(f[:-1] * f[1:] < 0)  # an MRP of the passive actuator on the way
+        ms = pkg.find_mrps(s, theta)
+        assert ms and all(m.ok for m in ms)

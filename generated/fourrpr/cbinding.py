@@ -200,6 +200,24 @@ class CLibrary:
                 "residuals": res.reshape(n, nper), "null_vector": np.array(info.null_vector),
                 "rms_first": info.rms_first, "rms_last": info.rms_last}
 
+    def trace(self, scheme, theta, start=None, params=None, step=0.002, n_steps=500,
+              direction=1.0):
+        """The C trace: Curve(poses, theta, indicators, status), as the Python trace."""
+        from . import HOME, SCHEMES, Curve
+
+        theta, p = _in(theta, M), _in(params, NPARAMS)
+        start = _in(HOME if start is None else start, NPOSE)
+        poses, n = np.empty((n_steps + 1, NPOSE)), ctypes.c_int(0)
+        status = self._lib.fourrpr_trace(
+            ctypes.c_int(scheme), theta.ctypes.data_as(_D), p.ctypes.data_as(_D),
+            start.ctypes.data_as(_D), ctypes.c_double(step), ctypes.c_int(n_steps),
+            ctypes.c_int(1 if direction > 0 else -1), poses.ctypes.data_as(_D), ctypes.byref(n))
+        poses = poses[: n.value]
+        sc = SCHEMES[scheme]
+        readings = np.array([self.ik(q, p) for q in poses]).reshape(-1, M)
+        inds = np.array([[self.indicators(q, p)[s] for s in sc.indicators] for q in poses])
+        return Curve(poses, readings, inds.reshape(len(poses), len(sc.passive)), int(status))
+
     def fk(self, theta, select, guess=None, params=None):
         """Forward kinematics, as the Python fk: FKResult(x, status, iterations)."""
         from . import HOME

@@ -1390,3 +1390,134 @@ int fourrpr_calibrate(int n, const int *scheme, const int *k, const double *read
     }
     return result;
 }
+
+/* Determinant of a small n x n matrix (row-major, destroyed) by partial-pivoting elimination. */
+static double fourrpr_det(int n, double *a)
+{
+    int i, j, k;
+    double det = 1.0;
+    for (k = 0; k < n; ++k) {
+        int p = k;
+        for (i = k + 1; i < n; ++i) {
+            if (fabs(a[i * n + k]) > fabs(a[p * n + k])) p = i;
+        }
+        if (a[p * n + k] == 0.0) return 0.0;
+        if (p != k) {
+            for (j = 0; j < n; ++j) {
+                const double t = a[k * n + j];
+                a[k * n + j] = a[p * n + j];
+                a[p * n + j] = t;
+            }
+            det = -det;
+        }
+        det *= a[k * n + k];
+        for (i = k + 1; i < n; ++i) {
+            const double f = a[i * n + k] / a[k * n + k];
+            for (j = k; j < n; ++j) a[i * n + j] -= f * a[k * n + j];
+        }
+    }
+    return det;
+}
+
+/* Minimum-norm Newton onto g_locked = 0 (x in place). */
+static int fourrpr_project(const int *locked, const double *theta, const double *params,
+    double *x)
+{
+    double g[FOURRPR_M], J[FOURRPR_M * FOURRPR_NPOSE];
+    double a[FOURRPR_DOF * FOURRPR_DOF], y[FOURRPR_DOF];
+    const int nl = FOURRPR_DOF - 1;
+    int i, j, c, it;
+    for (it = 0; it < 30; ++it) {
+        double step = 0.0, size = 1.0;
+        fourrpr_closure_and_jacobian(x, theta, params, g, J);
+        for (i = 0; i < nl; ++i) {
+            y[i] = g[locked[i]];
+            for (j = 0; j < nl; ++j) {
+                double s = 0.0;
+                for (c = 0; c < FOURRPR_NPOSE; ++c) s += J[locked[i] * FOURRPR_NPOSE + c] * J[locked[j] * FOURRPR_NPOSE + c];
+                a[i * nl + j] = s;
+            }
+        }
+        if (nl > 0 && fourrpr_solve(nl, a, y) != FOURRPR_OK) return FOURRPR_SINGULAR;
+        for (c = 0; c < FOURRPR_NPOSE; ++c) {
+            double d = 0.0;
+            for (i = 0; i < nl; ++i) d -= J[locked[i] * FOURRPR_NPOSE + c] * y[i];
+            x[c] += d;
+            if (fabs(d) > step) step = fabs(d);
+            if (fabs(x[c]) > size) size = fabs(x[c]);
+        }
+        if (!isfinite(step)) return FOURRPR_NO_CONVERGENCE;
+        if (step <= 1e-14 * size) return FOURRPR_OK;
+    }
+    return FOURRPR_NO_CONVERGENCE;
+}
+
+/* Unit tangent t_c = (-1)^c det(J_locked without column c), oriented along prev (if non-null). */
+static int fourrpr_tangent(const int *locked, const double *theta, const double *params,
+    const double *x, const double *prev, double *t)
+{
+    double g[FOURRPR_M], J[FOURRPR_M * FOURRPR_NPOSE], a[FOURRPR_DOF * FOURRPR_DOF];
+    double norm = 0.0, rows = 1.0, dot = 0.0;
+    const int nl = FOURRPR_DOF - 1;
+    int i, c, col, k;
+    fourrpr_closure_and_jacobian(x, theta, params, g, J);
+    for (c = 0; c < FOURRPR_NPOSE; ++c) {
+        for (i = 0; i < nl; ++i) {
+            for (col = 0, k = 0; col < FOURRPR_NPOSE; ++col) {
+                if (col != c) a[i * nl + k++] = J[locked[i] * FOURRPR_NPOSE + col];
+            }
+        }
+        t[c] = (c % 2 ? -1.0 : 1.0) * (nl > 0 ? fourrpr_det(nl, a) : 1.0);
+        norm += t[c] * t[c];
+    }
+    for (i = 0; i < nl; ++i) {
+        double r = 0.0;
+        for (c = 0; c < FOURRPR_NPOSE; ++c) r += J[locked[i] * FOURRPR_NPOSE + c] * J[locked[i] * FOURRPR_NPOSE + c];
+        rows *= sqrt(r);
+    }
+    norm = sqrt(norm);
+    if (!(norm > 1e-10 * rows)) return FOURRPR_SINGULAR;
+    for (c = 0; c < FOURRPR_NPOSE; ++c) {
+        t[c] /= norm;
+        if (prev) dot += t[c] * prev[c];
+    }
+    if (dot < 0.0) {
+        for (c = 0; c < FOURRPR_NPOSE; ++c) t[c] = -t[c];
+    }
+    return FOURRPR_OK;
+}
+
+int fourrpr_trace(int scheme, const double *theta, const double *params, const double *start,
+    double step, int n_steps, int direction, double *poses, int *n_out)
+{
+    int locked[FOURRPR_DOF] = {0}, driver = 0, passive[FOURRPR_MAX_PASSIVE] = {0};
+    int inds[FOURRPR_MAX_PASSIVE] = {0}, dsub, n, c;
+    double x[FOURRPR_NPOSE], y[FOURRPR_NPOSE], t[FOURRPR_NPOSE], t2[FOURRPR_NPOSE];
+    *n_out = 0;
+    if (fourrpr_scheme(scheme, locked, &driver, passive, inds, &dsub) != FOURRPR_OK
+        || !(step > 0.0) || n_steps < 0 || (direction != 1 && direction != -1))
+        return FOURRPR_BAD_ARGUMENT;
+    for (c = 0; c < FOURRPR_NPOSE; ++c) x[c] = start[c];
+    if (fourrpr_project(locked, theta, params, x) != FOURRPR_OK) return FOURRPR_NO_CONVERGENCE;
+    for (c = 0; c < FOURRPR_NPOSE; ++c) poses[c] = x[c];
+    *n_out = 1;
+    if (fourrpr_tangent(locked, theta, params, x, 0, t) != FOURRPR_OK) return FOURRPR_SINGULAR;
+    for (c = 0; c < FOURRPR_NPOSE; ++c) t[c] *= direction;
+    for (n = 1; n <= n_steps; ++n) {
+        double dist = 0.0;
+        for (c = 0; c < FOURRPR_NPOSE; ++c) y[c] = x[c] + step * t[c];
+        if (fourrpr_project(locked, theta, params, y) != FOURRPR_OK) return FOURRPR_NO_CONVERGENCE;
+        if (fourrpr_tangent(locked, theta, params, y, t, t2) != FOURRPR_OK) return FOURRPR_SINGULAR;
+        for (c = 0; c < FOURRPR_NPOSE; ++c) {
+            if (fabs(y[c] - x[c]) > dist) dist = fabs(y[c] - x[c]);
+        }
+        if (dist > 3.0 * step) return FOURRPR_NO_CONVERGENCE;
+        for (c = 0; c < FOURRPR_NPOSE; ++c) {
+            x[c] = y[c];
+            t[c] = t2[c];
+            poses[n * FOURRPR_NPOSE + c] = x[c];
+        }
+        *n_out = n + 1;
+    }
+    return FOURRPR_OK;
+}

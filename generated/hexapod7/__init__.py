@@ -5402,11 +5402,16 @@ def _project(locked, theta, p, x):
 
 
 def _tangent(locked, theta, p, x, previous=None):
+    """Unit tangent of the curve: the generalised cross product of the locked rows,
+    t_c = (-1)^c det(J_locked without column c) (deterministic sign, as in the C); oriented
+    along `previous` when given. None where the locked legs are singular."""
     J = closure_and_jacobian(x, theta, p)[1].reshape(M, NPOSE)[list(locked)]
-    _, sv, vt = np.linalg.svd(J)
-    if len(sv) and sv[-1] < 1e-10 * sv[0]:
+    t = np.array([(-1) ** c * (np.linalg.det(np.delete(J, c, axis=1)) if len(locked) else 1.0)
+                  for c in range(NPOSE)])
+    norm = float(np.sqrt(t @ t))
+    if not norm > 1e-10 * float(np.prod(np.linalg.norm(J, axis=1))):
         return None
-    t = vt[-1]
+    t = t / norm
     if previous is not None and t @ previous < 0:
         t = -t
     return t

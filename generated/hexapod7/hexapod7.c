@@ -6775,3 +6775,134 @@ int hexapod7_calibrate(int n, const int *scheme, const int *k, const double *rea
     }
     return result;
 }
+
+/* Determinant of a small n x n matrix (row-major, destroyed) by partial-pivoting elimination. */
+static double hexapod7_det(int n, double *a)
+{
+    int i, j, k;
+    double det = 1.0;
+    for (k = 0; k < n; ++k) {
+        int p = k;
+        for (i = k + 1; i < n; ++i) {
+            if (fabs(a[i * n + k]) > fabs(a[p * n + k])) p = i;
+        }
+        if (a[p * n + k] == 0.0) return 0.0;
+        if (p != k) {
+            for (j = 0; j < n; ++j) {
+                const double t = a[k * n + j];
+                a[k * n + j] = a[p * n + j];
+                a[p * n + j] = t;
+            }
+            det = -det;
+        }
+        det *= a[k * n + k];
+        for (i = k + 1; i < n; ++i) {
+            const double f = a[i * n + k] / a[k * n + k];
+            for (j = k; j < n; ++j) a[i * n + j] -= f * a[k * n + j];
+        }
+    }
+    return det;
+}
+
+/* Minimum-norm Newton onto g_locked = 0 (x in place). */
+static int hexapod7_project(const int *locked, const double *theta, const double *params,
+    double *x)
+{
+    double g[HEXAPOD7_M], J[HEXAPOD7_M * HEXAPOD7_NPOSE];
+    double a[HEXAPOD7_DOF * HEXAPOD7_DOF], y[HEXAPOD7_DOF];
+    const int nl = HEXAPOD7_DOF - 1;
+    int i, j, c, it;
+    for (it = 0; it < 30; ++it) {
+        double step = 0.0, size = 1.0;
+        hexapod7_closure_and_jacobian(x, theta, params, g, J);
+        for (i = 0; i < nl; ++i) {
+            y[i] = g[locked[i]];
+            for (j = 0; j < nl; ++j) {
+                double s = 0.0;
+                for (c = 0; c < HEXAPOD7_NPOSE; ++c) s += J[locked[i] * HEXAPOD7_NPOSE + c] * J[locked[j] * HEXAPOD7_NPOSE + c];
+                a[i * nl + j] = s;
+            }
+        }
+        if (nl > 0 && hexapod7_solve(nl, a, y) != HEXAPOD7_OK) return HEXAPOD7_SINGULAR;
+        for (c = 0; c < HEXAPOD7_NPOSE; ++c) {
+            double d = 0.0;
+            for (i = 0; i < nl; ++i) d -= J[locked[i] * HEXAPOD7_NPOSE + c] * y[i];
+            x[c] += d;
+            if (fabs(d) > step) step = fabs(d);
+            if (fabs(x[c]) > size) size = fabs(x[c]);
+        }
+        if (!isfinite(step)) return HEXAPOD7_NO_CONVERGENCE;
+        if (step <= 1e-14 * size) return HEXAPOD7_OK;
+    }
+    return HEXAPOD7_NO_CONVERGENCE;
+}
+
+/* Unit tangent t_c = (-1)^c det(J_locked without column c), oriented along prev (if non-null). */
+static int hexapod7_tangent(const int *locked, const double *theta, const double *params,
+    const double *x, const double *prev, double *t)
+{
+    double g[HEXAPOD7_M], J[HEXAPOD7_M * HEXAPOD7_NPOSE], a[HEXAPOD7_DOF * HEXAPOD7_DOF];
+    double norm = 0.0, rows = 1.0, dot = 0.0;
+    const int nl = HEXAPOD7_DOF - 1;
+    int i, c, col, k;
+    hexapod7_closure_and_jacobian(x, theta, params, g, J);
+    for (c = 0; c < HEXAPOD7_NPOSE; ++c) {
+        for (i = 0; i < nl; ++i) {
+            for (col = 0, k = 0; col < HEXAPOD7_NPOSE; ++col) {
+                if (col != c) a[i * nl + k++] = J[locked[i] * HEXAPOD7_NPOSE + col];
+            }
+        }
+        t[c] = (c % 2 ? -1.0 : 1.0) * (nl > 0 ? hexapod7_det(nl, a) : 1.0);
+        norm += t[c] * t[c];
+    }
+    for (i = 0; i < nl; ++i) {
+        double r = 0.0;
+        for (c = 0; c < HEXAPOD7_NPOSE; ++c) r += J[locked[i] * HEXAPOD7_NPOSE + c] * J[locked[i] * HEXAPOD7_NPOSE + c];
+        rows *= sqrt(r);
+    }
+    norm = sqrt(norm);
+    if (!(norm > 1e-10 * rows)) return HEXAPOD7_SINGULAR;
+    for (c = 0; c < HEXAPOD7_NPOSE; ++c) {
+        t[c] /= norm;
+        if (prev) dot += t[c] * prev[c];
+    }
+    if (dot < 0.0) {
+        for (c = 0; c < HEXAPOD7_NPOSE; ++c) t[c] = -t[c];
+    }
+    return HEXAPOD7_OK;
+}
+
+int hexapod7_trace(int scheme, const double *theta, const double *params, const double *start,
+    double step, int n_steps, int direction, double *poses, int *n_out)
+{
+    int locked[HEXAPOD7_DOF] = {0}, driver = 0, passive[HEXAPOD7_MAX_PASSIVE] = {0};
+    int inds[HEXAPOD7_MAX_PASSIVE] = {0}, dsub, n, c;
+    double x[HEXAPOD7_NPOSE], y[HEXAPOD7_NPOSE], t[HEXAPOD7_NPOSE], t2[HEXAPOD7_NPOSE];
+    *n_out = 0;
+    if (hexapod7_scheme(scheme, locked, &driver, passive, inds, &dsub) != HEXAPOD7_OK
+        || !(step > 0.0) || n_steps < 0 || (direction != 1 && direction != -1))
+        return HEXAPOD7_BAD_ARGUMENT;
+    for (c = 0; c < HEXAPOD7_NPOSE; ++c) x[c] = start[c];
+    if (hexapod7_project(locked, theta, params, x) != HEXAPOD7_OK) return HEXAPOD7_NO_CONVERGENCE;
+    for (c = 0; c < HEXAPOD7_NPOSE; ++c) poses[c] = x[c];
+    *n_out = 1;
+    if (hexapod7_tangent(locked, theta, params, x, 0, t) != HEXAPOD7_OK) return HEXAPOD7_SINGULAR;
+    for (c = 0; c < HEXAPOD7_NPOSE; ++c) t[c] *= direction;
+    for (n = 1; n <= n_steps; ++n) {
+        double dist = 0.0;
+        for (c = 0; c < HEXAPOD7_NPOSE; ++c) y[c] = x[c] + step * t[c];
+        if (hexapod7_project(locked, theta, params, y) != HEXAPOD7_OK) return HEXAPOD7_NO_CONVERGENCE;
+        if (hexapod7_tangent(locked, theta, params, y, t, t2) != HEXAPOD7_OK) return HEXAPOD7_SINGULAR;
+        for (c = 0; c < HEXAPOD7_NPOSE; ++c) {
+            if (fabs(y[c] - x[c]) > dist) dist = fabs(y[c] - x[c]);
+        }
+        if (dist > 3.0 * step) return HEXAPOD7_NO_CONVERGENCE;
+        for (c = 0; c < HEXAPOD7_NPOSE; ++c) {
+            x[c] = y[c];
+            t[c] = t2[c];
+            poses[n * HEXAPOD7_NPOSE + c] = x[c];
+        }
+        *n_out = n + 1;
+    }
+    return HEXAPOD7_OK;
+}

@@ -100,6 +100,15 @@ int hexapod7_mrp(int scheme, int k, const double *theta, const double *params,
     const double *guess, double radius, double *x, double *theta_mrp, double *dtheta_dparams,
     int *iterations);
 
+/* Trace the 1-DOF curve of scheme `scheme` with the locked actuators at theta[locked]: arc-length
+ * continuation (predictor step `step` along the unit tangent, corrector: minimum-norm Newton onto
+ * the locked closure) from `start` projected onto the curve, `n_steps` steps in `direction`
+ * (+1/-1: along/against the tangent t_c = (-1)^c det(J_locked without column c)). Writes
+ * poses[(n_steps + 1) * 6] and the number of points *n_out; stops early with
+ * SINGULAR (locked legs singular) or NO_CONVERGENCE. Regular through every reversal. */
+int hexapod7_trace(int scheme, const double *theta, const double *params, const double *start,
+    double step, int n_steps, int direction, double *poses, int *n_out);
+
 /* Calibration summary written by hexapod7_calibrate. */
 typedef struct {
     int iterations;       /* Gauss-Newton / Levenberg-Marquardt iterations taken */
