@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
+from conftest import ROOT
 from test_cli import mrpgen
 
 TRUE = np.array([1e-3, -1e-3, 0.499, 0.499, 0.151])
@@ -57,3 +59,15 @@ def test_fig4_reproduces_the_paper(tmp_path):
         else:
             final = err[-1]  # quantised data: converged after at most 2 iterations
             assert abs(err[2] - final) <= 0.02 * final
+
+
+BAD_DATA = sorted((ROOT / "tests" / "bad_data").glob("*"))
+
+
+@pytest.mark.parametrize("path", BAD_DATA, ids=lambda p: p.name)
+def test_calibrate_bad_data_one_line(path):
+    res = mrpgen("calibrate", "robots/4rpr.yaml", str(path.relative_to(ROOT)))
+    assert res.returncode == 2, res.stdout + res.stderr
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in res.stderr
+    assert lines[0].startswith(f"mrpgen: error: {path.relative_to(ROOT)}")
