@@ -80,6 +80,7 @@ def _generated(robot, folder: str | None):
 def cmd_mrp(args) -> int:
     import numpy as np
 
+    from .data import SchemeError, scheme_of
     from .description import load
     from .model.schemes import scheme_label
 
@@ -90,19 +91,13 @@ def cmd_mrp(args) -> int:
     params = pkg.NOMINAL.copy()
     for name, value in _assignments(args.param, "--param", robot.parameter_names).items():
         params[robot.parameter_names.index(name)] = value
-    for flag, value in (("--driver", args.driver), ("--passive", args.passive)):
-        if value not in names:
-            raise MrpgenError(f"{flag} {value!r}: not an actuator ({', '.join(names)})")
-    lock_idx = tuple(sorted(names.index(n) for n in locked))
-    matches = [i for i, s in enumerate(pkg.SCHEMES) if s.locked == lock_idx
-               and s.driver == names.index(args.driver) and names.index(args.passive) in s.passive]
-    if len(locked) != robot.dof - 1 or not matches:
-        raise MrpgenError(f"no scheme locks {'+'.join(locked) or 'nothing'}, drives {args.driver} "
-                          f"and watches {args.passive} (lock {robot.dof - 1} actuators; see "
-                          f"`mrpgen schemes {args.robot}`)")
-    s = matches[0]
+    try:
+        s, k = scheme_of(robot, list(locked), args.driver, args.passive)
+    except SchemeError as exc:
+        raise MrpgenError(f"no such scheme (see `mrpgen schemes {args.robot}`): "
+                          f"--{exc.column if exc.column != 'locked' else 'lock'}: "
+                          f"{exc.problem}") from None
     sc = pkg.SCHEMES[s]
-    k = sc.passive.index(names.index(args.passive))
     theta = np.zeros(robot.m)
     for n, v in locked.items():
         theta[names.index(n)] = v

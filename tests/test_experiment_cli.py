@@ -22,7 +22,7 @@ def test_mrp_command():
     assert abs(out["theta"]["theta2"] - (np.linalg.norm(c - [0.5, 0]) - 0.15)) < 1e-13
     bad = mrpgen("mrp", "robots/4rpr.yaml", "--lock", "theta1=0.3", "--driver", "theta3",
                  "--passive", "theta2")
-    assert bad.returncode == 2 and "no scheme locks theta1" in bad.stderr
+    assert bad.returncode == 2 and "--lock: expected 2 actuator names" in bad.stderr
 
 
 def test_simulate_then_calibrate(tmp_path):
