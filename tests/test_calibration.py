@@ -95,3 +95,37 @@ def test_paper_eq3_as_printed_does_not_move():
     step_con = np.linalg.lstsq(M, np.array(y_con), rcond=None)[0]
     assert np.abs(step_lit).max() == 0.0
     assert mean_error(p + step_con) < 0.1 * mean_error(p)  # one Gauss-Newton step: 1e-3 -> 5e-5
+
+
+def test_hexapod_gauge_freedoms_are_named():
+    """Self-calibration cannot fix the base or the platform frame (METHOD.md §6): for hexapod7
+    all 49 parameters give rank 49 - 12 = 37 and the driver names the null space. (Recovering
+    the geometry of hexapod7 needs an experiment design for spatial machines: a later issue.)"""
+    hexa = load_package(ROOT / "generated" / "hexapod7")
+    lib = hexa.c_library()
+    rng = np.random.default_rng(0)
+    true = hexa.NOMINAL.copy()
+    offsets = [hexa.PARAMETERS.index(f"L{k}") for k in range(1, 8)]
+    true[offsets] += 1e-3 * rng.uniform(-1, 1, 7)
+    schemes, readings = [], []
+    for s in range(len(hexa.SCHEMES)):
+        sc = hexa.SCHEMES[s]
+        x = hexa.HOME + np.r_[rng.uniform(-0.03, 0.03, 3), rng.uniform(-0.1, 0.1, 3)]
+        for _ in range(40):
+            F, gx, _ = hexa.indicators_gradient(sc.indicators[0], x, true)
+            x = x - F[sc.indicators[0]] * gx / (gx @ gx)
+        out = lib.mrp(s, hexa.ik(x, true), x, true)
+        if out.status == hexa.OK:
+            schemes.append(s)
+            readings.append(out.theta)
+    assert len(schemes) >= 30
+    full = lib.calibrate(schemes, readings, calibrate=list(hexa.PARAMETERS))
+    assert full["status"] == "rank_deficient" and full["rank"] == 37
+    assert np.allclose(full["parameters"], hexa.NOMINAL)  # no estimate when rank deficient
+    py = CAL_HEXA(hexa).calibrate(schemes, readings, calibrate=list(hexa.PARAMETERS))
+    assert py.status == "rank_deficient" and py.rank == 37
+    assert py.unidentifiable.count(";") == 11  # twelve null directions, all named
+
+
+def CAL_HEXA(pkg):  # noqa: N802
+    return __import__(pkg.__name__ + ".calibration", fromlist=["calibrate"])

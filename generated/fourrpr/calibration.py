@@ -25,6 +25,7 @@ RANK_TOL = 1e-9  # singular values below RANK_TOL * largest (scaled columns) cou
 
 
 FIT_STARTS = 8  # orientations tried by fit_pose: the last pose angle turned by 2 pi k / 8
+FIT_TILTS = [()]
 
 
 def _fit_from(theta, x, p, max_iter):
@@ -54,9 +55,11 @@ def fit_pose(theta, guess=None, params=None, max_iter=20):
     x0 = np.array(HOME if guess is None else guess, dtype=float)
     p = NOMINAL if params is None else np.asarray(params, dtype=float)
     best = None
-    for k in range(FIT_STARTS):
+    for k, tilt in ((k, t) for t in FIT_TILTS for k in range(FIT_STARTS)):
         start = x0.copy()
         start[-1] += 2.0 * math.pi * k / FIT_STARTS
+        for j, v in enumerate(tilt):
+            start[NPOSE - 3 + j] += v
         x, _ = _fit_from(theta, start, p, 5)  # a few steps each; unconverged fits count too
         if not np.all(np.isfinite(x)):
             continue

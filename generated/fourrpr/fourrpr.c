@@ -1106,7 +1106,7 @@ int fourrpr_fit_pose(const double *theta, const double *params, const double *gu
         double cost = 0.0;
         int st, finite;
         for (i = 0; i < FOURRPR_NPOSE; ++i) y[i] = guess[i];
-        y[FOURRPR_NPOSE - 1] += two_pi * k / 8.0;
+        y[FOURRPR_NPOSE - 1] += two_pi * (k % 8) / 8.0;
         st = fourrpr_fit_from(theta, params, y, 5); /* unconverged fits count too */
         finite = st != FOURRPR_SINGULAR;
         for (i = 0; i < FOURRPR_NPOSE; ++i) finite = finite && isfinite(y[i]);

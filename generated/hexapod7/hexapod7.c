@@ -6487,11 +6487,15 @@ int hexapod7_fit_pose(const double *theta, const double *params, const double *g
     const double two_pi = 6.283185307179586;
     double best = HUGE_VAL, y[HEXAPOD7_NPOSE], g[HEXAPOD7_M], J[HEXAPOD7_M * HEXAPOD7_NPOSE];
     int i, k, found = 0;
-    for (k = 0; k < 8; ++k) {
+    /* spatial robots: each start also with roll/pitch offsets in {0, 0.5, -0.5} */
+    static const double tilt[3] = { 0.0, 0.5, -0.5 };
+    for (k = 0; k < 8 * 9; ++k) {
         double cost = 0.0;
         int st, finite;
         for (i = 0; i < HEXAPOD7_NPOSE; ++i) y[i] = guess[i];
-        y[HEXAPOD7_NPOSE - 1] += two_pi * k / 8.0;
+        y[HEXAPOD7_NPOSE - 1] += two_pi * (k % 8) / 8.0;
+        y[HEXAPOD7_NPOSE - 3] += tilt[(k / 8) % 3];
+        y[HEXAPOD7_NPOSE - 2] += tilt[(k / 24) % 3];
         st = hexapod7_fit_from(theta, params, y, 5); /* unconverged fits count too */
         finite = st != HEXAPOD7_SINGULAR;
         for (i = 0; i < HEXAPOD7_NPOSE; ++i) finite = finite && isfinite(y[i]);
