@@ -205,3 +205,15 @@ def test_event_mode_is_the_limit_of_the_dense_sweep(robot, case, dx):
     assert abs(fast.driver_value - dense.driver_value) <= 2e-6
     for name in ("theta1", "theta3", "theta4"):
         assert abs(fast.readings[name] - dense.readings[name]) <= max(dx, 1e-9)
+
+
+def test_noisy_encoder_reversal_with_hysteresis(robot, case):
+    """Gaussian encoder noise: the detector ignores direction changes smaller than the noise
+    band and still finds the one reversal, within a few sigma of the exact MRP reading."""
+    sigma = 2e-6
+    enc = Encoder(dx=0.0, sigma=sigma, rng=np.random.default_rng(3))
+    rec = sweep(robot, case, enc, span=3e-3, step=1e-5)
+    assert isinstance(rec, MrpRecord), rec
+    assert abs(rec.readings["theta2"] - case["theta2"]) < 6 * sigma
+    assert find_reversal([3.0, 2.0, 2.1, 1.0, 1.05, 1.02, 2.5], hysteresis=0.2) == (3, 5, "min")
+    assert find_reversal([1.0, 1.1, 1.05, 1.2], hysteresis=0.5) == "no_reversal"

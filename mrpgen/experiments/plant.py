@@ -92,14 +92,38 @@ class SweepFailure:
     ok: bool = False
 
 
-def find_reversal(values: Sequence[float]) -> tuple[int, int, str] | str:
+def find_reversal(values: Sequence[float], hysteresis: float = 0.0
+                  ) -> tuple[int, int, str] | str:
     """Locate the one reversal of a sampled signal from the sign change of its increments.
+
+    With ``hysteresis`` h > 0 (noisy encoders), direction changes smaller than h do not count:
+    the reversal is the extreme sample, provided the signal rises (falls) by more than h on
+    both sides of it, and the extremal plateau is the run of samples within h of it.
 
     Zero increments (a plateau of equal readings, e.g. from quantisation) are skipped: a reversal
     is a nonzero increment followed, after zero or more zero increments, by one of opposite sign.
     Returns (first, last, kind): the sample indices of the extremal plateau (first == last for
     a strict extremum) and 'min' or 'max'; or 'no_reversal' / 'multiple_reversals'.
     """
+    if hysteresis > 0:
+        v = np.asarray(values, dtype=float)
+        found = []
+        for kind, k in (("min", int(np.argmin(v))), ("max", int(np.argmax(v)))):
+            depth = (v - v[k]) if kind == "min" else (v[k] - v)
+            sides = min(depth[:k].max(), depth[k + 1:].max()) if 0 < k < len(v) - 1 else 0.0
+            if sides > hysteresis:
+                first = last = k
+                while first > 0 and depth[first - 1] <= hysteresis:
+                    first -= 1
+                while last < len(v) - 1 and depth[last + 1] <= hysteresis:
+                    last += 1
+                found.append((sides, (first, last, kind)))
+        found.sort(reverse=True)
+        if not found:
+            return "no_reversal"
+        if len(found) > 1 and found[1][0] > 10 * hysteresis:
+            return "multiple_reversals"  # two clear extrema: not one reversal
+        return found[0][1]  # a noise bump near an end of the sweep is not a reversal
     inc = np.diff(np.asarray(values, dtype=float))
     nz = np.flatnonzero(inc)
     signs = np.sign(inc[nz])
@@ -215,7 +239,9 @@ class Plant:
         if bad:
             return SweepFailure("out_of_stroke", f"the sweep leaves the stroke: {bad}")
         readings = np.array([self.encoder.read(t) for t in true_theta])
-        found = find_reversal(readings[:, passive])
+        noise = self.encoder.sigma
+        found = find_reversal(readings[:, passive],
+                              hysteresis=self.encoder.dx + 4.0 * noise if noise > 0 else 0.0)
         if isinstance(found, str):
             return SweepFailure(found, f"{found.replace('_', ' ')} of {self.names[passive]} for "
                                 f"{self.names[driver]} in [{grid[0]:.9g}, {grid[-1]:.9g}]")
