@@ -1096,18 +1096,18 @@ static int fourrpr_fit_from(const double *theta, const double *params, double *x
 int fourrpr_fit_pose(const double *theta, const double *params, const double *guess,
     double *x)
 {
-    /* Gauss-Newton from guess and from 7 more starts with the last pose angle turned by
-     * multiples of 2 pi / 8 (one start can end in a local minimum: another orientation): 5 steps
+    /* Gauss-Newton from guess and from 5 more starts with the last pose angle turned by
+     * multiples of 2 pi / 6 (one start can end in a local minimum: another orientation): 4 steps
      * each, then the smallest residual is refined, reported on the turn nearest the guess */
     const double two_pi = 6.283185307179586;
     double best = HUGE_VAL, y[FOURRPR_NPOSE], g[FOURRPR_M], J[FOURRPR_M * FOURRPR_NPOSE];
     int i, k, found = 0;
-    for (k = 0; k < 8; ++k) {
+    for (k = 0; k < 6; ++k) {
         double cost = 0.0;
         int st, finite;
         for (i = 0; i < FOURRPR_NPOSE; ++i) y[i] = guess[i];
-        y[FOURRPR_NPOSE - 1] += two_pi * (k % 8) / 8.0;
-        st = fourrpr_fit_from(theta, params, y, 5); /* unconverged fits count too */
+        y[FOURRPR_NPOSE - 1] += two_pi * (k % 6) / 6.0;
+        st = fourrpr_fit_from(theta, params, y, 4); /* unconverged fits count too */
         finite = st != FOURRPR_SINGULAR;
         for (i = 0; i < FOURRPR_NPOSE; ++i) finite = finite && isfinite(y[i]);
         if (!finite) continue;

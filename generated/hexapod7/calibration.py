@@ -24,34 +24,38 @@ from . import (HOME, M, MRP_NOT_FOUND, NO_CONVERGENCE, NOMINAL, NPARAMS, NPOSE, 
 RANK_TOL = 1e-9  # singular values below RANK_TOL * largest (scaled columns) count as zero
 
 
-FIT_STARTS = 8  # orientations tried by fit_pose: the last pose angle turned by 2 pi k / 8
+FIT_STARTS = 6  # orientations tried by fit_pose: the last pose angle turned by 2 pi k / 6
+FIT_STEPS = 4  # Gauss-Newton steps from each start before the best one is refined
 #: and, for spatial robots, roll/pitch offsets of each start (far MRPs, many assembly modes)
 FIT_TILTS = [(a, b) for a in (0.0, 0.5, -0.5) for b in (0.0, 0.5, -0.5)]
 
 
 def _fit_from(theta, x, p, max_iter):
+    """Gauss-Newton on the closure from x: (x, status, residual^2 at the last evaluation)."""
+    cost = math.inf
     for _ in range(max_iter):
         g, J = closure_and_jacobian(x, theta, p)
+        cost = float(g @ g)
         J = J.reshape(M, NPOSE)
         try:  # a starting guess only: numpy's solver is fine here (no status parity needed)
             step = np.linalg.solve(J.T @ J, -(J.T @ g))
         except np.linalg.LinAlgError:
-            return x, 2  # singular
+            return x, 2, cost  # singular
         x = x + step
         if not np.all(np.isfinite(x)):
-            return x, NO_CONVERGENCE
+            return x, NO_CONVERGENCE, cost
         # a starting guess for `mrp`, which refines it: 1e-8 is plenty (normal equations square
         # the condition number, so the last digits stall)
         if np.abs(step).max() <= 1e-8 * max(1.0, np.abs(x).max()):
-            return x, OK
-    return x, NO_CONVERGENCE
+            return x, OK, cost
+    return x, NO_CONVERGENCE, cost
 
 
 def fit_pose(theta, guess=None, params=None, max_iter=20):
     """Pose that best fits all M readings (least squares on the closure): Gauss-Newton from
     `guess` (default HOME) and from FIT_STARTS - 1 more starts with the last pose angle turned
     by multiples of 2 pi / FIT_STARTS (one start can end in a local minimum: another
-    orientation): 5 steps from each, then the smallest residual is refined. Returns
+    orientation): FIT_STEPS steps from each, then the smallest residual is refined. Returns
     (x, status)."""
     x0 = np.array(HOME if guess is None else guess, dtype=float)
     p = NOMINAL if params is None else np.asarray(params, dtype=float)
@@ -61,15 +65,14 @@ def fit_pose(theta, guess=None, params=None, max_iter=20):
         start[-1] += 2.0 * math.pi * k / FIT_STARTS
         for j, v in enumerate(tilt):
             start[NPOSE - 3 + j] += v
-        x, _ = _fit_from(theta, start, p, 5)  # a few steps each; unconverged fits count too
+        x, _, cost = _fit_from(theta, start, p, FIT_STEPS)  # unconverged fits count too
         if not np.all(np.isfinite(x)):
             continue
-        cost = float(np.sum(closure_and_jacobian(x, theta, p)[0] ** 2))
         if best is None or cost < best[0] * (1 - 1e-9):
             best = (cost, x)
     if best is None:
         return x0, NO_CONVERGENCE
-    x, _ = _fit_from(theta, best[1].copy(), p, max_iter)  # then refine the best one
+    x, _, _ = _fit_from(theta, best[1].copy(), p, max_iter)  # then refine the best one
     x[-1] = x0[-1] + math.remainder(x[-1] - x0[-1], 2.0 * math.pi)  # the turn nearest the guess
     return x, OK
 

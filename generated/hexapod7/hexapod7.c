@@ -6481,22 +6481,22 @@ static int hexapod7_fit_from(const double *theta, const double *params, double *
 int hexapod7_fit_pose(const double *theta, const double *params, const double *guess,
     double *x)
 {
-    /* Gauss-Newton from guess and from 7 more starts with the last pose angle turned by
-     * multiples of 2 pi / 8 (one start can end in a local minimum: another orientation): 5 steps
+    /* Gauss-Newton from guess and from 5 more starts with the last pose angle turned by
+     * multiples of 2 pi / 6 (one start can end in a local minimum: another orientation): 4 steps
      * each, then the smallest residual is refined, reported on the turn nearest the guess */
     const double two_pi = 6.283185307179586;
     double best = HUGE_VAL, y[HEXAPOD7_NPOSE], g[HEXAPOD7_M], J[HEXAPOD7_M * HEXAPOD7_NPOSE];
     int i, k, found = 0;
     /* spatial robots: each start also with roll/pitch offsets in {0, 0.5, -0.5} */
     static const double tilt[3] = { 0.0, 0.5, -0.5 };
-    for (k = 0; k < 8 * 9; ++k) {
+    for (k = 0; k < 6 * 9; ++k) {
         double cost = 0.0;
         int st, finite;
         for (i = 0; i < HEXAPOD7_NPOSE; ++i) y[i] = guess[i];
-        y[HEXAPOD7_NPOSE - 1] += two_pi * (k % 8) / 8.0;
-        y[HEXAPOD7_NPOSE - 3] += tilt[(k / 8) % 3];
-        y[HEXAPOD7_NPOSE - 2] += tilt[(k / 24) % 3];
-        st = hexapod7_fit_from(theta, params, y, 5); /* unconverged fits count too */
+        y[HEXAPOD7_NPOSE - 1] += two_pi * (k % 6) / 6.0;
+        y[HEXAPOD7_NPOSE - 3] += tilt[(k / 6) % 3];
+        y[HEXAPOD7_NPOSE - 2] += tilt[(k / 18) % 3];
+        st = hexapod7_fit_from(theta, params, y, 4); /* unconverged fits count too */
         finite = st != HEXAPOD7_SINGULAR;
         for (i = 0; i < HEXAPOD7_NPOSE; ++i) finite = finite && isfinite(y[i]);
         if (!finite) continue;
