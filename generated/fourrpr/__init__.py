@@ -73,11 +73,8 @@ def _params(params):
     return NOMINAL.tolist() if params is None else _floats(params, NPARAMS, "params")
 
 
-def closure(x, theta, params=None):
-    """Closure residual g(x, theta; params). 43 ops. Returns g[4]."""
-    x = _floats(x, NPOSE, "x")
-    theta = _floats(theta, M, "theta")
-    params = _params(params)
+def _closure_raw(x, theta, params):
+    """closure on lists of floats, without checks (used by the solvers)."""
     x0 = x[0]
     x1 = x[1]
     x2 = x[2]
@@ -105,14 +102,15 @@ def closure(x, theta, params=None):
     d2_0 = c2 + c4 + ((1.0/2.0))*c5*p4*s1
     d2_1 = ((1.0/2.0))*c3 + c4*c5 - p3 + x1
     d3_1 = -p3 + x1
-    out_g = np.array([c6 + x1*x1 - (p0 + th0)*(p0 + th0), d1_0*d1_0 + d1_1*d1_1 - th1*th1, d2_0*d2_0 + d2_1*d2_1 - th2*th2, c6 + d3_1*d3_1 - (p1 + th3)*(p1 + th3)])
-    return out_g
+    return [c6 + x1*x1 - (p0 + th0)*(p0 + th0), d1_0*d1_0 + d1_1*d1_1 - th1*th1, d2_0*d2_0 + d2_1*d2_1 - th2*th2, c6 + d3_1*d3_1 - (p1 + th3)*(p1 + th3)]
 
-def jacobian_pose(x, theta, params=None):
-    """Pose Jacobian dg/dx (rows r_k). 44 ops. Returns J[12]."""
-    x = _floats(x, NPOSE, "x")
-    theta = _floats(theta, M, "theta")
-    params = _params(params)
+def closure(x, theta, params=None):
+    """Closure residual g(x, theta; params). 43 ops. Returns g[4]."""
+    out = _closure_raw(_floats(x, NPOSE, "x"), _floats(theta, M, "theta"), _params(params))
+    return np.array(out)
+
+def _jacobian_pose_raw(x, theta, params):
+    """jacobian_pose on lists of floats, without checks (used by the solvers)."""
     x0 = x[0]
     x1 = x[1]
     x2 = x[2]
@@ -153,28 +151,30 @@ def jacobian_pose(x, theta, params=None):
     r2_2 = -c0*jx2_22 + c1*jx2_23 - c1*jx2_24
     jx3_31 = 2.0*d3_1
     r3_0 = c8
-    out_J = np.array([r0_0, r0_1, 0.0, jx1_12, jx1_11, r1_2, jx2_21, jx2_20, r2_2, r3_0, jx3_31, 0.0])
-    return out_J
+    return [r0_0, r0_1, 0.0, jx1_12, jx1_11, r1_2, jx2_21, jx2_20, r2_2, r3_0, jx3_31, 0.0]
 
-def jacobian_theta(x, theta, params=None):
-    """Actuator Jacobian dg/dtheta (m x m, row-major). 12 ops. Returns J[16]."""
-    x = _floats(x, NPOSE, "x")
-    theta = _floats(theta, M, "theta")
-    params = _params(params)
+def jacobian_pose(x, theta, params=None):
+    """Pose Jacobian dg/dx (rows r_k). 44 ops. Returns J[12]."""
+    out = _jacobian_pose_raw(_floats(x, NPOSE, "x"), _floats(theta, M, "theta"), _params(params))
+    return np.array(out)
+
+def _jacobian_theta_raw(x, theta, params):
+    """jacobian_theta on lists of floats, without checks (used by the solvers)."""
     th0 = theta[0]
     th1 = theta[1]
     th2 = theta[2]
     th3 = theta[3]
     p0 = params[0]
     p1 = params[1]
-    out_J = np.array([-2.0*p0 - 2.0*th0, 0.0, 0.0, 0.0, 0.0, -2.0*th1, 0.0, 0.0, 0.0, 0.0, -2.0*th2, 0.0, 0.0, 0.0, 0.0, -2.0*p1 - 2.0*th3])
-    return out_J
+    return [-2.0*p0 - 2.0*th0, 0.0, 0.0, 0.0, 0.0, -2.0*th1, 0.0, 0.0, 0.0, 0.0, -2.0*th2, 0.0, 0.0, 0.0, 0.0, -2.0*p1 - 2.0*th3]
 
-def jacobian_params(x, theta, params=None):
-    """Parameter Jacobian dg/dparams (m x n_params). 50 ops. Returns J[20]."""
-    x = _floats(x, NPOSE, "x")
-    theta = _floats(theta, M, "theta")
-    params = _params(params)
+def jacobian_theta(x, theta, params=None):
+    """Actuator Jacobian dg/dtheta (m x m, row-major). 12 ops. Returns J[16]."""
+    out = _jacobian_theta_raw(_floats(x, NPOSE, "x"), _floats(theta, M, "theta"), _params(params))
+    return np.array(out)
+
+def _jacobian_params_raw(x, theta, params):
+    """jacobian_params on lists of floats, without checks (used by the solvers)."""
     x0 = x[0]
     x1 = x[1]
     x2 = x[2]
@@ -206,14 +206,15 @@ def jacobian_params(x, theta, params=None):
     jp2_26 = 2.0*d2_1
     jp2_27 = 2.0*d2_0
     jp3_33 = 2.0*d3_1
-    out_J = np.array([-2.0*p0 - 2.0*th0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -jp1_17, 0.0, jp1_16*s2 + jp1_17*s3, 0.0, 0.0, -jp2_27, -jp2_26, jp2_26*(c5*c7 + ((1.0/2.0))*s2) + jp2_27*(c6 + c7), 0.0, -2.0*p1 - 2.0*th3, 0.0, -jp3_33, 0.0])
-    return out_J
+    return [-2.0*p0 - 2.0*th0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -jp1_17, 0.0, jp1_16*s2 + jp1_17*s3, 0.0, 0.0, -jp2_27, -jp2_26, jp2_26*(c5*c7 + ((1.0/2.0))*s2) + jp2_27*(c6 + c7), 0.0, -2.0*p1 - 2.0*th3, 0.0, -jp3_33, 0.0]
 
-def closure_and_jacobian(x, theta, params=None):
-    """Closure residual and pose Jacobian together. 65 ops. Returns g[4], J[12]."""
-    x = _floats(x, NPOSE, "x")
-    theta = _floats(theta, M, "theta")
-    params = _params(params)
+def jacobian_params(x, theta, params=None):
+    """Parameter Jacobian dg/dparams (m x n_params). 50 ops. Returns J[20]."""
+    out = _jacobian_params_raw(_floats(x, NPOSE, "x"), _floats(theta, M, "theta"), _params(params))
+    return np.array(out)
+
+def _closure_and_jacobian_raw(x, theta, params):
+    """closure_and_jacobian on lists of floats, without checks (used by the solvers)."""
     x0 = x[0]
     x1 = x[1]
     x2 = x[2]
@@ -261,14 +262,15 @@ def closure_and_jacobian(x, theta, params=None):
     r2_2 = -c0*jx2_22 + c1*jx2_23 - c1*jx2_24
     jx3_31 = 2.0*d3_1
     r3_0 = c8
-    out_g = np.array([c11 + x1*x1 - (p0 + th0)*(p0 + th0), d1_0*d1_0 + d1_1*d1_1 - th1*th1, d2_0*d2_0 + d2_1*d2_1 - th2*th2, c11 + d3_1*d3_1 - (p1 + th3)*(p1 + th3)])
-    out_J = np.array([r0_0, r0_1, 0.0, jx1_12, jx1_11, r1_2, jx2_21, jx2_20, r2_2, r3_0, jx3_31, 0.0])
-    return out_g, out_J
+    return [c11 + x1*x1 - (p0 + th0)*(p0 + th0), d1_0*d1_0 + d1_1*d1_1 - th1*th1, d2_0*d2_0 + d2_1*d2_1 - th2*th2, c11 + d3_1*d3_1 - (p1 + th3)*(p1 + th3)], [r0_0, r0_1, 0.0, jx1_12, jx1_11, r1_2, jx2_21, jx2_20, r2_2, r3_0, jx3_31, 0.0]
 
-def ik(x, params=None):
-    """Inverse kinematics: all actuator readings at pose x. 43 ops. Returns theta[4]."""
-    x = _floats(x, NPOSE, "x")
-    params = _params(params)
+def closure_and_jacobian(x, theta, params=None):
+    """Closure residual and pose Jacobian together. 65 ops. Returns g[4], J[12]."""
+    out = _closure_and_jacobian_raw(_floats(x, NPOSE, "x"), _floats(theta, M, "theta"), _params(params))
+    return np.array(out[0]), np.array(out[1])
+
+def _ik_raw(x, params):
+    """ik on lists of floats, without checks (used by the solvers)."""
     x0 = x[0]
     x1 = x[1]
     x2 = x[2]
@@ -292,13 +294,15 @@ def ik(x, params=None):
     d2_0 = c2 + c4 + ((1.0/2.0))*c5*p4*s1
     d2_1 = ((1.0/2.0))*c3 + c4*c5 - p3 + x1
     d3_1 = -p3 + x1
-    out_theta = np.array([-p0 + math.sqrt(c6 + x1*x1), math.sqrt(d1_0*d1_0 + d1_1*d1_1), math.sqrt(d2_0*d2_0 + d2_1*d2_1), -p1 + math.sqrt(c6 + d3_1*d3_1)])
-    return out_theta
+    return [-p0 + math.sqrt(c6 + x1*x1), math.sqrt(d1_0*d1_0 + d1_1*d1_1), math.sqrt(d2_0*d2_0 + d2_1*d2_1), -p1 + math.sqrt(c6 + d3_1*d3_1)]
 
-def indicators(x, params=None):
-    """All distinct indicators F_S = det[r_k, k in S]. 69 ops. Returns F[4]."""
-    x = _floats(x, NPOSE, "x")
-    params = _params(params)
+def ik(x, params=None):
+    """Inverse kinematics: all actuator readings at pose x. 43 ops. Returns theta[4]."""
+    out = _ik_raw(_floats(x, NPOSE, "x"), _params(params))
+    return np.array(out)
+
+def _indicators_raw(x, params):
+    """indicators on lists of floats, without checks (used by the solvers)."""
     x0 = x[0]
     x1 = x[1]
     x2 = x[2]
@@ -348,13 +352,15 @@ def indicators(x, params=None):
     M0_1_3 = -M0_3*r1_2
     M0_2_3 = -M0_3*r2_2
     M1_2_3 = -M1_3*r2_2 + M2_3*r1_2
-    out_F = np.array([M0_1_2, M0_1_3, M0_2_3, M1_2_3])
-    return out_F
+    return [M0_1_2, M0_1_3, M0_2_3, M1_2_3]
 
-def _indicators_gradient_0(x, params=None):
-    """All indicators and the full gradient of subset 0. 169 ops. Returns F[4], dFdx[3], dFdp[5]."""
-    x = _floats(x, NPOSE, "x")
-    params = _params(params)
+def indicators(x, params=None):
+    """All distinct indicators F_S = det[r_k, k in S]. 69 ops. Returns F[4]."""
+    out = _indicators_raw(_floats(x, NPOSE, "x"), _params(params))
+    return np.array(out)
+
+def _indicators_gradient_0_raw(x, params):
+    """indicators_gradient_0 on lists of floats, without checks (used by the solvers)."""
     x0 = x[0]
     x1 = x[1]
     x2 = x[2]
@@ -433,15 +439,15 @@ def _indicators_gradient_0(x, params=None):
     g0_61 = c15 + c16*c6 + g0_60*p4
     g0_62 = c16 + g0_59*p4
     g0_63 = c15*c6
-    out_F = np.array([M0_1_2, M0_1_3, M0_2_3, M1_2_3])
-    out_dFdx = np.array([c17 + 2.0*g0_56, 2.0*g0_55 + g0_57 + g0_59, M0_1*(-c0*jx2_23 + c0*jx2_24 - c1*jx2_22) - c0*g0_61 + c1*g0_62 - c1*g0_63 + g0_50*(-c0*jx1_14 - c1*jx1_13)])
-    out_dFdp = np.array([0.0, 0.0, -c17, -g0_57, c10*c6*g0_45 + ((1.0/2.0))*g0_46*jx2_20 + g0_47*(c10 + c18*jx2_20) + g0_51*jx1_11 + g0_52*jx1_12 + g0_57*(c19*c6 + ((1.0/2.0))*s2) + g0_58*(c18*s1 + c19) + g0_59*s2 + g0_60*s3])
-    return out_F, out_dFdx, out_dFdp
+    return [M0_1_2, M0_1_3, M0_2_3, M1_2_3], [c17 + 2.0*g0_56, 2.0*g0_55 + g0_57 + g0_59, M0_1*(-c0*jx2_23 + c0*jx2_24 - c1*jx2_22) - c0*g0_61 + c1*g0_62 - c1*g0_63 + g0_50*(-c0*jx1_14 - c1*jx1_13)], [0.0, 0.0, -c17, -g0_57, c10*c6*g0_45 + ((1.0/2.0))*g0_46*jx2_20 + g0_47*(c10 + c18*jx2_20) + g0_51*jx1_11 + g0_52*jx1_12 + g0_57*(c19*c6 + ((1.0/2.0))*s2) + g0_58*(c18*s1 + c19) + g0_59*s2 + g0_60*s3]
 
-def _indicators_gradient_1(x, params=None):
-    """All indicators and the full gradient of subset 1. 112 ops. Returns F[4], dFdx[3], dFdp[5]."""
-    x = _floats(x, NPOSE, "x")
-    params = _params(params)
+def _indicators_gradient_0(x, params=None):
+    """All indicators and the full gradient of subset 0. 169 ops. Returns F[4], dFdx[3], dFdp[5]."""
+    out = _indicators_gradient_0_raw(_floats(x, NPOSE, "x"), _params(params))
+    return np.array(out[0]), np.array(out[1]), np.array(out[2])
+
+def _indicators_gradient_1_raw(x, params):
+    """indicators_gradient_1 on lists of floats, without checks (used by the solvers)."""
     x0 = x[0]
     x1 = x[1]
     x2 = x[2]
@@ -506,15 +512,15 @@ def _indicators_gradient_1(x, params=None):
     g1_76 = 2.0*g1_70
     g1_77 = g1_76*p4
     g1_78 = g1_75*p4
-    out_F = np.array([M0_1_2, M0_1_3, M0_2_3, M1_2_3])
-    out_dFdx = np.array([2.0*g1_65 + 2.0*g1_73 + g1_76, 2.0*g1_72 + g1_74 + g1_75, -c0*g1_77 + c1*g1_78 + g1_67*(-c0*jx1_14 - c1*jx1_13)])
-    out_dFdp = np.array([0.0, 0.0, -g1_76, -g1_74, g1_68*jx1_11 + g1_69*jx1_12 + g1_75*s2 + g1_76*s3])
-    return out_F, out_dFdx, out_dFdp
+    return [M0_1_2, M0_1_3, M0_2_3, M1_2_3], [2.0*g1_65 + 2.0*g1_73 + g1_76, 2.0*g1_72 + g1_74 + g1_75, -c0*g1_77 + c1*g1_78 + g1_67*(-c0*jx1_14 - c1*jx1_13)], [0.0, 0.0, -g1_76, -g1_74, g1_68*jx1_11 + g1_69*jx1_12 + g1_75*s2 + g1_76*s3]
 
-def _indicators_gradient_2(x, params=None):
-    """All indicators and the full gradient of subset 2. 137 ops. Returns F[4], dFdx[3], dFdp[5]."""
-    x = _floats(x, NPOSE, "x")
-    params = _params(params)
+def _indicators_gradient_1(x, params=None):
+    """All indicators and the full gradient of subset 1. 112 ops. Returns F[4], dFdx[3], dFdp[5]."""
+    out = _indicators_gradient_1_raw(_floats(x, NPOSE, "x"), _params(params))
+    return np.array(out[0]), np.array(out[1]), np.array(out[2])
+
+def _indicators_gradient_2_raw(x, params):
+    """indicators_gradient_2 on lists of floats, without checks (used by the solvers)."""
     x0 = x[0]
     x1 = x[1]
     x2 = x[2]
@@ -590,15 +596,15 @@ def _indicators_gradient_2(x, params=None):
     g2_93 = c15 + c16*c6
     g2_94 = c16
     g2_95 = c15*c6
-    out_F = np.array([M0_1_2, M0_1_3, M0_2_3, M1_2_3])
-    out_dFdx = np.array([2.0*g2_80 + 2.0*g2_89 + g2_92, c17 + 2.0*g2_88, -c0*g2_93 + c1*g2_94 - c1*g2_95 + g2_82*(-c0*jx2_23 + c0*jx2_24 - c1*jx2_22)])
-    out_dFdp = np.array([0.0, 0.0, -g2_92, -c17, c10*c6*g2_83 + ((1.0/2.0))*g2_84*jx2_20 + g2_85*(c10 + c18*jx2_20) + g2_91*(c19*c6 + ((1.0/2.0))*s2) + g2_92*(c18*s1 + c19)])
-    return out_F, out_dFdx, out_dFdp
+    return [M0_1_2, M0_1_3, M0_2_3, M1_2_3], [2.0*g2_80 + 2.0*g2_89 + g2_92, c17 + 2.0*g2_88, -c0*g2_93 + c1*g2_94 - c1*g2_95 + g2_82*(-c0*jx2_23 + c0*jx2_24 - c1*jx2_22)], [0.0, 0.0, -g2_92, -c17, c10*c6*g2_83 + ((1.0/2.0))*g2_84*jx2_20 + g2_85*(c10 + c18*jx2_20) + g2_91*(c19*c6 + ((1.0/2.0))*s2) + g2_92*(c18*s1 + c19)]
 
-def _indicators_gradient_3(x, params=None):
-    """All indicators and the full gradient of subset 3. 169 ops. Returns F[4], dFdx[3], dFdp[5]."""
-    x = _floats(x, NPOSE, "x")
-    params = _params(params)
+def _indicators_gradient_2(x, params=None):
+    """All indicators and the full gradient of subset 2. 137 ops. Returns F[4], dFdx[3], dFdp[5]."""
+    out = _indicators_gradient_2_raw(_floats(x, NPOSE, "x"), _params(params))
+    return np.array(out[0]), np.array(out[1]), np.array(out[2])
+
+def _indicators_gradient_3_raw(x, params):
+    """indicators_gradient_3 on lists of floats, without checks (used by the solvers)."""
     x0 = x[0]
     x1 = x[1]
     x2 = x[2]
@@ -679,10 +685,12 @@ def _indicators_gradient_3(x, params=None):
     g3_114 = c15 + c16*c6 + g3_113*p4
     g3_115 = c16 + g3_112*p4
     g3_116 = c15*c6
-    out_F = np.array([M0_1_2, M0_1_3, M0_2_3, M1_2_3])
-    out_dFdx = np.array([c17 + 2.0*g3_97, c18 + g3_112, M2_3*(-c0*jx1_14 - c1*jx1_13) - c0*g3_114 + c1*g3_115 - c1*g3_116 + g3_99*(-c0*jx2_23 + c0*jx2_24 - c1*jx2_22)])
-    out_dFdp = np.array([0.0, 0.0, -c17, -c18, c10*c6*g3_100 + ((1.0/2.0))*g3_101*jx2_20 + g3_102*(c10 + c19*jx2_20) + g3_105*jx1_11 + g3_106*jx1_12 + g3_110*(c20*c6 + ((1.0/2.0))*s2) + g3_111*(c19*s1 + c20) + g3_112*s2 + g3_113*s3])
-    return out_F, out_dFdx, out_dFdp
+    return [M0_1_2, M0_1_3, M0_2_3, M1_2_3], [c17 + 2.0*g3_97, c18 + g3_112, M2_3*(-c0*jx1_14 - c1*jx1_13) - c0*g3_114 + c1*g3_115 - c1*g3_116 + g3_99*(-c0*jx2_23 + c0*jx2_24 - c1*jx2_22)], [0.0, 0.0, -c17, -c18, c10*c6*g3_100 + ((1.0/2.0))*g3_101*jx2_20 + g3_102*(c10 + c19*jx2_20) + g3_105*jx1_11 + g3_106*jx1_12 + g3_110*(c20*c6 + ((1.0/2.0))*s2) + g3_111*(c19*s1 + c20) + g3_112*s2 + g3_113*s3]
+
+def _indicators_gradient_3(x, params=None):
+    """All indicators and the full gradient of subset 3. 169 ops. Returns F[4], dFdx[3], dFdp[5]."""
+    out = _indicators_gradient_3_raw(_floats(x, NPOSE, "x"), _params(params))
+    return np.array(out[0]), np.array(out[1]), np.array(out[2])
 
 def indicator_gradient(subset, x, params=None):
     """Indicator of SUBSETS[subset] with dF/dx and dF/dparams: (F, dFdx, dFdp)."""
@@ -700,6 +708,7 @@ def indicators_gradient(subset, x, params=None):
 
 
 _INDICATORS_GRADIENTS = [_indicators_gradient_0, _indicators_gradient_1, _indicators_gradient_2, _indicators_gradient_3]
+_INDICATORS_GRADIENTS_RAW = [_indicators_gradient_0_raw, _indicators_gradient_1_raw, _indicators_gradient_2_raw, _indicators_gradient_3_raw]
 
 
 def _solve(a, b):
@@ -790,13 +799,11 @@ class MRPResult(NamedTuple):
 
 
 def _mrp_system(locked, subset, theta, p, x):
-    """Newton system of the MRP: residual [g_locked, F_subset] and its pose Jacobian."""
-    g, J = closure_and_jacobian(x, theta, p)
-    F, dFdx, _ = indicators_gradient(subset, x, p)
-    J = J.reshape(M, NPOSE)
-    b = [float(g[i]) for i in locked] + [float(F[subset])]
-    a = [J[i].tolist() for i in locked] + [dFdx.tolist()]
-    return b, a
+    """Newton system of the MRP (lists): residual [g_locked, F_subset], its pose Jacobian."""
+    g, J = _closure_and_jacobian_raw(x, theta, p)
+    F, dFdx, _ = _INDICATORS_GRADIENTS_RAW[subset](x, p)
+    return ([g[i] for i in locked] + [F[subset]],
+            [J[i * NPOSE:(i + 1) * NPOSE] for i in locked] + [dFdx])
 
 
 def mrp(scheme, theta, guess=None, params=None, k=0, radius=0.25):
@@ -835,13 +842,13 @@ def mrp(scheme, theta, guess=None, params=None, k=0, radius=0.25):
         return fail(NO_CONVERGENCE, FK_MAX_ITER)
     # one evaluation of each derived function serves the driver check, the system and the
     # sensitivities (at convergence th[locked] equals the locked readings)
-    th = ik(x, p)
-    J = closure_and_jacobian(x, th, p)[1].reshape(M, NPOSE)
-    F, dFdx, dFdp = indicators_gradient(subset, x, p)
+    th = np.array(_ik_raw(x, p))
+    J = np.array(_closure_and_jacobian_raw(x, th.tolist(), p)[1]).reshape(M, NPOSE)
+    F, dFdx, dFdp = (np.array(v) for v in _INDICATORS_GRADIENTS_RAW[subset](x, p))
     rows = list(sc.locked) + [sc.driver]
     if not abs(F[sc.driver_subset]) > 1e-9 * float(np.prod(np.linalg.norm(J[rows], axis=1))):
         return fail(SINGULAR, it)
-    Jp = jacobian_params(x, th, p).reshape(M, NPARAMS)
+    Jp = np.array(_jacobian_params_raw(x, th.tolist(), p)).reshape(M, NPARAMS)
     locked = list(sc.locked)
     a = J[locked].tolist() + [dFdx.tolist()]
     gp = np.vstack([Jp[locked], dFdp])
@@ -849,7 +856,7 @@ def mrp(scheme, theta, guess=None, params=None, k=0, radius=0.25):
     if dx is None:
         return fail(SINGULAR, it)
     dx = np.array(dx)  # NPOSE x NPARAMS
-    two_l = -np.diag(jacobian_theta(x, th, p).reshape(M, M))
+    two_l = -np.diag(np.array(_jacobian_theta_raw(x, th.tolist(), p)).reshape(M, M))
     if not np.all(two_l != 0.0):
         return fail(SINGULAR, it)
     sens = (Jp + J @ dx) / two_l[:, None]

@@ -18,8 +18,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from . import (HOME, M, MRP_NOT_FOUND, NO_CONVERGENCE, NOMINAL, NPARAMS, NPOSE, OK,
-               PARAMETERS, CALIBRATE, SCHEMES, STATUS, _solve, closure_and_jacobian, mrp)
+from . import (CALIBRATE, HOME, M, NO_CONVERGENCE, NOMINAL, NPARAMS, NPOSE, OK, PARAMETERS,
+               SCHEMES, STATUS, _closure_and_jacobian_raw, mrp)
 
 RANK_TOL = 1e-9  # singular values below RANK_TOL * largest (scaled columns) count as zero
 
@@ -32,10 +32,11 @@ FIT_TILTS = [()]
 def _fit_from(theta, x, p, max_iter):
     """Gauss-Newton on the closure from x: (x, status, residual^2 at the last evaluation)."""
     cost = math.inf
+    theta, p = list(map(float, theta)), list(map(float, p))
     for _ in range(max_iter):
-        g, J = closure_and_jacobian(x, theta, p)
+        g, J = _closure_and_jacobian_raw(x.tolist(), theta, p)
+        g, J = np.array(g), np.array(J).reshape(M, NPOSE)
         cost = float(g @ g)
-        J = J.reshape(M, NPOSE)
         try:  # a starting guess only: numpy's solver is fine here (no status parity needed)
             step = np.linalg.solve(J.T @ J, -(J.T @ g))
         except np.linalg.LinAlgError:
