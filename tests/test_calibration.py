@@ -129,3 +129,32 @@ def test_hexapod_gauge_freedoms_are_named():
 
 def CAL_HEXA(pkg):  # noqa: N802
     return __import__(pkg.__name__ + ".calibration", fromlist=["calibrate"])
+
+
+def test_batch_solvers_match_scalar(shipped):
+    """mrp_batch / fit_pose_batch (numpy-vectorised) give the scalar results and statuses."""
+    robot, pkg = shipped
+    cal = CAL_HEXA(pkg)
+    rng = np.random.default_rng(4)
+    for s in range(0, len(pkg.SCHEMES), max(1, len(pkg.SCHEMES) // 4)):
+        sc = pkg.SCHEMES[s]
+        thetas, guesses = [], []
+        for _ in range(6):
+            x = pkg.HOME + 0.02 * rng.uniform(-1, 1, len(pkg.HOME))
+            for _ in range(40):
+                F, gx, _ = pkg.indicators_gradient(sc.indicators[0], x)
+                x = x - F[sc.indicators[0]] * gx / (gx @ gx)
+            thetas.append(pkg.ik(x))
+            guesses.append(x + 0.005 * rng.uniform(-1, 1, len(x)))
+        thetas.append(thetas[0] + 5.0)  # no MRP there: the fallback gives the scalar status
+        guesses.append(guesses[0])
+        batch = cal.mrp_batch(s, thetas, guesses, pkg.NOMINAL)
+        for t, g, b in zip(thetas, guesses, batch, strict=True):
+            one = pkg.mrp(s, t, g)
+            assert b.status == one.status
+            if one.ok:
+                assert np.abs(b.x - one.x).max() < 1e-12
+                assert np.abs(b.dtheta_dparams - one.dtheta_dparams).max() < 1e-9
+        fits = cal.fit_pose_batch(thetas[:-1])
+        for t, f in zip(thetas[:-1], fits, strict=True):
+            assert np.abs(f - cal.fit_pose(t)[0]).max() < 1e-6

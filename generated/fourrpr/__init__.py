@@ -104,6 +104,37 @@ def _closure_raw(x, theta, params):
     d3_1 = -p3 + x1
     return [c6 + x1*x1 - (p0 + th0)*(p0 + th0), d1_0*d1_0 + d1_1*d1_1 - th1*th1, d2_0*d2_0 + d2_1*d2_1 - th2*th2, c6 + d3_1*d3_1 - (p1 + th3)*(p1 + th3)]
 
+def _closure_batch(x, theta, params):
+    """closure vectorised: every input entry an array (or float) broadcast together."""
+    x0 = x[0]
+    x1 = x[1]
+    x2 = x[2]
+    th0 = theta[0]
+    th1 = theta[1]
+    th2 = theta[2]
+    th3 = theta[3]
+    p0 = params[0]
+    p1 = params[1]
+    p2 = params[2]
+    p3 = params[3]
+    p4 = params[4]
+    c0 = np.sin(x2)
+    c2 = -p2 + x0
+    c5 = np.sqrt(3.0)
+    c6 = x0*x0
+    s1 = -c0
+    s2 = c0
+    c3 = p4*s2
+    s3 = np.cos(x2)
+    c1 = p4*s3
+    c4 = ((1.0/2.0))*c1
+    d1_0 = c1 + c2
+    d1_1 = c3 + x1
+    d2_0 = c2 + c4 + ((1.0/2.0))*c5*p4*s1
+    d2_1 = ((1.0/2.0))*c3 + c4*c5 - p3 + x1
+    d3_1 = -p3 + x1
+    return [c6 + x1*x1 - (p0 + th0)*(p0 + th0), d1_0*d1_0 + d1_1*d1_1 - th1*th1, d2_0*d2_0 + d2_1*d2_1 - th2*th2, c6 + d3_1*d3_1 - (p1 + th3)*(p1 + th3)]
+
 def closure(x, theta, params=None):
     """Closure residual g(x, theta; params). 43 ops. Returns g[4]."""
     out = _closure_raw(_floats(x, NPOSE, "x"), _floats(theta, M, "theta"), _params(params))
@@ -153,6 +184,50 @@ def _jacobian_pose_raw(x, theta, params):
     r3_0 = c8
     return [r0_0, r0_1, 0.0, jx1_12, jx1_11, r1_2, jx2_21, jx2_20, r2_2, r3_0, jx3_31, 0.0]
 
+def _jacobian_pose_batch(x, theta, params):
+    """jacobian_pose vectorised: every input entry an array (or float) broadcast together."""
+    x0 = x[0]
+    x1 = x[1]
+    x2 = x[2]
+    p2 = params[2]
+    p3 = params[3]
+    p4 = params[4]
+    c0 = np.sin(x2)
+    c1 = np.cos(x2)
+    c3 = -p2 + x0
+    c6 = np.sqrt(3.0)
+    c7 = ((1.0/2.0))*p4
+    c8 = 2.0*x0
+    s1 = -c0
+    s2 = c0
+    c4 = p4*s2
+    s3 = c1
+    c2 = p4*s3
+    c5 = ((1.0/2.0))*c2
+    d1_0 = c2 + c3
+    d1_1 = c4 + x1
+    d2_0 = c3 + c5 + c6*c7*s1
+    d2_1 = ((1.0/2.0))*c4 + c5*c6 - p3 + x1
+    d3_1 = -p3 + x1
+    r0_0 = c8
+    r0_1 = 2.0*x1
+    jx1_11 = 2.0*d1_1
+    jx1_12 = 2.0*d1_0
+    jx1_13 = jx1_12*p4
+    jx1_14 = jx1_11*p4
+    r1_2 = -c0*jx1_13 + c1*jx1_14
+    jx2_20 = 2.0*d2_1
+    c10 = c7*jx2_20
+    jx2_21 = 2.0*d2_0
+    c9 = c7*jx2_21
+    jx2_22 = c10*c6 + c9
+    jx2_23 = c10
+    jx2_24 = c6*c9
+    r2_2 = -c0*jx2_22 + c1*jx2_23 - c1*jx2_24
+    jx3_31 = 2.0*d3_1
+    r3_0 = c8
+    return [r0_0, r0_1, 0.0, jx1_12, jx1_11, r1_2, jx2_21, jx2_20, r2_2, r3_0, jx3_31, 0.0]
+
 def jacobian_pose(x, theta, params=None):
     """Pose Jacobian dg/dx (rows r_k). 44 ops. Returns J[12]."""
     out = _jacobian_pose_raw(_floats(x, NPOSE, "x"), _floats(theta, M, "theta"), _params(params))
@@ -160,6 +235,16 @@ def jacobian_pose(x, theta, params=None):
 
 def _jacobian_theta_raw(x, theta, params):
     """jacobian_theta on lists of floats, without checks (used by the solvers)."""
+    th0 = theta[0]
+    th1 = theta[1]
+    th2 = theta[2]
+    th3 = theta[3]
+    p0 = params[0]
+    p1 = params[1]
+    return [-2.0*p0 - 2.0*th0, 0.0, 0.0, 0.0, 0.0, -2.0*th1, 0.0, 0.0, 0.0, 0.0, -2.0*th2, 0.0, 0.0, 0.0, 0.0, -2.0*p1 - 2.0*th3]
+
+def _jacobian_theta_batch(x, theta, params):
+    """jacobian_theta vectorised: every input entry an array (or float) broadcast together."""
     th0 = theta[0]
     th1 = theta[1]
     th2 = theta[2]
@@ -193,6 +278,41 @@ def _jacobian_params_raw(x, theta, params):
     s2 = c0
     c3 = p4*s2
     s3 = math.cos(x2)
+    c1 = p4*s3
+    c4 = ((1.0/2.0))*c1
+    c7 = ((1.0/2.0))*s3
+    d1_0 = c1 + c2
+    d1_1 = c3 + x1
+    d2_0 = c2 + c4 + c6*p4
+    d2_1 = ((1.0/2.0))*c3 + c4*c5 - p3 + x1
+    d3_1 = -p3 + x1
+    jp1_16 = 2.0*d1_1
+    jp1_17 = 2.0*d1_0
+    jp2_26 = 2.0*d2_1
+    jp2_27 = 2.0*d2_0
+    jp3_33 = 2.0*d3_1
+    return [-2.0*p0 - 2.0*th0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -jp1_17, 0.0, jp1_16*s2 + jp1_17*s3, 0.0, 0.0, -jp2_27, -jp2_26, jp2_26*(c5*c7 + ((1.0/2.0))*s2) + jp2_27*(c6 + c7), 0.0, -2.0*p1 - 2.0*th3, 0.0, -jp3_33, 0.0]
+
+def _jacobian_params_batch(x, theta, params):
+    """jacobian_params vectorised: every input entry an array (or float) broadcast together."""
+    x0 = x[0]
+    x1 = x[1]
+    x2 = x[2]
+    th0 = theta[0]
+    th3 = theta[3]
+    p0 = params[0]
+    p1 = params[1]
+    p2 = params[2]
+    p3 = params[3]
+    p4 = params[4]
+    c0 = np.sin(x2)
+    c2 = -p2 + x0
+    c5 = np.sqrt(3.0)
+    s1 = -c0
+    c6 = ((1.0/2.0))*c5*s1
+    s2 = c0
+    c3 = p4*s2
+    s3 = np.cos(x2)
     c1 = p4*s3
     c4 = ((1.0/2.0))*c1
     c7 = ((1.0/2.0))*s3
@@ -264,6 +384,57 @@ def _closure_and_jacobian_raw(x, theta, params):
     r3_0 = c8
     return [c11 + x1*x1 - (p0 + th0)*(p0 + th0), d1_0*d1_0 + d1_1*d1_1 - th1*th1, d2_0*d2_0 + d2_1*d2_1 - th2*th2, c11 + d3_1*d3_1 - (p1 + th3)*(p1 + th3)], [r0_0, r0_1, 0.0, jx1_12, jx1_11, r1_2, jx2_21, jx2_20, r2_2, r3_0, jx3_31, 0.0]
 
+def _closure_and_jacobian_batch(x, theta, params):
+    """closure_and_jacobian vectorised: every input entry an array (or float) broadcast together."""
+    x0 = x[0]
+    x1 = x[1]
+    x2 = x[2]
+    th0 = theta[0]
+    th1 = theta[1]
+    th2 = theta[2]
+    th3 = theta[3]
+    p0 = params[0]
+    p1 = params[1]
+    p2 = params[2]
+    p3 = params[3]
+    p4 = params[4]
+    c0 = np.sin(x2)
+    c1 = np.cos(x2)
+    c3 = -p2 + x0
+    c6 = np.sqrt(3.0)
+    c7 = ((1.0/2.0))*p4
+    c8 = 2.0*x0
+    c11 = x0*x0
+    s1 = -c0
+    s2 = c0
+    c4 = p4*s2
+    s3 = c1
+    c2 = p4*s3
+    c5 = ((1.0/2.0))*c2
+    d1_0 = c2 + c3
+    d1_1 = c4 + x1
+    d2_0 = c3 + c5 + c6*c7*s1
+    d2_1 = ((1.0/2.0))*c4 + c5*c6 - p3 + x1
+    d3_1 = -p3 + x1
+    r0_0 = c8
+    r0_1 = 2.0*x1
+    jx1_11 = 2.0*d1_1
+    jx1_12 = 2.0*d1_0
+    jx1_13 = jx1_12*p4
+    jx1_14 = jx1_11*p4
+    r1_2 = -c0*jx1_13 + c1*jx1_14
+    jx2_20 = 2.0*d2_1
+    c10 = c7*jx2_20
+    jx2_21 = 2.0*d2_0
+    c9 = c7*jx2_21
+    jx2_22 = c10*c6 + c9
+    jx2_23 = c10
+    jx2_24 = c6*c9
+    r2_2 = -c0*jx2_22 + c1*jx2_23 - c1*jx2_24
+    jx3_31 = 2.0*d3_1
+    r3_0 = c8
+    return [c11 + x1*x1 - (p0 + th0)*(p0 + th0), d1_0*d1_0 + d1_1*d1_1 - th1*th1, d2_0*d2_0 + d2_1*d2_1 - th2*th2, c11 + d3_1*d3_1 - (p1 + th3)*(p1 + th3)], [r0_0, r0_1, 0.0, jx1_12, jx1_11, r1_2, jx2_21, jx2_20, r2_2, r3_0, jx3_31, 0.0]
+
 def closure_and_jacobian(x, theta, params=None):
     """Closure residual and pose Jacobian together. 65 ops. Returns g[4], J[12]."""
     out = _closure_and_jacobian_raw(_floats(x, NPOSE, "x"), _floats(theta, M, "theta"), _params(params))
@@ -295,6 +466,33 @@ def _ik_raw(x, params):
     d2_1 = ((1.0/2.0))*c3 + c4*c5 - p3 + x1
     d3_1 = -p3 + x1
     return [-p0 + math.sqrt(c6 + x1*x1), math.sqrt(d1_0*d1_0 + d1_1*d1_1), math.sqrt(d2_0*d2_0 + d2_1*d2_1), -p1 + math.sqrt(c6 + d3_1*d3_1)]
+
+def _ik_batch(x, params):
+    """ik vectorised: every input entry an array (or float) broadcast together."""
+    x0 = x[0]
+    x1 = x[1]
+    x2 = x[2]
+    p0 = params[0]
+    p1 = params[1]
+    p2 = params[2]
+    p3 = params[3]
+    p4 = params[4]
+    c0 = np.sin(x2)
+    c2 = -p2 + x0
+    c5 = np.sqrt(3.0)
+    c6 = x0*x0
+    s1 = -c0
+    s2 = c0
+    c3 = p4*s2
+    s3 = np.cos(x2)
+    c1 = p4*s3
+    c4 = ((1.0/2.0))*c1
+    d1_0 = c1 + c2
+    d1_1 = c3 + x1
+    d2_0 = c2 + c4 + ((1.0/2.0))*c5*p4*s1
+    d2_1 = ((1.0/2.0))*c3 + c4*c5 - p3 + x1
+    d3_1 = -p3 + x1
+    return [-p0 + np.sqrt(c6 + x1*x1), np.sqrt(d1_0*d1_0 + d1_1*d1_1), np.sqrt(d2_0*d2_0 + d2_1*d2_1), -p1 + np.sqrt(c6 + d3_1*d3_1)]
 
 def ik(x, params=None):
     """Inverse kinematics: all actuator readings at pose x. 43 ops. Returns theta[4]."""
@@ -354,6 +552,59 @@ def _indicators_raw(x, params):
     M1_2_3 = -M1_3*r2_2 + M2_3*r1_2
     return [M0_1_2, M0_1_3, M0_2_3, M1_2_3]
 
+def _indicators_batch(x, params):
+    """indicators vectorised: every input entry an array (or float) broadcast together."""
+    x0 = x[0]
+    x1 = x[1]
+    x2 = x[2]
+    p2 = params[2]
+    p3 = params[3]
+    p4 = params[4]
+    c0 = np.sin(x2)
+    c1 = np.cos(x2)
+    c3 = -p2 + x0
+    c6 = np.sqrt(3.0)
+    c7 = ((1.0/2.0))*p4
+    c8 = 2.0*x0
+    s1 = -c0
+    s2 = c0
+    c4 = p4*s2
+    s3 = c1
+    c2 = p4*s3
+    c5 = ((1.0/2.0))*c2
+    d1_0 = c2 + c3
+    d1_1 = c4 + x1
+    d2_0 = c3 + c5 + c6*c7*s1
+    d2_1 = ((1.0/2.0))*c4 + c5*c6 - p3 + x1
+    d3_1 = -p3 + x1
+    r0_0 = c8
+    r0_1 = 2.0*x1
+    jx1_11 = 2.0*d1_1
+    jx1_12 = 2.0*d1_0
+    jx1_13 = jx1_12*p4
+    jx1_14 = jx1_11*p4
+    r1_2 = -c0*jx1_13 + c1*jx1_14
+    jx2_20 = 2.0*d2_1
+    c10 = c7*jx2_20
+    jx2_21 = 2.0*d2_0
+    c9 = c7*jx2_21
+    jx2_22 = c10*c6 + c9
+    jx2_23 = c10
+    jx2_24 = c6*c9
+    r2_2 = -c0*jx2_22 + c1*jx2_23 - c1*jx2_24
+    jx3_31 = 2.0*d3_1
+    r3_0 = c8
+    M0_1 = jx1_11*r0_0 - jx1_12*r0_1
+    M0_2 = jx2_20*r0_0 - jx2_21*r0_1
+    M0_3 = jx3_31*r0_0 - r0_1*r3_0
+    M1_3 = -jx1_11*r3_0 + jx1_12*jx3_31
+    M2_3 = -jx2_20*r3_0 + jx2_21*jx3_31
+    M0_1_2 = M0_1*r2_2 - M0_2*r1_2
+    M0_1_3 = -M0_3*r1_2
+    M0_2_3 = -M0_3*r2_2
+    M1_2_3 = -M1_3*r2_2 + M2_3*r1_2
+    return [M0_1_2, M0_1_3, M0_2_3, M1_2_3]
+
 def indicators(x, params=None):
     """All distinct indicators F_S = det[r_k, k in S]. 69 ops. Returns F[4]."""
     out = _indicators_raw(_floats(x, NPOSE, "x"), _params(params))
@@ -371,6 +622,88 @@ def _indicators_gradient_0_raw(x, params):
     c1 = math.cos(x2)
     c3 = -p2 + x0
     c6 = math.sqrt(3.0)
+    c7 = ((1.0/2.0))*p4
+    c8 = c6*c7
+    c9 = 2.0*x0
+    c18 = ((1.0/2.0))*c6
+    s1 = -c0
+    s2 = c0
+    c4 = p4*s2
+    s3 = c1
+    c2 = p4*s3
+    c5 = ((1.0/2.0))*c2
+    c19 = ((1.0/2.0))*s3
+    d1_0 = c2 + c3
+    d1_1 = c4 + x1
+    d2_0 = c3 + c5 + c8*s1
+    d2_1 = ((1.0/2.0))*c4 + c5*c6 - p3 + x1
+    d3_1 = -p3 + x1
+    r0_0 = c9
+    r0_1 = 2.0*x1
+    jx1_11 = 2.0*d1_1
+    jx1_12 = 2.0*d1_0
+    jx1_13 = jx1_12*p4
+    jx1_14 = jx1_11*p4
+    r1_2 = -c0*jx1_13 + c1*jx1_14
+    jx2_20 = 2.0*d2_1
+    c12 = c7*jx2_20
+    jx2_21 = 2.0*d2_0
+    c10 = ((1.0/2.0))*jx2_21
+    c11 = c10*p4
+    jx2_22 = c11 + c12*c6
+    jx2_23 = c12
+    jx2_24 = c11*c6
+    r2_2 = -c0*jx2_22 + c1*jx2_23 - c1*jx2_24
+    jx3_31 = 2.0*d3_1
+    r3_0 = c9
+    M0_1 = jx1_11*r0_0 - jx1_12*r0_1
+    c13 = M0_1*c1
+    M0_2 = jx2_20*r0_0 - jx2_21*r0_1
+    M0_3 = jx3_31*r0_0 - r0_1*r3_0
+    M1_3 = -jx1_11*r3_0 + jx1_12*jx3_31
+    M2_3 = -jx2_20*r3_0 + jx2_21*jx3_31
+    M0_1_2 = M0_1*r2_2 - M0_2*r1_2
+    M0_1_3 = -M0_3*r1_2
+    M0_2_3 = -M0_3*r2_2
+    M1_2_3 = -M1_3*r2_2 + M2_3*r1_2
+    g0_44 = -r1_2
+    g0_45 = -c13
+    g0_46 = c13
+    g0_47 = -M0_1*c0
+    c14 = c7*g0_47
+    g0_48 = c14 + c8*g0_45 - g0_44*r0_1
+    g0_49 = c14*c6 + c7*g0_46 + g0_44*r0_0
+    g0_50 = -M0_2
+    g0_51 = c1*g0_50
+    g0_52 = -c0*g0_50
+    g0_53 = g0_52*p4 - r0_1*r2_2
+    g0_54 = g0_51*p4 + r0_0*r2_2
+    g0_55 = -g0_44*jx2_21 - jx1_12*r2_2
+    g0_56 = g0_44*jx2_20 + jx1_11*r2_2
+    g0_57 = 2.0*g0_49
+    c16 = c7*g0_57
+    g0_58 = 2.0*g0_48
+    c15 = c7*g0_58
+    g0_59 = 2.0*g0_54
+    g0_60 = 2.0*g0_53
+    c17 = g0_58 + g0_60
+    g0_61 = c15 + c16*c6 + g0_60*p4
+    g0_62 = c16 + g0_59*p4
+    g0_63 = c15*c6
+    return [M0_1_2, M0_1_3, M0_2_3, M1_2_3], [c17 + 2.0*g0_56, 2.0*g0_55 + g0_57 + g0_59, M0_1*(-c0*jx2_23 + c0*jx2_24 - c1*jx2_22) - c0*g0_61 + c1*g0_62 - c1*g0_63 + g0_50*(-c0*jx1_14 - c1*jx1_13)], [0.0, 0.0, -c17, -g0_57, c10*c6*g0_45 + ((1.0/2.0))*g0_46*jx2_20 + g0_47*(c10 + c18*jx2_20) + g0_51*jx1_11 + g0_52*jx1_12 + g0_57*(c19*c6 + ((1.0/2.0))*s2) + g0_58*(c18*s1 + c19) + g0_59*s2 + g0_60*s3]
+
+def _indicators_gradient_0_batch(x, params):
+    """indicators_gradient_0 vectorised: every input entry an array (or float) broadcast together."""
+    x0 = x[0]
+    x1 = x[1]
+    x2 = x[2]
+    p2 = params[2]
+    p3 = params[3]
+    p4 = params[4]
+    c0 = np.sin(x2)
+    c1 = np.cos(x2)
+    c3 = -p2 + x0
+    c6 = np.sqrt(3.0)
     c7 = ((1.0/2.0))*p4
     c8 = c6*c7
     c9 = 2.0*x0
@@ -514,6 +847,74 @@ def _indicators_gradient_1_raw(x, params):
     g1_78 = g1_75*p4
     return [M0_1_2, M0_1_3, M0_2_3, M1_2_3], [2.0*g1_65 + 2.0*g1_73 + g1_76, 2.0*g1_72 + g1_74 + g1_75, -c0*g1_77 + c1*g1_78 + g1_67*(-c0*jx1_14 - c1*jx1_13)], [0.0, 0.0, -g1_76, -g1_74, g1_68*jx1_11 + g1_69*jx1_12 + g1_75*s2 + g1_76*s3]
 
+def _indicators_gradient_1_batch(x, params):
+    """indicators_gradient_1 vectorised: every input entry an array (or float) broadcast together."""
+    x0 = x[0]
+    x1 = x[1]
+    x2 = x[2]
+    p2 = params[2]
+    p3 = params[3]
+    p4 = params[4]
+    c0 = np.sin(x2)
+    c1 = np.cos(x2)
+    c3 = -p2 + x0
+    c6 = np.sqrt(3.0)
+    c7 = ((1.0/2.0))*p4
+    c8 = 2.0*x0
+    s1 = -c0
+    s2 = c0
+    c4 = p4*s2
+    s3 = c1
+    c2 = p4*s3
+    c5 = ((1.0/2.0))*c2
+    d1_0 = c2 + c3
+    d1_1 = c4 + x1
+    d2_0 = c3 + c5 + c6*c7*s1
+    d2_1 = ((1.0/2.0))*c4 + c5*c6 - p3 + x1
+    d3_1 = -p3 + x1
+    r0_0 = c8
+    r0_1 = 2.0*x1
+    jx1_11 = 2.0*d1_1
+    jx1_12 = 2.0*d1_0
+    jx1_13 = jx1_12*p4
+    jx1_14 = jx1_11*p4
+    r1_2 = -c0*jx1_13 + c1*jx1_14
+    jx2_20 = 2.0*d2_1
+    c10 = c7*jx2_20
+    jx2_21 = 2.0*d2_0
+    c9 = c7*jx2_21
+    jx2_22 = c10*c6 + c9
+    jx2_23 = c10
+    jx2_24 = c6*c9
+    r2_2 = -c0*jx2_22 + c1*jx2_23 - c1*jx2_24
+    jx3_31 = 2.0*d3_1
+    r3_0 = c8
+    M0_1 = jx1_11*r0_0 - jx1_12*r0_1
+    M0_2 = jx2_20*r0_0 - jx2_21*r0_1
+    M0_3 = jx3_31*r0_0 - r0_1*r3_0
+    M1_3 = -jx1_11*r3_0 + jx1_12*jx3_31
+    M2_3 = -jx2_20*r3_0 + jx2_21*jx3_31
+    M0_1_2 = M0_1*r2_2 - M0_2*r1_2
+    M0_1_3 = -M0_3*r1_2
+    M0_2_3 = -M0_3*r2_2
+    M1_2_3 = -M1_3*r2_2 + M2_3*r1_2
+    g1_64 = -r1_2
+    g1_65 = -g1_64*r0_1
+    g1_66 = g1_64*r0_0
+    g1_67 = -M0_3
+    g1_68 = c1*g1_67
+    g1_69 = -c0*g1_67
+    g1_70 = g1_69*p4
+    g1_71 = g1_68*p4
+    g1_72 = -g1_64*r3_0
+    g1_73 = g1_64*jx3_31
+    g1_74 = 2.0*g1_66
+    g1_75 = 2.0*g1_71
+    g1_76 = 2.0*g1_70
+    g1_77 = g1_76*p4
+    g1_78 = g1_75*p4
+    return [M0_1_2, M0_1_3, M0_2_3, M1_2_3], [2.0*g1_65 + 2.0*g1_73 + g1_76, 2.0*g1_72 + g1_74 + g1_75, -c0*g1_77 + c1*g1_78 + g1_67*(-c0*jx1_14 - c1*jx1_13)], [0.0, 0.0, -g1_76, -g1_74, g1_68*jx1_11 + g1_69*jx1_12 + g1_75*s2 + g1_76*s3]
+
 def _indicators_gradient_1(x, params=None):
     """All indicators and the full gradient of subset 1. 112 ops. Returns F[4], dFdx[3], dFdp[5]."""
     out = _indicators_gradient_1_raw(_floats(x, NPOSE, "x"), _params(params))
@@ -531,6 +932,85 @@ def _indicators_gradient_2_raw(x, params):
     c1 = math.cos(x2)
     c3 = -p2 + x0
     c6 = math.sqrt(3.0)
+    c7 = ((1.0/2.0))*p4
+    c8 = c6*c7
+    c9 = 2.0*x0
+    c18 = ((1.0/2.0))*c6
+    s1 = -c0
+    s2 = c0
+    c4 = p4*s2
+    s3 = c1
+    c2 = p4*s3
+    c5 = ((1.0/2.0))*c2
+    c19 = ((1.0/2.0))*s3
+    d1_0 = c2 + c3
+    d1_1 = c4 + x1
+    d2_0 = c3 + c5 + c8*s1
+    d2_1 = ((1.0/2.0))*c4 + c5*c6 - p3 + x1
+    d3_1 = -p3 + x1
+    r0_0 = c9
+    r0_1 = 2.0*x1
+    jx1_11 = 2.0*d1_1
+    jx1_12 = 2.0*d1_0
+    jx1_13 = jx1_12*p4
+    jx1_14 = jx1_11*p4
+    r1_2 = -c0*jx1_13 + c1*jx1_14
+    jx2_20 = 2.0*d2_1
+    c12 = c7*jx2_20
+    jx2_21 = 2.0*d2_0
+    c10 = ((1.0/2.0))*jx2_21
+    c11 = c10*p4
+    jx2_22 = c11 + c12*c6
+    jx2_23 = c12
+    jx2_24 = c11*c6
+    r2_2 = -c0*jx2_22 + c1*jx2_23 - c1*jx2_24
+    jx3_31 = 2.0*d3_1
+    r3_0 = c9
+    M0_1 = jx1_11*r0_0 - jx1_12*r0_1
+    M0_2 = jx2_20*r0_0 - jx2_21*r0_1
+    M0_3 = jx3_31*r0_0 - r0_1*r3_0
+    M1_3 = -jx1_11*r3_0 + jx1_12*jx3_31
+    M2_3 = -jx2_20*r3_0 + jx2_21*jx3_31
+    M0_1_2 = M0_1*r2_2 - M0_2*r1_2
+    M0_1_3 = -M0_3*r1_2
+    M0_2_3 = -M0_3*r2_2
+    M1_2_3 = -M1_3*r2_2 + M2_3*r1_2
+    g2_79 = -r2_2
+    g2_80 = -g2_79*r0_1
+    g2_81 = g2_79*r0_0
+    g2_82 = -M0_3
+    c13 = c1*g2_82
+    g2_83 = -c13
+    g2_84 = c13
+    g2_85 = -c0*g2_82
+    c14 = c7*g2_85
+    g2_86 = c14 + c8*g2_83
+    g2_87 = c14*c6 + c7*g2_84
+    g2_88 = -g2_79*r3_0
+    g2_89 = g2_79*jx3_31
+    g2_90 = 2.0*g2_81
+    g2_91 = 2.0*g2_87
+    c16 = c7*g2_91
+    c17 = g2_90 + g2_91
+    g2_92 = 2.0*g2_86
+    c15 = c7*g2_92
+    g2_93 = c15 + c16*c6
+    g2_94 = c16
+    g2_95 = c15*c6
+    return [M0_1_2, M0_1_3, M0_2_3, M1_2_3], [2.0*g2_80 + 2.0*g2_89 + g2_92, c17 + 2.0*g2_88, -c0*g2_93 + c1*g2_94 - c1*g2_95 + g2_82*(-c0*jx2_23 + c0*jx2_24 - c1*jx2_22)], [0.0, 0.0, -g2_92, -c17, c10*c6*g2_83 + ((1.0/2.0))*g2_84*jx2_20 + g2_85*(c10 + c18*jx2_20) + g2_91*(c19*c6 + ((1.0/2.0))*s2) + g2_92*(c18*s1 + c19)]
+
+def _indicators_gradient_2_batch(x, params):
+    """indicators_gradient_2 vectorised: every input entry an array (or float) broadcast together."""
+    x0 = x[0]
+    x1 = x[1]
+    x2 = x[2]
+    p2 = params[2]
+    p3 = params[3]
+    p4 = params[4]
+    c0 = np.sin(x2)
+    c1 = np.cos(x2)
+    c3 = -p2 + x0
+    c6 = np.sqrt(3.0)
     c7 = ((1.0/2.0))*p4
     c8 = c6*c7
     c9 = 2.0*x0
@@ -687,6 +1167,90 @@ def _indicators_gradient_3_raw(x, params):
     g3_116 = c15*c6
     return [M0_1_2, M0_1_3, M0_2_3, M1_2_3], [c17 + 2.0*g3_97, c18 + g3_112, M2_3*(-c0*jx1_14 - c1*jx1_13) - c0*g3_114 + c1*g3_115 - c1*g3_116 + g3_99*(-c0*jx2_23 + c0*jx2_24 - c1*jx2_22)], [0.0, 0.0, -c17, -c18, c10*c6*g3_100 + ((1.0/2.0))*g3_101*jx2_20 + g3_102*(c10 + c19*jx2_20) + g3_105*jx1_11 + g3_106*jx1_12 + g3_110*(c20*c6 + ((1.0/2.0))*s2) + g3_111*(c19*s1 + c20) + g3_112*s2 + g3_113*s3]
 
+def _indicators_gradient_3_batch(x, params):
+    """indicators_gradient_3 vectorised: every input entry an array (or float) broadcast together."""
+    x0 = x[0]
+    x1 = x[1]
+    x2 = x[2]
+    p2 = params[2]
+    p3 = params[3]
+    p4 = params[4]
+    c0 = np.sin(x2)
+    c1 = np.cos(x2)
+    c3 = -p2 + x0
+    c6 = np.sqrt(3.0)
+    c7 = ((1.0/2.0))*p4
+    c8 = c6*c7
+    c9 = 2.0*x0
+    c19 = ((1.0/2.0))*c6
+    s1 = -c0
+    s2 = c0
+    c4 = p4*s2
+    s3 = c1
+    c2 = p4*s3
+    c5 = ((1.0/2.0))*c2
+    c20 = ((1.0/2.0))*s3
+    d1_0 = c2 + c3
+    d1_1 = c4 + x1
+    d2_0 = c3 + c5 + c8*s1
+    d2_1 = ((1.0/2.0))*c4 + c5*c6 - p3 + x1
+    d3_1 = -p3 + x1
+    r0_0 = c9
+    r0_1 = 2.0*x1
+    jx1_11 = 2.0*d1_1
+    jx1_12 = 2.0*d1_0
+    jx1_13 = jx1_12*p4
+    jx1_14 = jx1_11*p4
+    r1_2 = -c0*jx1_13 + c1*jx1_14
+    jx2_20 = 2.0*d2_1
+    c12 = c7*jx2_20
+    jx2_21 = 2.0*d2_0
+    c10 = ((1.0/2.0))*jx2_21
+    c11 = c10*p4
+    jx2_22 = c11 + c12*c6
+    jx2_23 = c12
+    jx2_24 = c11*c6
+    r2_2 = -c0*jx2_22 + c1*jx2_23 - c1*jx2_24
+    jx3_31 = 2.0*d3_1
+    r3_0 = c9
+    M0_1 = jx1_11*r0_0 - jx1_12*r0_1
+    M0_2 = jx2_20*r0_0 - jx2_21*r0_1
+    M0_3 = jx3_31*r0_0 - r0_1*r3_0
+    M1_3 = -jx1_11*r3_0 + jx1_12*jx3_31
+    M2_3 = -jx2_20*r3_0 + jx2_21*jx3_31
+    M0_1_2 = M0_1*r2_2 - M0_2*r1_2
+    M0_1_3 = -M0_3*r1_2
+    M0_2_3 = -M0_3*r2_2
+    M1_2_3 = -M1_3*r2_2 + M2_3*r1_2
+    g3_96 = -r2_2
+    g3_97 = -g3_96*jx1_11 - jx2_20*r1_2
+    g3_98 = g3_96*jx1_12 + jx2_21*r1_2
+    g3_99 = -M1_3
+    c13 = c1*g3_99
+    g3_100 = -c13
+    g3_101 = c13
+    g3_102 = -c0*g3_99
+    c14 = c7*g3_102
+    g3_103 = c14 + c8*g3_100 + jx3_31*r1_2
+    g3_104 = c14*c6 + c7*g3_101 - r1_2*r3_0
+    g3_105 = M2_3*c1
+    g3_106 = -M2_3*c0
+    g3_107 = g3_106*p4 + g3_96*jx3_31
+    g3_108 = g3_105*p4 - g3_96*r3_0
+    g3_109 = 2.0*g3_98
+    g3_110 = 2.0*g3_104
+    c16 = c7*g3_110
+    c18 = g3_109 + g3_110
+    g3_111 = 2.0*g3_103
+    c15 = c7*g3_111
+    g3_112 = 2.0*g3_108
+    g3_113 = 2.0*g3_107
+    c17 = g3_111 + g3_113
+    g3_114 = c15 + c16*c6 + g3_113*p4
+    g3_115 = c16 + g3_112*p4
+    g3_116 = c15*c6
+    return [M0_1_2, M0_1_3, M0_2_3, M1_2_3], [c17 + 2.0*g3_97, c18 + g3_112, M2_3*(-c0*jx1_14 - c1*jx1_13) - c0*g3_114 + c1*g3_115 - c1*g3_116 + g3_99*(-c0*jx2_23 + c0*jx2_24 - c1*jx2_22)], [0.0, 0.0, -c17, -c18, c10*c6*g3_100 + ((1.0/2.0))*g3_101*jx2_20 + g3_102*(c10 + c19*jx2_20) + g3_105*jx1_11 + g3_106*jx1_12 + g3_110*(c20*c6 + ((1.0/2.0))*s2) + g3_111*(c19*s1 + c20) + g3_112*s2 + g3_113*s3]
+
 def _indicators_gradient_3(x, params=None):
     """All indicators and the full gradient of subset 3. 169 ops. Returns F[4], dFdx[3], dFdp[5]."""
     out = _indicators_gradient_3_raw(_floats(x, NPOSE, "x"), _params(params))
@@ -708,6 +1272,7 @@ def indicators_gradient(subset, x, params=None):
 
 
 _INDICATORS_GRADIENTS = [_indicators_gradient_0, _indicators_gradient_1, _indicators_gradient_2, _indicators_gradient_3]
+_INDICATORS_GRADIENTS_BATCH = [_indicators_gradient_0_batch, _indicators_gradient_1_batch, _indicators_gradient_2_batch, _indicators_gradient_3_batch]
 _INDICATORS_GRADIENTS_RAW = [_indicators_gradient_0_raw, _indicators_gradient_1_raw, _indicators_gradient_2_raw, _indicators_gradient_3_raw]
 
 

@@ -18,8 +18,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from . import (CALIBRATE, HOME, M, NO_CONVERGENCE, NOMINAL, NPARAMS, NPOSE, OK, PARAMETERS,
-               SCHEMES, STATUS, _closure_and_jacobian_raw, mrp)
+from . import (_INDICATORS_GRADIENTS_BATCH, CALIBRATE, DOF, FK_MAX_ITER, HOME, M,
+               NO_CONVERGENCE, NOMINAL, NPARAMS, NPOSE, OK, PARAMETERS, SCHEMES, STATUS,
+               MRPResult, _closure_and_jacobian_batch, _closure_and_jacobian_raw, _ik_batch,
+               _jacobian_params_batch, _jacobian_theta_batch, mrp)
 
 RANK_TOL = 1e-9  # singular values below RANK_TOL * largest (scaled columns) count as zero
 
@@ -77,6 +79,106 @@ def fit_pose(theta, guess=None, params=None, max_iter=20):
     return x, OK
 
 
+def _stack(values, n):
+    """A list of arrays/floats from a _batch function -> array (len(values), n)."""
+    return np.array([np.broadcast_to(v, (n,)) for v in values], dtype=float)
+
+
+def fit_pose_batch(thetas, params=None, guess=None, max_iter=20):
+    """fit_pose for many records at once (rows of `thetas`): the same multi-start, vectorised."""
+    T = np.asarray(thetas, dtype=float).reshape(-1, M)
+    n = len(T)
+    p = list(NOMINAL if params is None else np.asarray(params, dtype=float))
+    x0 = np.array(HOME if guess is None else guess, dtype=float)
+    starts = []
+    for tilt in FIT_TILTS:
+        for k in range(FIT_STARTS):
+            st = x0.copy()
+            st[-1] += 2.0 * math.pi * k / FIT_STARTS
+            for j, v in enumerate(tilt):
+                st[NPOSE - 3 + j] += v
+            starts.append(st)
+    S = len(starts)
+    X = np.repeat(np.array(starts)[None], n, axis=0).reshape(n * S, NPOSE)
+    TT = np.repeat(T, S, axis=0)
+
+    def gauss_newton(X, TT, steps):
+        cost = np.full(len(X), np.inf)
+        for _ in range(steps):
+            g, J = _closure_and_jacobian_batch(list(X.T), list(TT.T), p)
+            g = _stack(g, len(X)).T  # (rows, M)
+            J = _stack(J, len(X)).T.reshape(len(X), M, NPOSE)
+            cost = np.einsum("ij,ij->i", g, g)
+            A = np.einsum("rmi,rmj->rij", J, J)
+            b = -np.einsum("rmi,rm->ri", J, g)
+            ok = np.abs(np.linalg.det(A)) > 1e-300
+            step = np.zeros_like(X)
+            if ok.any():
+                step[ok] = np.linalg.solve(A[ok], b[ok][..., None])[..., 0]
+            X = X + step
+        return X, cost
+
+    X, cost = gauss_newton(X, TT, FIT_STEPS)
+    cost = np.where(np.all(np.isfinite(X), axis=1), cost, np.inf).reshape(n, S)
+    best = np.argmin(cost, axis=1)
+    Xb = X.reshape(n, S, NPOSE)[np.arange(n), best]
+    Xb, _ = gauss_newton(Xb, T, max_iter)
+    Xb[:, -1] = x0[-1] + np.remainder(Xb[:, -1] - x0[-1] + math.pi, 2 * math.pi) - math.pi
+    return Xb
+
+
+def mrp_batch(scheme, thetas, guesses, params, k=0, radius=0.25):
+    """mrp for many records of one scheme at once. Records the batch does not settle cleanly
+    (no convergence, a nearly singular system, outside the radius, driver near singular) are
+    re-solved one by one with `mrp`, so statuses are exactly those of `mrp`."""
+    sc = SCHEMES[scheme]
+    subset, locked = sc.indicators[k], list(sc.locked)
+    T = np.asarray(thetas, dtype=float).reshape(-1, M)
+    X = np.array(guesses, dtype=float).reshape(-1, NPOSE)
+    G, n, p = X.copy(), len(T), list(map(float, params))
+    ind = _INDICATORS_GRADIENTS_BATCH[subset]
+    th_in = list(T.T)
+    done = np.zeros(n, dtype=bool)
+    for _ in range(FK_MAX_ITER):
+        xs = list(X.T)
+        g, J = _closure_and_jacobian_batch(xs, th_in, p)
+        g, J = _stack(g, n), _stack(J, n).reshape(M, NPOSE, n)
+        F, dFdx, _ = ind(xs, p)
+        A = np.concatenate([J[locked], _stack(dFdx, n)[None]]).transpose(2, 0, 1)
+        b = np.concatenate([g[locked], _stack(F, n)[subset][None]]).T
+        step = np.linalg.solve(A, -b[..., None])[..., 0]
+        big = np.abs(step).max(axis=1)
+        step *= np.minimum(1.0, 0.25 * radius / np.maximum(big, 1e-300))[:, None]
+        X = X + np.where(done[:, None], 0.0, step)
+        done |= big <= 1e-13 * np.maximum(1.0, np.abs(X).max(axis=1))
+        if done.all():
+            break
+    xs = list(X.T)
+    th = _stack(_ik_batch(xs, p), n)  # (M, n)
+    g, J = _closure_and_jacobian_batch(xs, list(th), p)
+    J = _stack(J, n).reshape(M, NPOSE, n)
+    F, dFdx, dFdp = (_stack(v, n) for v in ind(xs, p))
+    rows = locked + [sc.driver]
+    norms = np.prod(np.linalg.norm(J[rows], axis=1), axis=0)
+    A = np.concatenate([J[locked], dFdx[None]]).transpose(2, 0, 1)
+    Jp = _stack(_jacobian_params_batch(xs, list(th), p), n).reshape(M, NPARAMS, n)
+    gp = np.concatenate([Jp[locked], dFdp[None]]).transpose(2, 0, 1)
+    cond = np.linalg.cond(A)
+    dx = np.linalg.solve(A, -gp)  # (n, NPOSE, NPARAMS)
+    two_l = -np.diagonal(_stack(_jacobian_theta_batch(xs, list(th), p), n).reshape(M, M, n)).T
+    sens = (Jp.transpose(2, 0, 1) + np.einsum("mjn,njp->nmp", J, dx)) / two_l.T[..., None]
+    clean = (done & (np.abs(X - G).max(axis=1) <= radius) & (cond < 1e10)
+             & (np.abs(F[sc.driver_subset]) > 1e-6 * norms) & np.all(two_l != 0, axis=0)
+             & np.all(np.isfinite(sens), axis=(1, 2)))
+    out = []
+    for r in range(n):
+        if clean[r]:
+            out.append(MRPResult(X[r], th[:, r], sens[r], OK, 0))
+        else:
+            out.append(mrp(scheme, T[r], G[r], p, k, radius))
+    return out
+
+
 class Calibration(NamedTuple):
     status: str  # 'converged', 'rank_deficient', 'no_convergence', 'no_records'
     parameters: dict  # name -> estimate (all parameters; uncalibrated ones at their input)
@@ -91,13 +193,27 @@ class Calibration(NamedTuple):
     message: str
 
 
+def _solve_all(records, p, poses):
+    """MRPResults of all records at p, batched per (scheme, passive)."""
+    out = [None] * len(records)
+    groups = {}
+    for r, (s, k, _) in enumerate(records):
+        groups.setdefault((s, k), []).append(r)
+    for (s, k), idx in groups.items():
+        res = mrp_batch(s, [records[r][2] for r in idx], [poses[r] for r in idx], p, k)
+        for r, o in zip(idx, res):
+            out[r] = o
+    return out
+
+
 def _model(records, p, poses, use_driver, solved=None):
     """Residual vector, Jacobian (all parameters), per-record status; updates poses.
     `solved`: MRPResults already computed at p (one per record)."""
     res, jac, bad = [], [], []
+    solved = solved if solved is not None else _solve_all(records, p, poses)
     for r, (s, k, t) in enumerate(records):
         sc = SCHEMES[s]
-        out = solved[r] if solved is not None else mrp(s, t, poses[r], p, k)
+        out = solved[r]
         if out.status != OK:
             bad.append((r, STATUS[out.status]))
             continue
@@ -139,22 +255,23 @@ def calibrate(schemes, readings, passive=None, weights=None, params0=None, calib
     cols = [PARAMETERS.index(q) for q in names]
     # starting poses from the readings alone; records without an MRP near them are excluded
     excluded, records, poses, index, first = [], [], [], [], []
-    for r in range(n):
-        if not 0 <= schemes[r] < len(SCHEMES) or not 0 <= passive[r] < len(SCHEMES[schemes[r]].passive):
-            excluded.append((r, "bad scheme or passive index"))
+    valid = [r for r in range(n) if 0 <= schemes[r] < len(SCHEMES)
+             and 0 <= passive[r] < len(SCHEMES[schemes[r]].passive)]
+    excluded += [(r, "bad scheme or passive index") for r in range(n) if r not in set(valid)]
+    # the fit is only a guess (readings and model disagree until calibrated, so Gauss-Newton
+    # converges linearly); any finite pose is handed to mrp, which decides
+    fits = fit_pose_batch(readings[valid], params=p) if valid else np.zeros((0, NPOSE))
+    cand = [(schemes[r], passive[r], readings[r]) for r in valid]
+    solved = _solve_all(cand, p, list(fits)) if valid else []
+    for r, rec, out in zip(valid, cand, solved):
+        if out.status != OK:
+            excluded.append((r, f"no model MRP near the readings ({STATUS[out.status]})"))
             continue
-        # the fit is only a guess (readings and model disagree until calibrated, so Gauss-Newton
-        # converges linearly); any finite pose is handed to mrp, which decides
-        x, _ = fit_pose(readings[r], params=p)
-        out = mrp(schemes[r], readings[r], x, p, passive[r]) if np.all(np.isfinite(x)) else None
-        if out is None or out.status != OK:
-            why = "pose fit failed" if out is None else STATUS[out.status]
-            excluded.append((r, f"no model MRP near the readings ({why})"))
-            continue
-        records.append((schemes[r], passive[r], readings[r]))
+        records.append(rec)
         poses.append(out.x)
         index.append(r)
         first.append(out)
+    excluded.sort()
     rows_w = np.repeat(np.sqrt(w[index]), 2 if use_driver else 1) if index else np.ones(0)
 
     def evaluate(params, solved=None):

@@ -41,6 +41,11 @@ def py_lines(f: Lowered, printer: PyPrinter) -> list[str]:
     return lines
 
 
+def _numpy(line: str) -> str:
+    """Scalar math.* calls -> numpy ufuncs (the printer emits no other 'math.' token)."""
+    return line.replace("math.", "np.")
+
+
 def py_outputs(f: Lowered, printer: PyPrinter) -> list[tuple[str, list[str]]]:
     out: dict[str, list[str]] = {}
     for arr, _, e in f.writes:
@@ -61,6 +66,9 @@ def context(model: SymbolicModel, lowered: list[Lowered], model_hash: str) -> di
                         for o in f.spec.outputs],
             "unused": [a for a, _ in f.spec.inputs if a not in {r[0] for r in f.reads}],
             "c_body": c_lines(f, c), "py_body": py_lines(f, py), "py_out": py_outputs(f, py),
+            # numpy-vectorised variant: the same straight-line code on arrays (batch of inputs)
+            "np_body": [_numpy(line) for line in py_lines(f, py)],
+            "np_out": [(n, [_numpy(v) for v in vals]) for n, vals in py_outputs(f, py)],
         })
     ctx = {
         "robot": robot, "robot_file": Path(robot.path).name,
