@@ -65,16 +65,9 @@ def _assignments(items: list[str], what: str, allowed: tuple[str, ...]) -> dict[
 
 
 def _generated(robot, folder: str | None):
-    from pathlib import Path
+    from .package import load_generated
 
-    from .codegen.build import model_hash
-    from .package import load_package
-
-    pkg = load_package(Path(folder) if folder else Path("generated") / robot.name)
-    if pkg.MODEL_HASH != model_hash(robot):
-        raise MrpgenError(f"generated/{robot.name} was built from a different robot file: run "
-                          f"`mrpgen build {robot.path}`")
-    return pkg
+    return load_generated(robot, folder)
 
 
 def cmd_mrp(args) -> int:

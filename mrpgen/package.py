@@ -25,3 +25,17 @@ def load_package(folder: str | Path) -> ModuleType:
     sys.modules[name] = module
     spec.loader.exec_module(module)
     return module
+
+
+def load_generated(robot, folder: str | Path | None = None) -> ModuleType:
+    """The generated package of ``robot`` (default ``generated/<name>``), refusing one built
+    from a different robot file (model hash)."""
+    from .codegen.build import model_hash
+    from .errors import MrpgenError
+
+    folder = Path(folder) if folder else Path("generated") / robot.name
+    pkg = load_package(folder)
+    if pkg.MODEL_HASH != model_hash(robot):
+        raise MrpgenError(f"{folder} was generated from a different robot file (model hash "
+                          f"{pkg.MODEL_HASH}): run `mrpgen build {robot.path}`")
+    return pkg

@@ -11,12 +11,12 @@ zeros of the indicator (the model's MRPs).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
 from .description import RobotDescription, load
-from .package import load_package
+from .errors import MrpgenError
+from .package import load_generated
 
 #: quantity -> tolerance (absolute, on quantities of order 0.01..1; relative where named so)
 TOLERANCES = {
@@ -189,11 +189,10 @@ def pose_fd(ref, x, subsets, h: float = 1e-6) -> np.ndarray:
 def verify(robot_path: str, generated: str | None, samples: int, seed: int) -> int:
     """CLI entry: print the maximum error per quantity; non-zero exit on any mismatch."""
     robot = load(robot_path)
-    folder = Path(generated) if generated else Path("generated") / robot.name
-    pkg = load_package(folder)
-    if pkg.MODEL_HASH != _hash(robot):
-        print(f"{folder}: generated from a different robot file (model hash {pkg.MODEL_HASH}); "
-              f"run `mrpgen build {robot_path}`")
+    try:
+        pkg = load_generated(robot, generated)
+    except MrpgenError as exc:
+        print(exc)
         return 1
     rep = compare(robot, pkg, samples, seed)
     print(f"{robot.name}: {samples} random configurations with perturbed parameters, "
@@ -211,9 +210,3 @@ def verify(robot_path: str, generated: str | None, samples: int, seed: int) -> i
         print(f"  FAIL {f}")
     print("  all within tolerance" if not fails else f"  {len(fails)} mismatches")
     return 0 if not fails else 1
-
-
-def _hash(robot: RobotDescription) -> str:
-    from .codegen.build import model_hash
-
-    return model_hash(robot)
