@@ -187,6 +187,14 @@ class Plant:
                             f"{list(leg.stroke)}")
         return None
 
+    def _record(self, lock, driver, passive, read, pose, kind, th, t_mid, plateau) -> MrpRecord:
+        return MrpRecord(
+            locked=tuple(self.names[k] for k in lock), driver=self.names[driver],
+            passive=self.names[passive], readings=dict(zip(self.names, map(float, read))),
+            pose=np.array(pose), kind=kind, dx=float(self.encoder.dx),
+            theta_true=dict(zip(self.names, map(float, th))), driver_value=float(t_mid),
+            plateau=(float(plateau[0]), float(plateau[1])))
+
     # ---------------------------------------------------------------- measurement
     def sweep_mrp(self, locked: Mapping[int, float], driver: int, passive: int,
                   start_pose: Sequence[float], span: float, step: float = 2e-6,
@@ -293,12 +301,8 @@ class Plant:
                 return SweepFailure("fk_failed", f"fk {status} at the plateau midpoint")
             th = ref.ik(pose)
             read = self.encoder.read(th)
-        return MrpRecord(
-            locked=tuple(self.names[k] for k in lock), driver=self.names[driver],
-            passive=self.names[passive], readings=dict(zip(self.names, map(float, read))),
-            pose=np.array(pose), kind=kind, dx=float(self.encoder.dx),
-            theta_true=dict(zip(self.names, map(float, th))), driver_value=float(t_mid),
-            plateau=(float(grid[first]), float(grid[last])))
+        return self._record(lock, driver, passive, read, pose, kind, th, t_mid,
+                            (grid[first], grid[last]))
 
 
     def mrp_events(self, locked: Mapping[int, float], driver: int, passive: int,
@@ -407,12 +411,7 @@ class Plant:
         if bad:
             return SweepFailure("out_of_stroke", f"the MRP is out of stroke: {bad}")
         read = self.encoder.read(th)
-        return MrpRecord(
-            locked=tuple(self.names[k] for k in lock), driver=self.names[driver],
-            passive=self.names[passive], readings=dict(zip(self.names, map(float, read))),
-            pose=np.array(pose), kind=kind, dx=float(self.encoder.dx),
-            theta_true=dict(zip(self.names, map(float, th))), driver_value=float(t_mid),
-            plateau=(float(edges[0]), float(edges[1])))
+        return self._record(lock, driver, passive, read, pose, kind, th, t_mid, edges)
 
 
 def write_csv(records: Sequence[MrpRecord], path: str | Path,
