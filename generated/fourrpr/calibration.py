@@ -53,7 +53,7 @@ def _fit_from(theta, x, p, max_iter):
     return x, NO_CONVERGENCE, cost
 
 
-def fit_pose(theta, guess=None, params=None, max_iter=20):
+def fit_pose(theta, guess=None, params=None, max_iter=8):
     """Pose that best fits all M readings (least squares on the closure): Gauss-Newton from
     `guess` (default HOME) and from FIT_STARTS - 1 more starts with the last pose angle turned
     by multiples of 2 pi / FIT_STARTS (one start can end in a local minimum: another
@@ -84,7 +84,7 @@ def _stack(values, n):
     return np.array([np.broadcast_to(v, (n,)) for v in values], dtype=float)
 
 
-def fit_pose_batch(thetas, params=None, guess=None, max_iter=20):
+def fit_pose_batch(thetas, params=None, guess=None, max_iter=8):
     """fit_pose for many records at once (rows of `thetas`): the same multi-start, vectorised."""
     T = np.asarray(thetas, dtype=float).reshape(-1, M)
     n = len(T)

@@ -1123,7 +1123,7 @@ int fourrpr_fit_pose(const double *theta, const double *params, const double *gu
         for (i = 0; i < FOURRPR_NPOSE; ++i) x[i] = guess[i];
         return FOURRPR_NO_CONVERGENCE;
     }
-    fourrpr_fit_from(theta, params, x, 20); /* refine the best start */
+    fourrpr_fit_from(theta, params, x, 8); /* refine the best start (a guess for mrp) */
     {
         const double d = x[FOURRPR_NPOSE - 1] - guess[FOURRPR_NPOSE - 1];
         x[FOURRPR_NPOSE - 1] = guess[FOURRPR_NPOSE - 1] + (d - two_pi * floor(d / two_pi + 0.5));

@@ -6512,7 +6512,7 @@ int hexapod7_fit_pose(const double *theta, const double *params, const double *g
         for (i = 0; i < HEXAPOD7_NPOSE; ++i) x[i] = guess[i];
         return HEXAPOD7_NO_CONVERGENCE;
     }
-    hexapod7_fit_from(theta, params, x, 20); /* refine the best start */
+    hexapod7_fit_from(theta, params, x, 8); /* refine the best start (a guess for mrp) */
     {
         const double d = x[HEXAPOD7_NPOSE - 1] - guess[HEXAPOD7_NPOSE - 1];
         x[HEXAPOD7_NPOSE - 1] = guess[HEXAPOD7_NPOSE - 1] + (d - two_pi * floor(d / two_pi + 0.5));
