@@ -137,6 +137,23 @@ def find_reversal(values: Sequence[float], hysteresis: float = 0.0
     return int(first), int(last), ("min" if signs[c] < 0 else "max")
 
 
+def golden_minimum(f, a: float, b: float, rtol: float = 1e-12) -> float:
+    """Minimiser of a unimodal f on [a, b] by golden-section search (to rtol relative)."""
+    g = (math.sqrt(5.0) - 1.0) / 2.0
+    c, e = b - g * (b - a), a + g * (b - a)
+    fc, fe = f(c), f(e)
+    while b - a > rtol * max(1.0, abs(a)):
+        if fc < fe:
+            b, e, fe = e, c, fc
+            c = b - g * (b - a)
+            fc = f(c)
+        else:
+            a, c, fc = c, e, fe
+            e = a + g * (b - a)
+            fe = f(e)
+    return 0.5 * (a + b)
+
+
 def paper_plant_params(robot: d.RobotDescription, dL: float = 1e-3,
                        signs: Sequence[float] = PAPER_SIGNS) -> np.ndarray:
     """True parameters of the paper's plant: nominal + dL * signs, in parameter order.
@@ -270,22 +287,7 @@ class Plant:
                 near["pose"] = pose_t
                 return sign * float(ref.ik(pose_t)[passive])
 
-            a, b = float(grid[lo]), float(grid[hi])
-            g = (math.sqrt(5.0) - 1.0) / 2.0
-            c, e = b - g * (b - a), a + g * (b - a)
-            fc, fe = value(c), value(e)
-            for _ in range(200):
-                if b - a <= 1e-12 * max(1.0, abs(a)):
-                    break
-                if fc < fe:
-                    b, e, fe = e, c, fc
-                    c = b - g * (b - a)
-                    fc = value(c)
-                else:
-                    a, c, fc = c, e, fe
-                    e = a + g * (b - a)
-                    fe = value(e)
-            t_mid = 0.5 * (a + b)
+            t_mid = golden_minimum(value, float(grid[lo]), float(grid[hi]))
             pose, status = solve(t_mid, near["pose"])
             if status != "ok":
                 return SweepFailure("fk_failed", f"fk {status} at the refined extremum")
@@ -362,20 +364,7 @@ class Plant:
             j = int(changes[0]) + 1
             kind = "min" if inc[j - 1] < 0 else "max"
             sign = 1.0 if kind == "min" else -1.0
-            a, b = grid[j - 1], grid[j + 1]
-            g = (math.sqrt(5.0) - 1.0) / 2.0
-            c, e = b - g * (b - a), a + g * (b - a)
-            fc, fe = sign * joint(c), sign * joint(e)
-            while b - a > 1e-12 * max(1.0, abs(a)):
-                if fc < fe:
-                    b, e, fe = e, c, fc
-                    c = b - g * (b - a)
-                    fc = sign * joint(c)
-                else:
-                    a, c, fc = c, e, fe
-                    e = a + g * (b - a)
-                    fe = sign * joint(e)
-            t_star = 0.5 * (a + b)
+            t_star = golden_minimum(lambda t: sign * joint(t), grid[j - 1], grid[j + 1])
             t_mid, edges = t_star, (t_star, t_star)
             dx = self.encoder.dx
             if dx > 0:
