@@ -30,8 +30,6 @@ class SymbolicModel:
     x: list[sp.Symbol]
     theta: list[sp.Symbol]
     params: list[sp.Symbol]
-    leg_vectors: list[list[sp.Expr]]  # B_k - A_k
-    lengths: list[sp.Expr]  # offset_k + theta_k
     g: list[sp.Expr]
     jac_x: list[list[sp.Expr]]  # entries of dg/dx as program symbols
     jac_theta: list[list[sp.Expr]]
@@ -44,10 +42,6 @@ class SymbolicModel:
     #: per subset: (dF/dx, dF/dp) as program expressions
     indicator_gradients: list[tuple[list[sp.Expr], list[sp.Expr]]]
     timings: dict[str, float] = field(default_factory=dict)
-
-    @property
-    def inputs(self) -> dict[str, list[sp.Symbol]]:
-        return {"x": self.x, "theta": self.theta, "params": self.params}
 
 
 def rotation(space: str, x: list[sp.Symbol]) -> sp.Matrix:
@@ -76,15 +70,13 @@ def derive(robot: RobotDescription, check_samples: int = 20) -> SymbolicModel:
     prog = Program()
     # rotation entries once, shared by every leg
     rot = rot.applyfunc(lambda e: prog.assign(e, None) if not e.is_Atom else e)
-    leg_vectors, lengths, g, jac_x, jac_p, ik = [], [], [], [], [], []
+    g, jac_x, jac_p, ik = [], [], [], []
     for k, leg in enumerate(robot.legs):
         a = [ex.to_sympy(c, by_name) for c in robot.base_points[leg.base]]
         b = [ex.to_sympy(c, by_name) for c in robot.platform_points[leg.platform]]
         vec = [x[i] + sum(rot[i, j] * b[j] for j in range(d)) - a[i] for i in range(d)]
         vec = [prog.assign(v, f"d{k}_{i}") for i, v in enumerate(vec)]
         length = ex.to_sympy(leg.offset, by_name) + theta[k]
-        leg_vectors.append(vec)
-        lengths.append(length)
         g.append(sum(v * v for v in vec) - length**2)
         ik.append(sp.sqrt(sum(v * v for v in vec)) - ex.to_sympy(leg.offset, by_name))
     # Jacobians: differentiate the small per-leg expressions through the program
@@ -115,7 +107,7 @@ def derive(robot: RobotDescription, check_samples: int = 20) -> SymbolicModel:
         grads.append((dfx[:n], dfx[n:]))
     t2 = time.perf_counter()
 
-    model = SymbolicModel(robot, x, theta, params, leg_vectors, lengths, g, jac_x, jac_theta,
+    model = SymbolicModel(robot, x, theta, params, g, jac_x, jac_theta,
                           jac_p, ik, prog, subs, enumerate_schemes(m, delta), indicators, grads)
     model.timings = {"closure": t1 - t0, "indicators": t2 - t1}
     check_architecture(model, check_samples)
