@@ -18,9 +18,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from . import (_INDICATORS_GRADIENTS_BATCH, CALIBRATE, DOF, FK_MAX_ITER, HOME, M,
+from . import (_INDICATORS_GRADIENTS_BATCH, CALIBRATE, FK_MAX_ITER, HOME, M,
                NO_CONVERGENCE, NOMINAL, NPARAMS, NPOSE, OK, PARAMETERS, SCHEMES, STATUS,
-               MRPResult, _closure_and_jacobian_batch, _closure_and_jacobian_raw, _ik_batch,
+               MRPResult, _closure_and_jacobian_batch, _ik_batch,
                _jacobian_params_batch, _jacobian_theta_batch, mrp)
 
 RANK_TOL = 1e-9  # singular values below RANK_TOL * largest (scaled columns) count as zero
@@ -31,52 +31,14 @@ FIT_STEPS = 4  # Gauss-Newton steps from each start before the best one is refin
 FIT_TILTS = [()]
 
 
-def _fit_from(theta, x, p, max_iter):
-    """Gauss-Newton on the closure from x: (x, status, residual^2 at the last evaluation)."""
-    cost = math.inf
-    theta, p = list(map(float, theta)), list(map(float, p))
-    for _ in range(max_iter):
-        g, J = _closure_and_jacobian_raw(x.tolist(), theta, p)
-        g, J = np.array(g), np.array(J).reshape(M, NPOSE)
-        cost = float(g @ g)
-        try:  # a starting guess only: numpy's solver is fine here (no status parity needed)
-            step = np.linalg.solve(J.T @ J, -(J.T @ g))
-        except np.linalg.LinAlgError:
-            return x, 2, cost  # singular
-        x = x + step
-        if not np.all(np.isfinite(x)):
-            return x, NO_CONVERGENCE, cost
-        # a starting guess for `mrp`, which refines it: 1e-8 is plenty (normal equations square
-        # the condition number, so the last digits stall)
-        if np.abs(step).max() <= 1e-8 * max(1.0, np.abs(x).max()):
-            return x, OK, cost
-    return x, NO_CONVERGENCE, cost
-
-
 def fit_pose(theta, guess=None, params=None, max_iter=8):
     """Pose that best fits all M readings (least squares on the closure): Gauss-Newton from
-    `guess` (default HOME) and from FIT_STARTS - 1 more starts with the last pose angle turned
-    by multiples of 2 pi / FIT_STARTS (one start can end in a local minimum: another
-    orientation): FIT_STEPS steps from each, then the smallest residual is refined. Returns
-    (x, status)."""
-    x0 = np.array(HOME if guess is None else guess, dtype=float)
-    p = NOMINAL if params is None else np.asarray(params, dtype=float)
-    best = None
-    for k, tilt in ((k, t) for t in FIT_TILTS for k in range(FIT_STARTS)):
-        start = x0.copy()
-        start[-1] += 2.0 * math.pi * k / FIT_STARTS
-        for j, v in enumerate(tilt):
-            start[NPOSE - 3 + j] += v
-        x, _, cost = _fit_from(theta, start, p, FIT_STEPS)  # unconverged fits count too
-        if not np.all(np.isfinite(x)):
-            continue
-        if best is None or cost < best[0] * (1 - 1e-9):
-            best = (cost, x)
-    if best is None:
-        return x0, NO_CONVERGENCE
-    x, _, _ = _fit_from(theta, best[1].copy(), p, max_iter)  # then refine the best one
-    x[-1] = x0[-1] + math.remainder(x[-1] - x0[-1], 2.0 * math.pi)  # the turn nearest the guess
-    return x, OK
+    `guess` (default HOME) and from more starts with the last pose angle turned by multiples of
+    2 pi / FIT_STARTS (one start can end in a local minimum: another
+    orientation): FIT_STEPS steps from each, then the smallest residual is refined. The same
+    algorithm as fit_pose_batch, for one record. Returns (x, status)."""
+    x = fit_pose_batch([theta], params, guess, max_iter)[0]
+    return x, OK if np.all(np.isfinite(x)) else NO_CONVERGENCE
 
 
 def _stack(values, n):
@@ -85,7 +47,8 @@ def _stack(values, n):
 
 
 def fit_pose_batch(thetas, params=None, guess=None, max_iter=8):
-    """fit_pose for many records at once (rows of `thetas`): the same multi-start, vectorised."""
+    """fit_pose for many records at once (rows of `thetas`), vectorised; the starts of all
+    records run as one batch."""
     T = np.asarray(thetas, dtype=float).reshape(-1, M)
     n = len(T)
     p = list(NOMINAL if params is None else np.asarray(params, dtype=float))
