@@ -543,23 +543,39 @@ def simulate_dataset(robot: d.RobotDescription, pkg: ModuleType, true_params: Se
     Returns (records, rejections): every point gives exactly one of the two; a rejection says
     whether the design or the plant measurement failed, and why.
     """
-    if method not in ("sweep", "events"):
-        raise ValueError(f"method must be 'sweep' or 'events', got {method!r}")
     enc = encoder if encoder is not None else Encoder()
     if rng is not None:
         enc = dataclasses.replace(enc, rng=rng)
-    plant = Plant(robot, true_params, enc)
-    records: list[MrpRecord] = []
-    rejections: list[Rejected] = []
     pts = np.asarray(points, dtype=float)
     if pts.ndim != 2 or pts.shape[1] != 2:
         raise ValueError(f"points must be rows (x, y), got an array of shape {pts.shape}")
+    designs, rejections = [], []
     for P in pts:
         dp = design_point(pkg, robot, scheme, P, params, dx=enc.dx, margin=margin,
                           min_driver_indicator=min_driver_indicator)
-        if not dp.ok:
-            rejections.append(dp)
-            continue
+        (designs if dp.ok else rejections).append(dp)
+    records, failed = measure_designs(robot, pkg, true_params, designs, enc, method=method,
+                                      span=span, step=step, margin=margin,
+                                      snap_locked=snap_locked)
+    return records, rejections + failed
+
+
+def measure_designs(robot: d.RobotDescription, pkg: ModuleType, true_params: Sequence[float],
+                    designs: Sequence[DesignPoint], encoder: Encoder, *, method: str = "sweep",
+                    span: float | None = None, step: float | None = None,
+                    margin: float = MARGIN, snap_locked: bool = False
+                    ) -> tuple[list[MrpRecord], list[Rejected]]:
+    """Measure accepted design points on the plant (Pinocchio at ``true_params``); the
+    measurement half of :func:`simulate_dataset` (same options), for designs made once and
+    measured many times. A record whose kind (min/max) differs from the design is rejected."""
+    if method not in ("sweep", "events"):
+        raise ValueError(f"method must be 'sweep' or 'events', got {method!r}")
+    enc = encoder
+    plant = Plant(robot, true_params, enc)
+    records: list[MrpRecord] = []
+    rejections: list[Rejected] = []
+    for dp in designs:
+        P = dp.P
         locked = dict(dp.locked)
         if snap_locked and enc.dx > 0:
             phase = np.broadcast_to(np.asarray(enc.phase, dtype=float), (len(dp.theta),))

@@ -17,8 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .design import DesignPoint, design_point, paper_points
-from .plant import Encoder, Plant, paper_plant_params
+from ..data import scheme_of
+from .design import DesignPoint, design_point, measure_designs, paper_points
+from .plant import Encoder, paper_plant_params
 
 DXS = (0.0, 1e-4, 1e-3)
 SETS = ("grid", "circle")
@@ -47,17 +48,12 @@ def designs(robot, pkg, kind: str, dx: float = 1e-3) -> list[DesignPoint]:
 
 
 def measure(robot, pkg, points: list[DesignPoint], true_params, encoder: Encoder) -> Dataset:
-    plant = Plant(robot, true_params, encoder)
-    schemes, readings, failures = [], [], []
-    for dp in points:
-        rec = plant.mrp_events(dp.locked, dp.driver, dp.passive, dp.pose,
-                               dp.span(max(encoder.dx, 1e-4)))
-        if not rec.ok:
-            failures.append(f"{dp.label} at P = {tuple(np.round(dp.P, 4))}: {rec.reason}")
-            continue
-        schemes.append(dp.scheme)
-        readings.append([rec.readings[n] for n in pkg.ACTUATORS])
-    return Dataset(schemes, np.array(readings), failures)
+    """Measure the design points on the plant (event mode) as calibration input arrays."""
+    records, failed = measure_designs(robot, pkg, true_params, points, encoder,
+                                      method="events")
+    schemes = [scheme_of(robot, r.locked, r.driver, r.passive)[0] for r in records]
+    readings = np.array([[r.readings[n] for n in pkg.ACTUATORS] for r in records])
+    return Dataset(schemes, readings, [f.reason for f in failed])
 
 
 def errors_per_iteration(pkg, data: Dataset, true_params, iterations: int = 5,
