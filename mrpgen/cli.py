@@ -176,12 +176,7 @@ def cmd_simulate(args) -> int:
                                   "file of points (x,y) for other robots")
             pts = design.paper_points(args.points, passive)
         else:
-            try:
-                pts = design.read_points(args.points)
-            except MrpgenError:
-                raise
-            except (OSError, ValueError) as exc:
-                raise MrpgenError(f"{args.points}: {exc}") from None
+            pts = design.read_points(args.points)  # one-line MrpgenError on bad files
         rec, rej = design.simulate_dataset(robot, pkg, params, pts, s, enc,
                                            method=args.method)
         records += rec
