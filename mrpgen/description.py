@@ -8,10 +8,10 @@ finite-difference mobility check) serve validation only.
 
 from __future__ import annotations
 
-import hashlib
 import keyword
 import math
 import re
+import unicodedata
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,6 +23,12 @@ from .errors import RobotFileError
 from .yamlsource import Source, read
 
 FORMAT_VERSION = 1
+MAX_LINE_TEXT = 200
+#: Size limits of a robot this version builds in bounded time and memory (measured: 12 planar
+#: legs, 220 subsets, 2 min; 9 spatial legs, 84 subsets, 7 min and 1 GB).
+MAX_LEGS = 16
+MAX_PARAMETERS = 256
+MAX_SUBSETS = {"planar": 256, "spatial": 84}
 SPACES = {"planar": 2, "spatial": 3}
 POSE_NAMES = {"planar": ("x", "y", "phi"),
               "spatial": ("x", "y", "z", "roll", "pitch", "yaw")}
@@ -216,12 +222,27 @@ class _Loader:
     def integer(self, value, place: str) -> int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise self.err(place, f"expected an integer, got {_kind(value)}")
+        if abs(value) > 1000:
+            raise self.err(place, f"integer {str(value)[:20]}{'...' if abs(value) > 10**20 else ''}"
+                           " is out of range")
         return value
 
     def text(self, value, place: str) -> str:
         if not isinstance(value, str):
             raise self.err(place, f"expected text, got {_kind(value)}")
         return value
+
+    def line(self, value, place: str) -> str:
+        """One line of printable text (titles, units, docs): no control characters, bounded."""
+        text = self.text(value, place)
+        if len(text) > MAX_LINE_TEXT:
+            raise self.err(place, f"text longer than {MAX_LINE_TEXT} characters")
+        bad = next((ch for ch in text if not ch.isprintable()
+                    or unicodedata.category(ch) == "Cf"), None)
+        if bad is not None:
+            raise self.err(place, f"text holds the control character U+{ord(bad):04X} "
+                           "(one line of printable text expected)")
+        return text
 
     def number(self, value, place: str) -> float:
         """A plain number or a constant expression (``sqrt(3)/2``); no parameter names."""
@@ -266,7 +287,7 @@ class _Loader:
             raise self.err("mrpgen", f"unsupported format version {version} (this mrpgen "
                            f"reads version {FORMAT_VERSION})")
         name = self.ident(doc["name"], "name", "robot name")
-        title = self.text(doc.get("title", name), "title")
+        title = self.line(doc.get("title", name), "title")
         space = doc["space"]
         if not isinstance(space, str) or space not in SPACES:
             raise self.err("space", f"expected 'planar' or 'spatial', got {space!r}")
@@ -279,6 +300,7 @@ class _Loader:
         base = self.points(doc["base"], "base", dim, env, taken)
         platform = self.points(doc["platform"], "platform", dim, env, taken)
         legs = self.legs(doc["legs"], space, base, platform, env, taken)
+        self.check_size(space, dof, legs, params)
 
         home = self.mapping(doc["home"], "home", HOME_KEYS)
         pose_names = POSE_NAMES[space]
@@ -289,7 +311,7 @@ class _Loader:
                            f"({', '.join(pose_names)}), got {got}")
         pose_v = tuple(self.number(v, f"home.pose[{i + 1}]") for i, v in enumerate(pose))
 
-        digest = hashlib.sha256(Path(self.src.path).read_bytes()).hexdigest()[:16]
+        digest = self.src.digest[:16]
         robot = RobotDescription(self.src.path, name, title, space, dof, params, base,
                                  platform, legs, pose_v, digest)
         self.check_home(robot, home)
@@ -311,8 +333,8 @@ class _Loader:
             if not isinstance(calibrate, bool):
                 raise self.err(f"{place}.calibrate", f"expected true or false, got "
                                f"{_kind(calibrate)}")
-            unit = self.text(spec.get("unit", ""), f"{place}.unit")
-            docs = self.text(spec.get("doc", ""), f"{place}.doc")
+            unit = self.line(spec.get("unit", ""), f"{place}.unit")
+            docs = self.line(spec.get("doc", ""), f"{place}.doc")
             self.unique([key], [place], "a parameter", taken)
             out.append(Parameter(key, nominal, calibrate, unit, docs))
         return tuple(out)
@@ -382,6 +404,22 @@ class _Loader:
                 stroke = (lo, hi)
             out.append(Leg(name, b, p, chain, act - 1, actuator, offset, stroke))
         return tuple(out)
+
+    def check_size(self, space: str, dof: int, legs: tuple[Leg, ...],
+                   params: tuple[Parameter, ...]) -> None:
+        """Refuse robots whose build would take hours: the symbolic work grows with the number
+        of delta-subsets of legs (one indicator and one gradient each) and of parameters."""
+        if len(legs) > MAX_LEGS:
+            raise self.err("legs", f"{len(legs)} legs: this version builds at most {MAX_LEGS}")
+        if len(params) > MAX_PARAMETERS:
+            raise self.err("parameters", f"{len(params)} parameters: this version builds at "
+                           f"most {MAX_PARAMETERS}")
+        if 0 < dof <= len(legs):
+            n = math.comb(len(legs), dof)
+            if n > MAX_SUBSETS[space]:
+                raise self.err("legs", f"{len(legs)} legs with dof {dof} give {n} "
+                               f"{dof}-subsets of legs (indicators); this version builds at "
+                               f"most {MAX_SUBSETS[space]} for a {space} robot")
 
     # consistency at the home pose -------------------------------------------------------
     def check_home(self, robot: RobotDescription, home: dict) -> None:

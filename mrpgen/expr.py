@@ -28,6 +28,15 @@ FUNCTIONS: dict[str, Callable[[float], float]] = {
 CONSTANTS = {"pi": math.pi}
 BINOPS = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/", ast.Pow: "**"}
 MAX_TEXT = 500
+#: Bounds that keep the exact (sympy) arithmetic on constants small and every constant printable
+#: as a C double: literal numbers are 0 or in [MIN_LITERAL, MAX_LITERAL] in magnitude, every
+#: constant subexpression's value is 0 or in [MIN_CONSTANT, MAX_CONSTANT], and a power's
+#: exponent is a constant of magnitude at most MAX_EXPONENT.
+MAX_LITERAL = 1e15
+MIN_LITERAL = 1e-15
+MAX_CONSTANT = 1e100
+MIN_CONSTANT = 1e-100
+MAX_EXPONENT = 64
 
 
 class ExprError(ValueError):
@@ -70,13 +79,17 @@ def parse(value: object, names: frozenset[str] | set[str]) -> Expr:
     if isinstance(value, bool):
         raise ExprError(f"expected a number or an expression, got boolean {value!r}")
     if isinstance(value, (int, float)):
-        if not math.isfinite(value):
-            raise ExprError(f"number {value!r} is not finite")
-        return Num(float(value))
+        return Num(_literal(value, repr(value) if isinstance(value, float) else str(value)))
     if not isinstance(value, str):
         raise ExprError(f"expected a number or an expression, got {type(value).__name__}")
     if len(value) > MAX_TEXT:
         raise ExprError(f"expression longer than {MAX_TEXT} characters")
+    odd = next((ch for ch in value if ord(ch) > 127), None)
+    if odd is not None:  # Python folds fullwidth and other lookalike letters into ASCII names
+        raise ExprError(f"non-ASCII character U+{ord(odd):04X} in expression {_short(value)!r} "
+                        "(expressions are written in ASCII)")
+    if "#" in value:  # Python would silently drop the rest as a comment
+        raise ExprError(f"'#' is not allowed in expression {_short(value)!r} (no comments)")
     try:
         tree = ast.parse(value.strip(), mode="eval")
     except SyntaxError as exc:
@@ -86,15 +99,54 @@ def parse(value: object, names: frozenset[str] | set[str]) -> Expr:
     return _convert(tree.body, value, frozenset(names))
 
 
+def _short(text: str) -> str:
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _literal(value: int | float, text: str) -> float:
+    """A literal number as a float, refused when not finite or outside the literal range."""
+    if isinstance(value, int) and abs(value) > MAX_LITERAL:
+        raise ExprError(f"number {_short(text)} is too large (limit {MAX_LITERAL:g} in "
+                        "magnitude)")
+    number = float(value)
+    if not math.isfinite(number):
+        raise ExprError(f"number {_short(text)!r} is not finite")
+    if number != 0 and not MIN_LITERAL <= abs(number) <= MAX_LITERAL:
+        raise ExprError(f"number {_short(text)} is outside the admissible range (0 or "
+                        f"{MIN_LITERAL:g} to {MAX_LITERAL:g} in magnitude)")
+    return number
+
+
+def _constant(expr: Expr, text: str) -> Expr:
+    """Check the value of a constant subexpression: finite, no underflow, bounded."""
+    if names_in(expr):
+        return expr
+    try:
+        value = evaluate(expr, {})
+    except (ArithmeticError, ValueError) as exc:
+        raise ExprError(f"cannot evaluate {_short(text)!r}: {exc}") from None
+    if not math.isfinite(value) or abs(value) > MAX_CONSTANT:
+        raise ExprError(f"a constant in {_short(text)!r} exceeds {MAX_CONSTANT:g} in magnitude")
+    if value != 0 and abs(value) < MIN_CONSTANT or value == 0 and _underflows(expr):
+        raise ExprError(f"a constant in {_short(text)!r} is below {MIN_CONSTANT:g} in "
+                        "magnitude (underflow)")
+    return expr
+
+
+def _underflows(expr: Expr) -> bool:
+    """A product, quotient or power of nonzero constants that evaluated to zero."""
+    if not isinstance(expr, BinOp) or expr.op not in "*/**":
+        return False
+    return evaluate(expr.left, {}) != 0 and (expr.op == "**" or evaluate(expr.right, {}) != 0)
+
+
 def _convert(node: ast.AST, text: str, names: frozenset[str]) -> Expr:
+    """Our tree of an AST node from the whitelist; every constant subexpression checked."""
     if isinstance(node, ast.Constant) and type(node.value) in (int, float):
-        try:
-            number = float(node.value)
-        except OverflowError:
-            number = math.inf
-        if not math.isfinite(number):
-            raise ExprError(f"number {ast.unparse(node)[:40]!r} is not finite in {text!r}")
-        return Num(number)
+        if isinstance(node.value, int) and abs(node.value) > MAX_LITERAL:
+            raise ExprError(f"number {_short(ast.unparse(node))} is too large (limit "
+                            f"{MAX_LITERAL:g} in magnitude) in {_short(text)!r}")
+        return Num(_literal(node.value, ast.unparse(node)))
     if isinstance(node, ast.Name):
         if node.id in names:
             return Name(node.id)
@@ -103,13 +155,21 @@ def _convert(node: ast.AST, text: str, names: frozenset[str]) -> Expr:
         raise ExprError(f"undefined parameter {node.id!r} in {text!r}")
     if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
         arg = _convert(node.operand, text, names)
-        return Neg(arg) if isinstance(node.op, ast.USub) else arg
+        return Neg(arg) if isinstance(node.op, ast.USub) else arg  # -c is checked as c
     if isinstance(node, ast.BinOp) and type(node.op) in BINOPS:
-        return BinOp(BINOPS[type(node.op)], _convert(node.left, text, names),
-                     _convert(node.right, text, names))
+        op = BINOPS[type(node.op)]
+        left, right = _convert(node.left, text, names), _convert(node.right, text, names)
+        if op == "**":
+            if names_in(right):
+                raise ExprError(f"the exponent {ast.unparse(node.right)!r} in {_short(text)!r} "
+                                "must be a constant number")
+            if abs(evaluate(right, {})) > MAX_EXPONENT:
+                raise ExprError(f"the exponent {ast.unparse(node.right)[:40]!r} in "
+                                f"{_short(text)!r} exceeds {MAX_EXPONENT} in magnitude")
+        return _constant(BinOp(op, left, right), text)
     if (isinstance(node, ast.Call) and isinstance(node.func, ast.Name)
             and node.func.id in FUNCTIONS and len(node.args) == 1 and not node.keywords):
-        return Call(node.func.id, _convert(node.args[0], text, names))
+        return _constant(Call(node.func.id, _convert(node.args[0], text, names)), text)
     part = ast.unparse(node)
     where = "" if part == text.strip() else f" in {text!r}"
     raise ExprError(f"not allowed in an expression: {part!r}{where} "

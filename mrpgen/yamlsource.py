@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -13,6 +14,9 @@ from .errors import RobotFileError
 #: after alias expansion (guards against recursive aliases and "billion laughs" files).
 MAX_DEPTH = 50
 MAX_NODES = 100_000
+#: A robot file is small text; longer files or scalars are refused before parsing.
+MAX_FILE_BYTES = 1_000_000
+MAX_SCALAR = 1000
 
 
 @dataclass
@@ -22,6 +26,7 @@ class Source:
     path: str
     data: object
     lines: dict[str, int] = field(default_factory=dict)
+    digest: str = ""  # sha256 of the bytes read (the description's identity, not its file name)
 
     def error(self, place: str, problem: str) -> RobotFileError:
         line = self.lines.get(place)
@@ -36,9 +41,13 @@ def read(path: str | Path) -> Source:
     """Read ``path`` as one YAML document; any problem is a :class:`RobotFileError`."""
     path = str(path)
     try:
-        raw = Path(path).read_bytes()
+        with open(path, "rb") as f:
+            raw = f.read(MAX_FILE_BYTES + 1)
     except OSError as exc:
         raise RobotFileError(path, "", f"cannot read file: {exc.strerror}") from None
+    if len(raw) > MAX_FILE_BYTES:
+        raise RobotFileError(path, "", f"file larger than {MAX_FILE_BYTES} bytes: not a robot "
+                             "description")
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError:
@@ -60,7 +69,7 @@ def read(path: str | Path) -> Source:
         raise RobotFileError(path, "", "YAML nested too deeply") from None
     if node is None:
         raise RobotFileError(path, "", "empty document: expected a YAML robot description")
-    src = Source(path, None)
+    src = Source(path, None, digest=hashlib.sha256(raw).hexdigest())
     constructor = yaml.SafeLoader("")
     src.data = _convert(node, "", src, constructor)
     return src
@@ -111,9 +120,15 @@ def _convert(node: yaml.Node, place: str, src: Source, constructor: yaml.SafeLoa
 
 
 def _scalar(node: yaml.Node, place: str, src: Source, constructor: yaml.SafeLoader) -> object:
+    if len(node.value) > MAX_SCALAR:
+        raise RobotFileError(src.path, place, f"value longer than {MAX_SCALAR} characters",
+                             node.start_mark.line + 1)
     try:
         return constructor.construct_object(node)
     except yaml.YAMLError as exc:
         problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
         raise RobotFileError(src.path, place, f"bad value: {problem}",
                              node.start_mark.line + 1) from None
+    except (ValueError, OverflowError):  # e.g. an integer of more digits than Python converts
+        raise RobotFileError(src.path, place, f"bad value {node.value[:40]!r}...: not a "
+                             "number this reader can convert", node.start_mark.line + 1) from None

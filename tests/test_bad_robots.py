@@ -23,7 +23,7 @@ MARKER = Path("/tmp/mrpgen_pwned")
 CASES = [
     # unknown keys
     ("unknown_key_top.yaml", "titel", "unknown key 'titel'"),
-    ("huge_coordinate.yaml", "legs[1]", "non-finite or absurd length"),
+    ("huge_coordinate.yaml", None, "outside the admissible range"),
     ("unknown_key_leg.yaml", "legs[2].lenght", "unknown key 'lenght'"),
     ("unknown_key_parameter.yaml", "parameters.k.nomnal", "unknown key 'nomnal'"),
     # missing fields

@@ -154,7 +154,24 @@ REJECTED = [
     ("...", "not allowed"),
     ("1j", "not allowed"),
     ("1e999", "is not finite"),
-    ("1" + "0" * 400, "is not finite"),
+    ("1" + "0" * 400, "is too large"),
+    # bounded work and magnitudes: exact constant arithmetic never explodes
+    ("k + 0.5**(10**10)", "exceeds 64 in magnitude"),
+    ("(1/2)**(2**31)", "exceeds 64 in magnitude"),
+    ("k + 0.5**(10**5)", "exceeds 64 in magnitude"),
+    ("k**LH", "must be a constant number"),
+    ("2**(k*0)", "must be a constant number"),
+    ("(1e15*1e15)**4 + k", "exceeds 1e+100"),
+    ("1e-15**8 * k", "underflow"),
+    ("exp(exp(10))", "cannot evaluate"),
+    ("1e16", "outside the admissible range"),
+    ("1e-16 + k", "outside the admissible range"),
+    ("(10**15)**7", "exceeds 1e+100"),
+    # lookalikes and comments that Python would silently accept
+    ("k # c", "'#' is not allowed"),
+    ("\uff4b", "non-ASCII character U+FF4B"),
+    ("k + \u0661", "non-ASCII character U+0661"),
+    ("\u212a", "non-ASCII character U+212A"),
     # not an expression at all
     ("", "cannot parse expression"),
     ("k +", "cannot parse expression"),
@@ -187,6 +204,9 @@ def test_rejected_text(text: str, fragment: str) -> None:
         ({"a": 1}, "got dict"),
         (float("inf"), "is not finite"),
         (float("nan"), "is not finite"),
+        (10**400, "is too large"),  # an unquoted 400-digit YAML integer
+        (-(10**16), "is too large"),
+        (1e300, "outside the admissible range"),
     ],
 )
 def test_rejected_values(value, fragment: str) -> None:
