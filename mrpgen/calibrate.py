@@ -8,6 +8,7 @@ import numpy as np
 
 from .data import read_measurements
 from .errors import MrpgenError
+from .package import c_library
 
 
 def run(robot, pkg, csv_path: str, use_driver: bool = False, names: list[str] | None = None,
@@ -21,7 +22,7 @@ def run(robot, pkg, csv_path: str, use_driver: bool = False, names: list[str] | 
                               f"(parameters: {', '.join(robot.parameter_names)})")
     cal = __import__(pkg.__name__ + ".calibration", fromlist=["calibrate"])
     if engine == "c":
-        c = pkg.c_library().calibrate(meas.schemes, meas.readings, meas.passive, meas.weights,
+        c = c_library(pkg).calibrate(meas.schemes, meas.readings, meas.passive, meas.weights,
                                       calibrate=names, use_driver=use_driver, max_iter=max_iter)
         calibrated = names or [q for q, f in zip(pkg.PARAMETERS, pkg.CALIBRATE) if f]
         excluded = [(r, s) for r, s in enumerate(c["record_status"]) if s != "ok"]

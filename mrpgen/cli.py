@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
+import os
 import sys
 
+from . import __version__
 from .errors import MrpgenError
 
 
@@ -227,10 +230,51 @@ def cmd_verify(args) -> int:
     return verify(args.robot, args.generated, args.samples, args.seed)
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (no usage block): ``mrpgen: error: ...``."""
+
+    def error(self, message: str):
+        print(f"mrpgen: error: {self.prog}: {_one_line(message)} (see {self.prog} --help)",
+              file=sys.stderr)
+        raise SystemExit(2)
+
+
+def _int_in(lo: int, hi: int):
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text[:40]!r} is not an integer") from None
+        if not lo <= value <= hi:
+            raise argparse.ArgumentTypeError(f"{value} outside {lo}..{hi}")
+        return value
+    parse.__name__ = "integer"
+    return parse
+
+
+def _finite(minimum: float | None = None):
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text[:40]!r} is not a number") from None
+        if not math.isfinite(value) or (minimum is not None and value < minimum):
+            bound = "" if minimum is None else f" number >= {minimum:g}"
+            raise argparse.ArgumentTypeError(f"{text[:40]!r} is not a finite{bound}")
+        return value
+    parse.__name__ = "number"
+    return parse
+
+
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split("\n")).strip()
+
+
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="mrpgen", description="Symbolic code generation for the "
-                                "self-calibration of redundantly actuated PKM.")
-    sub = p.add_subparsers(dest="command", required=True)
+    p = _Parser(prog="mrpgen", description="Symbolic code generation for the "
+                "self-calibration of redundantly actuated PKM.")
+    p.add_argument("--version", action="version", version=f"mrpgen {__version__}")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     b = sub.add_parser("build", help="derive the model and write generated/<robot>/")
     b.add_argument("robot", help="robot description (YAML)")
     b.add_argument("-o", "--output", help="output folder (default generated/<robot name>)")
@@ -246,7 +290,7 @@ def parser() -> argparse.ArgumentParser:
                    "and its reading (dof-1 of them)")
     m.add_argument("--driver", required=True)
     m.add_argument("--passive", required=True)
-    m.add_argument("--guess", type=float, nargs="+", help="start pose (default: search along "
+    m.add_argument("--guess", type=_finite(), nargs="+", help="start pose (default: search along "
                    "the curve through the home pose)")
     m.add_argument("--param", action="append", metavar="NAME=VALUE",
                    help="a parameter value other than nominal")
@@ -261,7 +305,8 @@ def parser() -> argparse.ArgumentParser:
     c.add_argument("--calibrate", metavar="NAME,NAME", help="parameters to estimate (default: "
                    "those the robot file marks)")
     c.add_argument("--engine", choices=("python", "c"), default="python")
-    c.add_argument("--max-iter", type=int, default=20)
+    c.add_argument("--max-iter", type=_int_in(0, 1000), default=20,
+                   help="Gauss-Newton iterations at most (0..1000)")
     c.add_argument("--plot", metavar="PNG")
     c.add_argument("-g", "--generated", help="generated folder (default generated/<robot>)")
     c.add_argument("--json", action="store_true")
@@ -273,8 +318,8 @@ def parser() -> argparse.ArgumentParser:
                     "a CSV file of platform points x,y")
     sm.add_argument("--scheme", action="append", help="scheme label or index (default: the "
                     "paper's two 4RPR schemes)")
-    sm.add_argument("--dx", type=float, default=0.0, help="encoder resolution [m]")
-    sm.add_argument("--noise", type=float, default=0.0, help="Gaussian encoder noise sigma")
+    sm.add_argument("--dx", type=_finite(0.0), default=0.0, help="encoder resolution [m]")
+    sm.add_argument("--noise", type=_finite(0.0), default=0.0, help="Gaussian encoder noise sigma")
     sm.add_argument("--offset", action="append", metavar="NAME=VALUE",
                     help="encoder zero offset of an actuator")
     sm.add_argument("--random-phase", action="store_true",
@@ -283,41 +328,57 @@ def parser() -> argparse.ArgumentParser:
                     "(default for the 4RPR: pi0 + (dL, -dL, -dL, -dL, dL), dL = 1 mm)")
     sm.add_argument("--method", choices=("sweep", "events"), default="sweep",
                     help="dense driver sweep, or its exact limit (faster)")
-    sm.add_argument("--seed", type=int, default=0)
+    sm.add_argument("--seed", type=_int_in(0, 2**32 - 1), default=0)
     sm.add_argument("-o", "--output", required=True)
     sm.add_argument("-g", "--generated", help="generated folder (default generated/<robot>)")
     sm.set_defaults(func=cmd_simulate)
     f4 = sub.add_parser("fig4", help="the paper's experiment (Fig. 4) and the offset study")
     f4.add_argument("robot")
     f4.add_argument("-o", "--output", default="out", help="output folder (default out/)")
-    f4.add_argument("--iterations", type=int, default=5)
-    f4.add_argument("--trials", type=int, default=0, help="random encoder phases for the "
-                    "final-error study (0: skip; the docs use 100)")
-    f4.add_argument("--dx", type=float, default=1e-4, help="encoder resolution of the study")
-    f4.add_argument("--seed", type=int, default=0)
+    f4.add_argument("--iterations", type=_int_in(1, 100), default=5)
+    f4.add_argument("--trials", type=_int_in(0, 100_000), default=0, help="random encoder "
+                    "phases for the final-error study (0: skip; the docs use 100)")
+    f4.add_argument("--dx", type=_finite(0.0), default=1e-4,
+                    help="encoder resolution of the study")
+    f4.add_argument("--seed", type=_int_in(0, 2**32 - 1), default=0)
     f4.add_argument("-g", "--generated", help="generated folder (default generated/<robot>)")
     f4.set_defaults(func=cmd_fig4)
     v = sub.add_parser("verify", help="check generated C and Python against Pinocchio")
     v.add_argument("robot")
     v.add_argument("-g", "--generated", help="generated folder (default generated/<robot>)")
-    v.add_argument("--samples", type=int, default=100)
-    v.add_argument("--seed", type=int, default=0)
+    v.add_argument("--samples", type=_int_in(1, 100_000), default=100)
+    v.add_argument("--seed", type=_int_in(0, 2**32 - 1), default=0)
     v.set_defaults(func=cmd_verify)
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run a command; every failure is one line on stderr: exit 2 for bad input or an
+    environment problem (files, compiler), 3 for an internal error (a bug: please report)."""
     args = parser().parse_args(argv)
     try:
         return args.func(args)
     except MrpgenError as exc:
-        print(f"mrpgen: error: {exc}", file=sys.stderr)
+        print(f"mrpgen: error: {_one_line(exc)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         return 130
     except BrokenPipeError:
         sys.stderr.close()
         return 0
+    except OSError as exc:  # a file-system failure the command did not name itself
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"mrpgen: error: {where}{exc.strerror or _one_line(exc)}", file=sys.stderr)
+        return 2
+    except MemoryError:
+        print("mrpgen: error: out of memory", file=sys.stderr)
+        return 2
+    except Exception as exc:
+        if os.environ.get("MRPGEN_DEBUG"):
+            raise
+        print(f"mrpgen: internal error: {type(exc).__name__}: {_one_line(exc)[:300]} "
+              "(a bug; MRPGEN_DEBUG=1 shows the traceback)", file=sys.stderr)
+        return 3
 
 
 if __name__ == "__main__":

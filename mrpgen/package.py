@@ -30,7 +30,7 @@ def load_package(folder: str | Path) -> ModuleType:
 def load_generated(robot, folder: str | Path | None = None) -> ModuleType:
     """The generated package of ``robot`` (default ``generated/<name>``), refusing one built
     from a different robot file (model hash)."""
-    from .codegen.build import model_hash
+    from .codegen.fingerprint import model_hash
     from .errors import MrpgenError
 
     folder = Path(folder) if folder else Path("generated") / robot.name
@@ -39,3 +39,21 @@ def load_generated(robot, folder: str | Path | None = None) -> ModuleType:
         raise MrpgenError(f"{folder} was generated from a different robot file (model hash "
                           f"{pkg.MODEL_HASH}): run `mrpgen build {robot.path}`")
     return pkg
+
+
+def c_library(pkg: ModuleType):
+    """``pkg.c_library()``, its failures (no compiler, compile error, unwritable cache) as a
+    one-line :class:`MrpgenError`."""
+    from .errors import MrpgenError
+
+    try:
+        return pkg.c_library()
+    except RuntimeError as exc:  # the binding's CLibraryError / CompilerNotFound
+        raise MrpgenError(f"C library of {pkg.NAME} not available: {exc}") from None
+
+
+def unload(folder: str | Path) -> None:
+    """Forget the in-process import of the package in ``folder`` (and its submodules)."""
+    prefix = f"_mrpgen_generated_{Path(folder).resolve().name}_"
+    for name in [n for n in sys.modules if n.startswith(prefix)]:
+        del sys.modules[name]

@@ -16,7 +16,7 @@ import numpy as np
 
 from .description import RobotDescription, load
 from .errors import MrpgenError
-from .package import load_generated
+from .package import c_library, load_generated
 
 #: quantity -> tolerance (absolute, on quantities of order 0.01..1; relative where named so)
 TOLERANCES = {
@@ -54,7 +54,7 @@ def compare(robot: RobotDescription, pkg, samples: int = 100, seed: int = 0,
     """Run every comparison; ``pkg`` is the imported generated package."""
     from .reference.pinocchio_ref import PinocchioReference
 
-    impls = {"python": pkg, "c": pkg.c_library()}
+    impls = {"python": pkg, "c": c_library(pkg)}
     rng = np.random.default_rng(seed)
     nominal_ref = PinocchioReference(robot)
     poses = nominal_ref.random_configurations(samples, rng)

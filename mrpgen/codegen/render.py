@@ -7,8 +7,10 @@ from pathlib import Path
 import jinja2
 import sympy as sp
 
+from .. import __version__
 from ..model import SymbolicModel
 from ..model.schemes import scheme_label
+from .escape import FILTERS
 from .printers import CPrinter, PyPrinter
 from .spec import Lowered
 
@@ -23,9 +25,13 @@ def template_dir() -> Path:
 
 
 def environment() -> jinja2.Environment:
-    return jinja2.Environment(loader=jinja2.FileSystemLoader(str(template_dir())),
-                              keep_trailing_newline=True, trim_blocks=True,
-                              lstrip_blocks=True, undefined=jinja2.StrictUndefined)
+    """The templates' environment; free text goes through the escaping filters of
+    :mod:`.escape` (``c_comment``, ``c_string``, ``py_doc``, ``py_comment``)."""
+    env = jinja2.Environment(loader=jinja2.FileSystemLoader(str(template_dir())),
+                             keep_trailing_newline=True, trim_blocks=True,
+                             lstrip_blocks=True, undefined=jinja2.StrictUndefined)
+    env.filters.update(FILTERS)
+    return env
 
 
 def c_lines(f: Lowered, printer: CPrinter) -> list[str]:
@@ -71,7 +77,8 @@ def context(model: SymbolicModel, lowered: list[Lowered], model_hash: str) -> di
             "np_out": [(n, [_numpy(v) for v in vals]) for n, vals in py_outputs(f, py)],
         })
     ctx = {
-        "robot": robot, "robot_file": Path(robot.path).name,
+        # no file name or folder: the output depends on the robot's content only
+        "robot": robot, "version": __version__,
         "name": robot.name, "NAME": robot.name.upper(),
         "model_hash": model_hash, "functions": funcs,
         "total_ops": sum(f.ops for f in lowered),
