@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import hashlib
 import importlib.util
+import re
 import sys
 from pathlib import Path
 from types import ModuleType
@@ -16,14 +18,28 @@ def load_package(folder: str | Path) -> ModuleType:
         from .errors import MrpgenError
 
         raise MrpgenError(f"{folder}: no generated package here (run `mrpgen build` first)")
-    name = f"_mrpgen_generated_{folder.name}_{abs(hash(str(folder))):x}"
+    # keyed on the folder and the package's model hash: a rebuild in this process is seen
+    head = init.read_bytes()[:4096]
+    found = re.search(rb'^MODEL_HASH = "([0-9a-f]{16})"', head, re.M)
+    tag = found.group(1).decode() if found else hashlib.sha256(head).hexdigest()[:16]
+    key = hashlib.sha256(str(folder).encode()).hexdigest()[:12]
+    name = f"_mrpgen_generated_{folder.name}_{key}_{tag}"
     if name in sys.modules:
         return sys.modules[name]
     spec = importlib.util.spec_from_file_location(name, init,
                                                   submodule_search_locations=[str(folder)])
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module
-    spec.loader.exec_module(module)
+    try:
+        spec.loader.exec_module(module)
+    except Exception as exc:  # a damaged or foreign package: never half-imported
+        from .errors import MrpgenError
+
+        for sub in [n for n in sys.modules if n == name or n.startswith(name + ".")]:
+            del sys.modules[sub]
+        raise MrpgenError(f"{folder}: the generated package cannot be imported "
+                          f"({type(exc).__name__}: {exc}): rebuild it with `mrpgen build`"
+                          ) from None
     return module
 
 
