@@ -25,6 +25,9 @@ def test_every_subpackage_ships():
     templates = {".".join(("mrpgen", "templates", *p.relative_to(ROOT / "templates").parts))
                  for p in (ROOT / "templates").rglob("*") if p.is_dir()} | {"mrpgen.templates"}
     assert templates <= packages, templates - packages
+    runtime = {".".join(p.relative_to(ROOT).parts) for p in (ROOT / "mrpgen" / "runtime").rglob("*")
+               if p.is_dir() and p.name != "__pycache__"} | {"mrpgen.runtime"}
+    assert runtime <= packages, runtime - packages
 
 
 def run(cmd, cwd, env=None, timeout=900):

@@ -7,7 +7,7 @@ all: libfourrpr.a fourrpr_calibrate
 libfourrpr.a: fourrpr.o
 	ar rcs $@ $^
 
-fourrpr.o: fourrpr.c fourrpr.h
+fourrpr.o: fourrpr.c fourrpr.h mrp_runtime.c mrp_runtime.h
 	$(CC) $(CFLAGS) -c fourrpr.c -o $@
 
 fourrpr_calibrate: fourrpr_calibrate.c fourrpr.o fourrpr.h

@@ -7,7 +7,7 @@ all: libhexapod7.a hexapod7_calibrate
 libhexapod7.a: hexapod7.o
 	ar rcs $@ $^
 
-hexapod7.o: hexapod7.c hexapod7.h
+hexapod7.o: hexapod7.c hexapod7.h mrp_runtime.c mrp_runtime.h
 	$(CC) $(CFLAGS) -c hexapod7.c -o $@
 
 hexapod7_calibrate: hexapod7_calibrate.c hexapod7.o hexapod7.h

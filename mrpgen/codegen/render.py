@@ -24,6 +24,20 @@ def template_dir() -> Path:
     raise FileNotFoundError("mrpgen templates directory not found")
 
 
+def runtime_dir() -> Path:
+    """The hand-written runtime sources (``mrpgen/runtime/<language>/``)."""
+    return Path(__file__).resolve().parent.parent / "runtime"
+
+
+#: Runtime sources copied verbatim into every generated package.
+RUNTIME_FILES = ("c/mrp_runtime.h", "c/mrp_runtime.c")
+
+
+def runtime_files() -> dict[str, str]:
+    return {Path(rel).name: (runtime_dir() / rel).read_text(encoding="utf-8")
+            for rel in RUNTIME_FILES}
+
+
 def environment() -> jinja2.Environment:
     """The templates' environment; free text goes through the escaping filters of
     :mod:`.escape` (``c_comment``, ``c_string``, ``py_doc``, ``py_comment``)."""
@@ -91,6 +105,7 @@ def context(model: SymbolicModel, lowered: list[Lowered], model_hash: str) -> di
         "strokes": [(repr(float(leg.stroke[0])), repr(float(leg.stroke[1])))
                     if leg.stroke else ("-HUGE_VAL", "HUGE_VAL") for leg in robot.legs],
         "max_passive": max(len(s.passive) for s in model.schemes),
+        "orientation": robot.dim,  # the pose is (position[dim], orientation...)
     }
     ctx["banner"] = env_banner().render(ctx).strip().splitlines()
     return ctx
@@ -106,6 +121,7 @@ def render(model: SymbolicModel, lowered: list[Lowered], model_hash: str) -> dic
     ctx = context(model, lowered, model_hash)
     n = model.robot.name
     return {
+        **runtime_files(),
         f"{n}.h": env.get_template("c/robot.h.j2").render(ctx),
         f"{n}.c": env.get_template("c/robot.c.j2").render(ctx),
         f"{n}_calibrate.c": env.get_template("c/calibrate_main.c.j2").render(ctx),

@@ -626,7 +626,13 @@ static int mrp_calibrate(const mrp_model *md, double *work, long nwork, int *col
     int ncal = 0, r, c, j, it, status, used = 0;
     int result = MRP_NO_CONVERGENCE;
     long q, nres = 0, nres2 = 0;
-    if (n < 0 || !info || !null_vector || !cal || !params0 || !params || !sigma || !cols
+    if (!info) return MRP_BAD_ARGUMENT;
+    info->iterations = 0;
+    info->rank = 0;
+    info->records_used = 0;
+    info->condition = HUGE_VAL;
+    info->rms_first = info->rms_last = NAN;
+    if (n < 0 || !null_vector || !cal || !params0 || !params || !sigma || !cols
         || (n > 0 && (!scheme || !k || !readings || !record_status)) || !work
         || max_iter < 0 || max_iter > MRP_MAX_ITER_LIMIT
         || nwork < mrp_calibrate_work_size(md, n, use_driver))
@@ -645,11 +651,6 @@ static int mrp_calibrate(const mrp_model *md, double *work, long nwork, int *col
     trial = mrp_take(&w, nq);
     step = mrp_take(&w, nq);
     proj = mrp_take(&w, nq);
-    info->iterations = 0;
-    info->rank = 0;
-    info->records_used = 0;
-    info->condition = HUGE_VAL;
-    info->rms_first = info->rms_last = NAN;
     for (j = 0; j < nq; ++j) {
         params[j] = params0[j];
         sigma[j] = NAN;
