@@ -52,8 +52,10 @@ def load_generated(robot, folder: str | Path | None = None) -> ModuleType:
     folder = Path(folder) if folder else Path("generated") / robot.name
     pkg = load_package(folder)
     if pkg.MODEL_HASH != model_hash(robot):
-        raise MrpgenError(f"{folder} was generated from a different robot file (model hash "
-                          f"{pkg.MODEL_HASH}): run `mrpgen build {robot.path}`")
+        raise MrpgenError(f"{folder} is stale: generated from another robot description or "
+                          f"by another mrpgen version, templates or runtime (model hash "
+                          f"{pkg.MODEL_HASH}, expected {model_hash(robot)}): rebuild it with "
+                          f"`mrpgen build {robot.path}`")
     return pkg
 
 

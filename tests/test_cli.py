@@ -44,7 +44,7 @@ def test_verify_passes_and_detects_a_stale_package(tmp_path):
     assert "all within tolerance" in res.stdout
     # a package generated from another robot file is refused, not silently compared
     res = mrpgen("verify", "robots/4rpr.yaml", "-g", "generated/hexapod7", "--samples", "2")
-    assert res.returncode == 1 and "different robot file" in res.stdout
+    assert res.returncode == 1 and "is stale" in res.stdout
 
 
 @pytest.mark.parametrize("path", BAD, ids=lambda p: p.name)
