@@ -13,13 +13,12 @@ import hashlib
 
 from .. import __version__
 from ..description import RobotDescription
+from .sources import RUNTIME_FILES, runtime_dir, template_dir
 
 
 @functools.cache
 def templates_digest() -> str:
     """sha256 over the names and bytes of every template and runtime source file."""
-    from .render import RUNTIME_FILES, runtime_dir, template_dir
-
     root = template_dir()
     h = hashlib.sha256()
     for path in sorted(p for p in root.rglob("*") if p.is_file()):

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import jinja2
 import sympy as sp
 
@@ -12,30 +10,8 @@ from ..model import SymbolicModel
 from ..model.schemes import scheme_label
 from .escape import FILTERS
 from .printers import CPrinter, PyPrinter
+from .sources import runtime_files, template_dir
 from .spec import Lowered
-
-
-def template_dir() -> Path:
-    """``templates/`` beside the package (source checkout) or installed inside it."""
-    here = Path(__file__).resolve().parent.parent
-    for cand in (here.parent / "templates", here / "templates"):
-        if cand.is_dir():
-            return cand
-    raise FileNotFoundError("mrpgen templates directory not found")
-
-
-def runtime_dir() -> Path:
-    """The hand-written runtime sources (``mrpgen/runtime/<language>/``)."""
-    return Path(__file__).resolve().parent.parent / "runtime"
-
-
-#: Runtime sources copied verbatim into every generated package.
-RUNTIME_FILES = ("c/mrp_runtime.h", "c/mrp_runtime.c")
-
-
-def runtime_files() -> dict[str, str]:
-    return {Path(rel).name: (runtime_dir() / rel).read_text(encoding="utf-8")
-            for rel in RUNTIME_FILES}
 
 
 def environment() -> jinja2.Environment:
