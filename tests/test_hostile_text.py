@@ -65,10 +65,11 @@ def _normalised_ast(text: str) -> str:
 
 
 def _c_tokens(folder: Path, name: str) -> str:
-    """The C file with its comments removed (gcc's preprocessor on already-preprocessed text)."""
+    """The C file with its comments removed (gcc's preprocessor on already-preprocessed text)
+    and the model hash (which covers the title: it is part of the description) blanked."""
     res = subprocess.run(["gcc", "-fpreprocessed", "-dD", "-E", "-P", str(folder / name)],
                          capture_output=True, text=True, check=True)
-    return res.stdout
+    return re.sub(r'"[0-9a-f]{16}"', '"<hash>"', res.stdout)
 
 
 @pytest.fixture(scope="module")
