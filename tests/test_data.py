@@ -70,8 +70,8 @@ CASES = [
     ("reading_overflow.csv", 2, "theta4", "not a finite number '1e999'"),
     ("reading_underscore.csv", 2, "theta4", "not a number '0.32_016'"),
     ("dx_negative.csv", 3, "dx", "negative resolution -1e-05"),
-    ("weight_zero.csv", 3, "weight", "must be > 0, got 0.0"),
-    ("weight_negative.csv", 2, "weight", "must be > 0, got -1.0"),
+    ("weight_zero.csv", 3, "weight", "must be > 0, got 0"),  # the text as written
+    ("weight_negative.csv", 2, "weight", "must be > 0, got -1"),
     ("weight_not_number.csv", 2, "weight", "not a number 'heavy'"),
     # line numbers count physical lines: CRLF, a quoted two-line field, a blank line
     ("multiline_crlf.csv", 6, "dx", "not a number 'x'"),
