@@ -2,29 +2,19 @@
 
 from __future__ import annotations
 
-import shutil
 import subprocess
 
 import numpy as np
 import pytest
-from conftest import ROOT
-from test_c_library import SANITIZE, STRICT
+from programs import CC, build_program, check_clean, run_program
 from test_calibration import PKG, TRUE, exact_records
 
-CC = shutil.which("gcc") or shutil.which("cc")
 pytestmark = pytest.mark.skipif(CC is None, reason="no C compiler")
-FOLDER = ROOT / "generated" / "fourrpr"
 
 
 @pytest.fixture(scope="module", params=["strict", "sanitized"])
-def program(request, tmp_path_factory):
-    exe = tmp_path_factory.mktemp("prog") / "fourrpr_calibrate"
-    flags = STRICT + (SANITIZE if request.param == "sanitized" else [])
-    res = subprocess.run([CC, *flags, str(FOLDER / "fourrpr_calibrate.c"),
-                          str(FOLDER / "fourrpr.c"), "-lm", "-o", str(exe)],
-                         capture_output=True, text=True)
-    assert res.returncode == 0, res.stderr
-    return exe
+def program(request):
+    return build_program("fourrpr", sanitized=request.param == "sanitized")
 
 
 def write_csv(path, schemes, readings, extra_column=True):
@@ -51,13 +41,18 @@ def test_program_recovers_the_true_geometry(program, tmp_path):
     assert "5 parameters from 32 MRPs" in res.stderr
 
 
+# the messages are those of mrpgen.data.read_measurements (tests/test_csv_contract.py checks
+# the two readers against each other); they replaced the program's own wording
 @pytest.mark.parametrize("body,fragment", [
-    ("theta1+theta4,theta3,theta2,0.3,abc,0.2,0.3", "column theta2: not a finite number"),
-    ("theta1+theta5,theta3,theta2,0.3,0.3,0.2,0.3", "column locked: unknown actuator theta5"),
-    ("theta1,theta3,theta2,0.3,0.3,0.2,0.3", "expected 2 locked actuators"),
-    ("theta1+theta4,theta4,theta2,0.3,0.3,0.2,0.3", "no scheme with this lock set and driver"),
-    ("theta1+theta4,theta3,theta2,0.3,0.3,0.2", "wrong number of fields"),
-    ("theta1+theta4,theta3,theta2,0.3,nan,0.2,0.3", "not a finite number"),
+    ("theta1+theta4,theta3,theta2,0.3,abc,0.2,0.3", "column theta2: not a number 'abc'"),
+    ("theta1+theta5,theta3,theta2,0.3,0.3,0.2,0.3", "column locked: unknown actuator 'theta5'"),
+    ("theta1,theta3,theta2,0.3,0.3,0.2,0.3",
+     "column locked: expected 2 actuator names joined by '+' (dof - 1), got 1 in 'theta1'"),
+    ("theta1+theta4,theta4,theta2,0.3,0.3,0.2,0.3", "column driver: 'theta4' is locked"),
+    ("theta1+theta4,theta3,theta2,0.3,0.3,0.2", "expected 7 fields as in the header, got 6"),
+    ("theta1+theta4,theta3,theta2,0.3,nan,0.2,0.3", "column theta2: not a finite number 'nan'"),
+    ("theta1+theta4+,theta3,theta2,0.3,0.3,0.2,0.3",
+     "column locked: empty actuator name in 'theta1+theta4+'"),
 ])
 def test_program_rejects_bad_rows(program, tmp_path, body, fragment):
     path = tmp_path / "bad.csv"
@@ -74,3 +69,111 @@ def test_program_names_rank_deficiency(program, tmp_path):
     res = subprocess.run([str(program), str(tmp_path / "few.csv")], capture_output=True,
                          text=True)
     assert res.returncode == 1 and "rank_deficient" in res.stderr and "L1" in res.stderr
+
+
+def test_program_names_excluded_records_by_line(program, tmp_path):
+    """A record with no model MRP near its readings is reported with its CSV line (blank lines
+    and a quoted two-line note before it count), not with its record index."""
+    schemes, readings = exact_records(TRUE)
+    write_csv(tmp_path / "m.csv", schemes, readings)
+    lines = (tmp_path / "m.csv").read_text().splitlines()
+    lines[1] = lines[1].replace(",x", ',"two\nlines"')
+    lines.insert(5, "")
+    lines.insert(9, "theta1+theta4,theta3,theta2,0.3,0.7,0.1,0.3,far")  # line 10
+    (tmp_path / "m.csv").write_text("\n".join(lines) + "\n")
+    res = run_program(program, str(tmp_path / "m.csv"))
+    check_clean(res, "excluded")
+    excluded = [x for x in res.stderr.splitlines() if "excluded" in x]
+    assert excluded == [f"{tmp_path / 'm.csv'}:11: excluded: no model MRP near its readings "
+                        "(mrp_not_found)"], res.stderr
+    assert res.returncode == 0 and "5 parameters from 32 MRPs" in res.stderr
+
+
+def test_program_check_lists_the_records(program, tmp_path):
+    path = tmp_path / "m.csv"
+    path.write_text("\ufeffnote,locked,driver,passive,theta1,theta2,theta3,theta4,dx,weight\r\n"
+                    "\r\n"
+                    'a,"theta4 + theta1",theta3,theta2,0.32016,0.24051, 0.25425 ,.5,1e-05,\r\n'
+                    "b,theta1+theta4,theta2,theta3,-0,2.,1E+2,1e-400,,2.5\r\n", encoding="utf-8")
+    res = run_program(program, str(path), "--check")
+    check_clean(res, "check")
+    assert res.returncode == 0 and res.stderr == f"{path}: 2 records, valid\n"
+    assert res.stdout.splitlines() == [
+        "line,locked,driver,passive,theta1,theta2,theta3,theta4,dx,weight",
+        "3,theta1+theta4,theta3,theta2,0.32016,0.24051,0.25424999999999998,0.5,"
+        "1.0000000000000001e-05,1",
+        "4,theta1+theta4,theta2,theta3,-0,2,100,0,,2.5"]
+
+
+NAMES = "L1, L4, LH, LV, k"
+
+
+@pytest.mark.parametrize("args,message", [
+    ([], "usage: fourrpr_calibrate measurements.csv [--use-driver] [--calibrate NAME,...] "
+         "[--max-iter N] [--check]"),
+    (["--max-iter", "2147483647"], "fourrpr_calibrate: --max-iter: expected an integer from 1 "
+                                   "to 1000, got '2147483647'"),
+    (["--max-iter", "-1"], "fourrpr_calibrate: --max-iter: expected an integer from 1 to 1000, "
+                           "got '-1'"),
+    (["--max-iter", "0"], "fourrpr_calibrate: --max-iter: expected an integer from 1 to 1000, "
+                          "got '0'"),
+    (["--max-iter", "1001"], "fourrpr_calibrate: --max-iter: expected an integer from 1 to "
+                             "1000, got '1001'"),
+    (["--max-iter", "99999999999999999999999"], "fourrpr_calibrate: --max-iter: expected an "
+     "integer from 1 to 1000, got '99999999999999999999999'"),
+    (["--max-iter", "5x"], "fourrpr_calibrate: --max-iter: expected an integer from 1 to 1000, "
+                           "got '5x'"),
+    (["--max-iter", " 5"], "fourrpr_calibrate: --max-iter: expected an integer from 1 to 1000, "
+                           "got ' 5'"),
+    (["--max-iter="], "fourrpr_calibrate: --max-iter: expected an integer from 1 to 1000, "
+                      "got ''"),
+    (["--max-iter"], "fourrpr_calibrate: option --max-iter needs a value"),
+    (["--calibrate"], "fourrpr_calibrate: option --calibrate needs a value"),
+    (["--max-iter", "5", "--max-iter=6"], "fourrpr_calibrate: option --max-iter given twice"),
+    (["--use-driver", "--use-driver"], "fourrpr_calibrate: option --use-driver given twice"),
+    (["--calibrate", "L1", "--calibrate", "L4"],
+     "fourrpr_calibrate: option --calibrate given twice"),
+    (["--check=yes"], "fourrpr_calibrate: option --check takes no value"),
+    (["--max_iter", "5"], "fourrpr_calibrate: unknown option '--max_iter' (options: "
+     "--use-driver, --calibrate NAME,..., --max-iter N, --check, --help)"),
+    (["-x"], "fourrpr_calibrate: unknown option '-x' (options: --use-driver, --calibrate "
+     "NAME,..., --max-iter N, --check, --help)"),
+    (["--bad\nname"], "fourrpr_calibrate: unknown option '--bad\\nname' (options: "
+     "--use-driver, --calibrate NAME,..., --max-iter N, --check, --help)"),
+    (["--calibrate", "L1,X"], f"fourrpr_calibrate: --calibrate: unknown parameter 'X' "
+                              f"(parameters: {NAMES})"),
+    (["--calibrate", "L1, L4"], f"fourrpr_calibrate: --calibrate: unknown parameter ' L4' "
+                                f"(parameters: {NAMES})"),
+    (["--calibrate", "L1,,L4"], "fourrpr_calibrate: --calibrate: empty parameter name in "
+                                "'L1,,L4'"),
+    (["--calibrate", "L1,"], "fourrpr_calibrate: --calibrate: empty parameter name in 'L1,'"),
+    (["--calibrate", ""], "fourrpr_calibrate: --calibrate: empty parameter name in ''"),
+    (["--calibrate", "L1,k,L1"], "fourrpr_calibrate: --calibrate: parameter 'L1' is listed "
+                                 "twice"),
+    (["other.csv"], "fourrpr_calibrate: more than one measurement file: '{path}' and "
+                    "'other.csv'"),
+    ([""], "fourrpr_calibrate: empty measurement file name"),
+])
+def test_program_checks_its_arguments(program, tmp_path, args, message):
+    """Every bad command line: exit 2 and one line naming the problem, before the file is read."""
+    path = tmp_path / "m.csv"
+    path.write_text("locked,driver,passive,theta1,theta2,theta3,theta4\n"
+                    "theta1+theta4,theta3,theta2,0.32016,0.24051,0.25425,0.32016\n")
+    res = run_program(program, *([str(path)] if args != [] else []), *args)
+    check_clean(res, str(args))
+    assert res.returncode == 2
+    assert res.stderr == message.replace("{path}", str(path)) + "\n"
+    assert res.stdout == ""
+
+
+def test_program_arguments_in_range_are_accepted(program, tmp_path):
+    schemes, readings = exact_records(TRUE, 2)
+    write_csv(tmp_path / "m.csv", schemes, readings)
+    for args in (["--max-iter", "1000"], ["--max-iter=1"], ["--max-iter", "+3", "--use-driver"],
+                 ["--calibrate=L1,L4", "--", str(tmp_path / "m.csv")]):
+        res = run_program(program, *(args if "--" in args else [str(tmp_path / "m.csv"), *args]))
+        check_clean(res, str(args))
+        assert res.returncode in (0, 1), res.stderr
+        assert "parameter,estimate" in res.stdout or "calibration failed" in res.stderr
+    res = run_program(program, "--help")
+    assert res.returncode == 0 and res.stdout.startswith("usage: fourrpr_calibrate ")
