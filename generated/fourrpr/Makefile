@@ -10,7 +10,7 @@ libfourrpr.a: fourrpr.o
 fourrpr.o: fourrpr.c fourrpr.h mrp_runtime.c mrp_runtime.h
 	$(CC) $(CFLAGS) -c fourrpr.c -o $@
 
-fourrpr_calibrate: fourrpr_calibrate.c fourrpr.o fourrpr.h
+fourrpr_calibrate: fourrpr_calibrate.c mrp_csv.c fourrpr.o fourrpr.h
 	$(CC) $(CFLAGS) fourrpr_calibrate.c fourrpr.o -lm -o $@
 
 clean:

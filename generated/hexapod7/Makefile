@@ -10,7 +10,7 @@ libhexapod7.a: hexapod7.o
 hexapod7.o: hexapod7.c hexapod7.h mrp_runtime.c mrp_runtime.h
 	$(CC) $(CFLAGS) -c hexapod7.c -o $@
 
-hexapod7_calibrate: hexapod7_calibrate.c hexapod7.o hexapod7.h
+hexapod7_calibrate: hexapod7_calibrate.c mrp_csv.c hexapod7.o hexapod7.h
 	$(CC) $(CFLAGS) hexapod7_calibrate.c hexapod7.o -lm -o $@
 
 clean:
