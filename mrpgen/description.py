@@ -37,7 +37,7 @@ POSE_NAMES = {"planar": ("x", "y", "phi"),
 DISTANCE_CHAINS = {"planar": {("R", "P", "R")},
                    "spatial": {("U", "P", "S"), ("S", "P", "S"), ("S", "P", "U")}}
 JOINT_TYPES = {"planar": {"R", "P"}, "spatial": {"R", "P", "U", "S"}}
-IDENT = re.compile(r"^[A-Za-z][A-Za-z0-9_]{0,63}$")
+IDENT = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,63}")  # used with fullmatch: no trailing \n
 RESERVED = set(keyword.kwlist) | set(ex.FUNCTIONS) | set(ex.CONSTANTS) | {
     "auto", "break", "case", "char", "const", "continue", "default", "do", "double", "else",
     "enum", "extern", "float", "for", "goto", "if", "inline", "int", "long", "register",
@@ -212,7 +212,7 @@ class _Loader:
     def ident(self, value, place: str, what: str) -> str:
         if not isinstance(value, str):
             raise self.err(place, f"{what} must be a name, got {_kind(value)}")
-        if not IDENT.match(value):
+        if not IDENT.fullmatch(value):
             raise self.err(place, f"{what} {value!r} is not an identifier (letters, digits, "
                            "underscore; starts with a letter; at most 64 characters)")
         if value in RESERVED:

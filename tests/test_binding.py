@@ -60,7 +60,7 @@ SCRIPT = textwrap.dedent('''
             attempt(f, x0, bad, p0)
         for bad in bad_vectors(NQ):
             attempt(f, x0, th0, bad)
-        f([math.nan] * NP, th0, p0)
+        attempt(f, [math.nan] * NP, th0, p0)  # a status, not NaN outputs
     for name in ("ik", "indicators"):
         for bad in bad_vectors(NP):
             attempt(getattr(lib, name), bad, p0)

@@ -246,7 +246,7 @@ static int mrp_fk(const mrp_model *md, mrp_ws w, const double *theta, const int 
             if (fabs(b[j]) > step) step = fabs(b[j]);
             if (fabs(x[j]) > size) size = fabs(x[j]);
         }
-        if (!isfinite(step)) return MRP_NO_CONVERGENCE;
+        if (!isfinite(step) || !mrp_all_finite(x, np)) return MRP_NO_CONVERGENCE;
         if (step <= 1e-13 * size) return MRP_OK;
     }
     return MRP_NO_CONVERGENCE;
@@ -463,7 +463,8 @@ static int mrp_trace(const mrp_model *md, mrp_ws w, int scheme, const double *th
     if (!mrp_all_finite(params, md->nparams) || !mrp_all_finite(start, np))
         return MRP_BAD_ARGUMENT;
     for (c = 0; c < np; ++c) x[c] = start[c];
-    if (mrp_project(md, w, locked, theta, params, x) != MRP_OK) return MRP_NO_CONVERGENCE;
+    if (mrp_project(md, w, locked, theta, params, x) != MRP_OK || !mrp_all_finite(x, np))
+        return MRP_NO_CONVERGENCE;
     for (c = 0; c < np; ++c) poses[c] = x[c];
     *n_out = 1;
     if (mrp_tangent(md, w, locked, theta, params, x, 0, t) != MRP_OK) return MRP_SINGULAR;
@@ -471,7 +472,9 @@ static int mrp_trace(const mrp_model *md, mrp_ws w, int scheme, const double *th
     for (n = 1; n <= n_steps; ++n) {
         double dist = 0.0;
         for (c = 0; c < np; ++c) y[c] = x[c] + step * t[c];
-        if (mrp_project(md, w, locked, theta, params, y) != MRP_OK) return MRP_NO_CONVERGENCE;
+        if (!mrp_all_finite(y, np) || mrp_project(md, w, locked, theta, params, y) != MRP_OK
+            || !mrp_all_finite(y, np))
+            return MRP_NO_CONVERGENCE;
         if (mrp_tangent(md, w, locked, theta, params, y, t, t2) != MRP_OK) return MRP_SINGULAR;
         for (c = 0; c < np; ++c) {
             if (fabs(y[c] - x[c]) > dist) dist = fabs(y[c] - x[c]);
