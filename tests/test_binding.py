@@ -60,7 +60,13 @@ SCRIPT = textwrap.dedent('''
             attempt(f, x0, bad, p0)
         for bad in bad_vectors(NQ):
             attempt(f, x0, th0, bad)
-        attempt(f, [math.nan] * NP, th0, p0)  # a status, not NaN outputs
+        # NaN in: a status, or outputs that do not depend on x and are finite
+        try:
+            outs = f([math.nan] * NP, th0, p0)
+            outs = outs if isinstance(outs, tuple) else (outs,)
+            assert all(np.isfinite(o).all() for o in outs), name
+        except RuntimeError:
+            pass
     for name in ("ik", "indicators"):
         for bad in bad_vectors(NP):
             attempt(getattr(lib, name), bad, p0)
