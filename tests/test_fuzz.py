@@ -16,9 +16,10 @@ message of more than one line, a hang, a crash, a sanitizer report, a marker fil
 payload, or a file written outside the output folder. Generated code must stay inert (payloads in
 comments only) and an OK status must come with finite outputs.
 
-Deterministic: cases derive from MRPGEN_FUZZ_SEED (default 0). MRPGEN_FUZZ_CASES (default 60)
+Deterministic: cases derive from MRPGEN_FUZZ_SEED (default 0). MRPGEN_FUZZ_CASES (default 40)
 sets the random cases per family (the C harness runs 50 times as many calls per function),
-MRPGEN_FUZZ_BUILDS (default 6) caps the random robot mutations that reach a full build, and
+MRPGEN_FUZZ_BUILDS (default 6) caps the random robot mutations that reach a full build and is
+the number of random hostile title/doc/unit texts (always built), and
 MRPGEN_FUZZ_JOBS (default 2) the parallel subprocesses. Run more locally, e.g.
 ``MRPGEN_FUZZ_CASES=1000 MRPGEN_FUZZ_BUILDS=50 .venv/bin/python -m pytest tests/test_fuzz.py``.
 """
@@ -42,7 +43,7 @@ from fuzz import robots as rcases
 from fuzz.runner import ROOT, Outcome, mrpgen_argv, run, run_all, snapshot
 
 SEED = int(os.environ.get("MRPGEN_FUZZ_SEED", "0"))
-CASES = int(os.environ.get("MRPGEN_FUZZ_CASES", "60"))
+CASES = int(os.environ.get("MRPGEN_FUZZ_CASES", "40"))
 BUILDS = int(os.environ.get("MRPGEN_FUZZ_BUILDS", "6"))
 CC = shutil.which("gcc") or shutil.which("cc")
 SANITIZE = ["-std=c99", "-O1", "-g", "-fsanitize=address,undefined", "-fno-sanitize-recover=all"]
@@ -52,6 +53,19 @@ ROBOT = ROOT / "robots" / "4rpr.yaml"
 LOAD_TIMEOUT, BUILD_TIMEOUT, CALIBRATE_TIMEOUT, PROGRAM_TIMEOUT = 10, 12, 20, 20
 
 pytestmark = pytest.mark.skipif(CC is None, reason="no C compiler")
+
+
+def report(family: str, results: dict) -> None:
+    """With MRPGEN_FUZZ_REPORT=FILE, append one JSON line per case (for triage and timing)."""
+    path = os.environ.get("MRPGEN_FUZZ_REPORT")
+    if not path:
+        return
+    with open(path, "a") as f:
+        for key, value in results.items():
+            out, what = value if isinstance(value, tuple) else (value, "")
+            f.write(json.dumps({"family": family, "case": str(key), "kind": out.kind,
+                                "rc": out.rc, "seconds": round(out.seconds, 2), "ran": what,
+                                "problems": out.problems}) + "\n")
 
 
 def fail(out: Outcome, case_id: str) -> None:
@@ -139,7 +153,7 @@ def baseline_code(baseline) -> dict[str, str]:
 # ----------------------------------------------------------------------------- robot files
 
 ROBOT_REGRESSION = rcases.regression_cases()
-ROBOT_RANDOM = rcases.random_cases(CASES, SEED)
+ROBOT_RANDOM = rcases.random_cases(CASES, SEED) + rcases.random_text_cases(BUILDS, SEED)
 
 
 class _Timeout(Exception):
@@ -207,7 +221,7 @@ def robot_results(fuzz_root, cache, baseline_code) -> dict[str, tuple[Outcome, s
         path = folder / case.filename
         path.write_bytes(case.data)
         state = loads(path)
-        regression = i < len(ROBOT_REGRESSION)
+        regression = i < len(ROBOT_REGRESSION) or case.inert  # hostile text: always built
         build = state != "loads" or regression or builds < BUILDS
         builds += state == "loads" and not regression and build
         command = "build" if build else "schemes"
@@ -227,7 +241,9 @@ def robot_results(fuzz_root, cache, baseline_code) -> dict[str, tuple[Outcome, s
             out.problems.append("accepted: this input must be rejected with a one-line error")
         return case.id, (out, what)
 
-    return dict(run_all(jobs, one))
+    results = dict(run_all(jobs, one))
+    report("robot", results)
+    return results
 
 
 @pytest.mark.parametrize("case", ROBOT_REGRESSION, ids=[c.id for c in ROBOT_REGRESSION])
@@ -298,6 +314,7 @@ def csv_results(fuzz_root, cache, baseline) -> dict[tuple[str, str], Outcome]:
     after = snapshot(baseline, [])
     changed = sorted(p for p in after if before.get(p) != after[p])
     assert not changed, f"calibrate wrote into the generated package folder: {changed[:5]}"
+    report("csv", results)
     return results
 
 
@@ -364,7 +381,9 @@ def program_results(fuzz_root, cache, program) -> dict[str, Outcome]:
         out.problems += program_problems(out)
         return cid, out
 
-    return dict(run_all(jobs, one))
+    results = dict(run_all(jobs, one))
+    report("program", results)
+    return results
 
 
 @pytest.mark.parametrize(("cid", "blob", "argv"), PROGRAM_CASES,

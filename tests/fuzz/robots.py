@@ -352,6 +352,31 @@ def random_cases(n: int, seed: int) -> list[RobotCase]:
     return out
 
 
+#: pieces of hostile free text: comment and string terminators, escapes, trigraphs, template
+#: syntax, format directives, line breaks and invisible characters
+TEXT_PIECES = ["*/", "/*", "//", '"""', "'''", '"', "'", "\\", "\\N{x}", "\\x4", "\\u12", "??/",
+               "???/", "??=", "?", "{{ 7*7 }}", "{%", "%}", "{#", "#", "%s%n", "\n", "\r", "\0",
+               "\x0c", "\u2028", "\u202e", "\u200b", "é", "ｋ", "$(id)", "`id`",
+               "__import__('os').system('touch PWNED_RT')", '__asm__("nop");', "#include <x>",
+               "#define x", "\t", " ", "a", "-->", "EOF"]
+
+
+def random_text_cases(n: int, seed: int) -> list[RobotCase]:
+    """n robot files whose title, doc or unit is a random string of TEXT_PIECES (inert)."""
+    out = []
+    for i in range(n):
+        rng = random.Random(f"text-{seed}-{i}")
+        pieces = [rng.choice(TEXT_PIECES) for _ in range(rng.randrange(1, 12))]
+        if rng.random() < 0.7:  # mostly text the loader accepts: printable, so it is built
+            pieces = [p for p in pieces if p.isprintable() and p != "\u202e"] or ["a"]
+        text = "".join(pieces)
+        where = rng.choice(["title", "doc", "unit"])
+        body = title(text) if where == "title" else k_field(where, text)
+        out.append(RobotCase(f"text-random-{seed}-{i:03d} ({where} {text[:40]!r})", "robot.yaml",
+                             body.encode("utf-8", "surrogatepass"), inert=True))
+    return out
+
+
 def _dump(doc) -> str:
     try:
         return yaml.safe_dump(doc, sort_keys=False, allow_unicode=True, width=10**6)

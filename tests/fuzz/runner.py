@@ -50,10 +50,12 @@ class Outcome:
         return {0: "ok", 1: "numerical failure", 2: "one-line error"}.get(self.rc, "?")
 
     def describe(self) -> str:
-        head = self.stderr.strip().splitlines()[:1] or self.stdout.strip().splitlines()[-1:]
+        lines = self.stderr.strip().splitlines()
+        head = ([ln for ln in lines if ln.startswith(("mrpgen:", "Traceback"))] + lines)[:1] \
+            or self.stdout.strip().splitlines()[-1:]
         argv = ["mrpgen", *self.argv[3:]] if self.argv[1:2] == ["-c"] else self.argv
         return (f"exit {self.rc} after {self.seconds:.1f} s; command {argv!r}; "
-                f"first stderr line {head[0][:300] if head else ''!r}")
+                f"stderr {head[0][:300] if head else ''!r}")
 
 
 def snapshot(folder: Path, skip: Sequence[Path]) -> dict[str, tuple[int, int]]:
