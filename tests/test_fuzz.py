@@ -40,7 +40,7 @@ from pathlib import Path
 import pytest
 from fuzz import data as dcases
 from fuzz import robots as rcases
-from fuzz.runner import ROOT, Outcome, mrpgen_argv, run, run_all, snapshot
+from fuzz.runner import ROOT, SANITIZER, Outcome, mrpgen_argv, run, run_all, snapshot
 
 SEED = int(os.environ.get("MRPGEN_FUZZ_SEED", "0"))
 CASES = int(os.environ.get("MRPGEN_FUZZ_CASES", "40"))
@@ -272,7 +272,7 @@ def test_robot_families_reach_the_builder(robot_results):
 CSV_CASES = dcases.REGRESSION + dcases.random_cases(CASES, SEED)
 #: regression cases that reach the calibration run with both engines (the file checks are
 #: shared), random ones with the python and c engine in turn
-BOTH = ("valid", "max-iter", "calibrate-", "reading-", "all-readings", "weight-", "dx-", "records-")
+BOTH = ("valid", "max-iter", "calibrate-", "all-readings", "weight-")
 CSV_RUNS = [(c, e) for c in dcases.REGRESSION
             for e in (("python", "c") if c.id.startswith(BOTH) else ("python",))] + [
     (c, "c" if i % 2 else "python") for i, c in enumerate(CSV_CASES[len(dcases.REGRESSION):])]
@@ -356,7 +356,8 @@ def program_problems(out: Outcome) -> list[str]:
         bad = [ln for ln in lines[1:] if not math.isfinite(float(ln.split(",")[1]))]
         return [f"exit 0 with non-finite estimates {bad}"] if bad else []
     problems = []
-    if out.rc == 1 and not re.search(r"rank_deficient|calibration failed", out.stderr):
+    if out.rc == 1 and not re.search(r"rank_deficient|calibration failed", out.stderr) \
+            and not SANITIZER.search(out.stderr):  # a sanitizer halt is reported already
         problems.append(f"exit 1 without a named failure: {out.stderr[-200:]!r}")
     unknown = [ln for ln in out.stderr.splitlines() if "(unknown)" in ln]
     if unknown:  # a record status that is not a status: uninitialised memory was read

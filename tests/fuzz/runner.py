@@ -55,7 +55,7 @@ class Outcome:
             or self.stdout.strip().splitlines()[-1:]
         argv = ["mrpgen", *self.argv[3:]] if self.argv[1:2] == ["-c"] else self.argv
         return (f"exit {self.rc} after {self.seconds:.1f} s; command {argv!r}; "
-                f"stderr {head[0][:300] if head else ''!r}")
+                f"output {head[0][:300] if head else ''!r}")
 
 
 def snapshot(folder: Path, skip: Sequence[Path]) -> dict[str, tuple[int, int]]:
