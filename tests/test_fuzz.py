@@ -134,9 +134,14 @@ def strip_py(path: Path) -> str:
 def code_of(folder: Path) -> dict[str, str]:
     """File name -> code with comments and docstrings removed, of a generated folder."""
     out = {}
+    init = folder / "__init__.py"
+    hashes = re.findall(r'MODEL_HASH = "([0-9a-f]+)"', init.read_text(errors="replace")
+                        if init.exists() else "")
     for p in sorted(folder.iterdir()):
         if p.suffix in (".c", ".h"):
             out[p.name] = strip_c(p)
+            for h in hashes:  # the library reports its model hash
+                out[p.name] = out[p.name].replace(h, "<hash>")
         elif p.suffix == ".py":
             out[p.name] = strip_py(p)
         elif p.name == "Makefile":
