@@ -158,3 +158,28 @@ def test_batch_solvers_match_scalar(shipped):
         fits = cal.fit_pose_batch(thetas[:-1])
         for t, f in zip(thetas[:-1], fits, strict=True):
             assert np.abs(f - cal.fit_pose(t)[0]).max() < 1e-6
+
+
+def test_result_does_not_depend_on_record_count_or_chunks(monkeypatch):
+    """Structural check of the linear-cost driver (no n x n matrix, numpy work in chunks):
+    2048 records (32 replicated 64 times) give the estimate of the 32 records, in both engines,
+    and the Python driver's chunk size does not change any digit."""
+    schemes, readings = exact_records(TRUE)
+    schemes, readings = np.array(schemes), readings + 2e-5 * np.sin(np.arange(readings.size)
+                                                                   ).reshape(readings.shape)
+    readings[4, 0] = 5.0  # excluded in every copy
+    one = CAL.calibrate(schemes, readings)
+    many = (np.tile(schemes, 64), np.tile(readings, (64, 1)))
+    rep = CAL.calibrate(*many)
+    c = PKG.c_library().calibrate(*many)
+    assert rep.status == one.status == "converged" and rep.records_used == 64 * 31
+    assert [r for r, _ in rep.records_excluded] == list(range(4, 2048, 32))
+    assert [i for i, s in enumerate(c["record_status"]) if s != 0 and s != "ok"] == list(
+        range(4, 2048, 32))
+    p1, p64 = (np.array(list(r.parameters.values())) for r in (one, rep))
+    assert np.abs(p64 - p1).max() < 1e-13 and np.abs(c["parameters"] - p1).max() < 1e-13
+    assert np.abs(rep.residuals - np.tile(one.residuals, (64, 1))).max() < 1e-15
+    monkeypatch.setattr(CAL, "CHUNK", 50)  # every batch in many small pieces
+    small = CAL.calibrate(*many)
+    assert small.parameters == rep.parameters and small.iterations == rep.iterations
+    assert np.array_equal(small.residuals, rep.residuals)

@@ -24,6 +24,7 @@ from . import (_INDICATORS_GRADIENTS_BATCH, CALIBRATE, FK_MAX_ITER, HOME, M,
                _jacobian_params_batch, _jacobian_theta_batch, mrp)
 
 RANK_TOL = 1e-9  # singular values below RANK_TOL * largest (scaled columns) count as zero
+CHUNK = 4096  # rows per numpy batch (records x starts): bounded memory, cost linear in records
 
 
 FIT_STARTS = 6  # orientations tried by fit_pose: the last pose angle turned by 2 pi k / 6
@@ -43,14 +44,23 @@ def fit_pose(theta, guess=None, params=None, max_iter=8):
 
 def _stack(values, n):
     """A list of arrays/floats from a _batch function -> array (len(values), n)."""
-    return np.array([np.broadcast_to(v, (n,)) for v in values], dtype=float)
+    out = np.empty((len(values), n))
+    for i, v in enumerate(values):
+        out[i] = v  # floats broadcast
+    return out
+
+
+def _chunks(n, rows_per_record=1):
+    """Slices of at most CHUNK // rows_per_record records covering range(n)."""
+    size = max(1, CHUNK // rows_per_record)
+    return [slice(a, min(n, a + size)) for a in range(0, n, size)]
 
 
 def fit_pose_batch(thetas, params=None, guess=None, max_iter=8):
     """fit_pose for many records at once (rows of `thetas`), vectorised; the starts of all
-    records run as one batch."""
+    records run as one batch (in chunks of CHUNK rows; each record's fit is independent of
+    the others)."""
     T = np.asarray(thetas, dtype=float).reshape(-1, M)
-    n = len(T)
     p = list(NOMINAL if params is None else np.asarray(params, dtype=float))
     x0 = np.array(HOME if guess is None else guess, dtype=float)
     starts = []
@@ -61,8 +71,15 @@ def fit_pose_batch(thetas, params=None, guess=None, max_iter=8):
             for j, v in enumerate(tilt):
                 st[NPOSE - 3 + j] += v
             starts.append(st)
-    S = len(starts)
-    X = np.repeat(np.array(starts)[None], n, axis=0).reshape(n * S, NPOSE)
+    out = np.empty((len(T), NPOSE))
+    for c in _chunks(len(T), len(starts)):
+        out[c] = _fit_pose_chunk(T[c], p, x0, np.array(starts), max_iter)
+    return out
+
+
+def _fit_pose_chunk(T, p, x0, starts, max_iter):
+    n, S = len(T), len(starts)
+    X = np.repeat(starts[None], n, axis=0).reshape(n * S, NPOSE)
     TT = np.repeat(T, S, axis=0)
 
     def gauss_newton(X, TT, steps):
@@ -94,11 +111,32 @@ def mrp_batch(scheme, thetas, guesses, params, k=0, radius=0.25):
     """mrp for many records of one scheme at once. Records the batch does not settle cleanly
     (no convergence, a nearly singular system, outside the radius, driver near singular) are
     re-solved one by one with `mrp`, so statuses are exactly those of `mrp`."""
+    X, TH, SENS, ST, IT = _mrp_arrays(scheme, thetas, guesses, params, k, radius)
+    return [MRPResult(X[r], TH[r], SENS[r], int(ST[r]), int(IT[r])) for r in range(len(X))]
+
+
+def _mrp_arrays(scheme, thetas, guesses, params, k=0, radius=0.25):
+    """mrp_batch as arrays: poses (n, NPOSE), readings (n, M), sensitivities (n, M, NPARAMS),
+    statuses and iterations (n,) (0 iterations where the batch settled the record)."""
+    T = np.asarray(thetas, dtype=float).reshape(-1, M)
+    G = np.array(guesses, dtype=float).reshape(-1, NPOSE)
+    n, p = len(T), list(map(float, params))
+    X, TH, SENS = np.empty((n, NPOSE)), np.empty((n, M)), np.empty((n, M, NPARAMS))
+    ST, IT = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64)
+    for c in _chunks(n):
+        x, th, sens, clean = _mrp_chunk(scheme, T[c], G[c], p, k, radius)
+        X[c], TH[c], SENS[c] = x, th, sens
+        for r in np.flatnonzero(~clean) + c.start:  # the scalar solver decides
+            out = mrp(scheme, T[r], G[r], p, k, radius)
+            X[r], TH[r], SENS[r], ST[r], IT[r] = (out.x, out.theta, out.dtheta_dparams,
+                                                  out.status, out.iterations)
+    return X, TH, SENS, ST, IT
+
+
+def _mrp_chunk(scheme, T, G, p, k, radius):
     sc = SCHEMES[scheme]
     subset, locked = sc.indicators[k], list(sc.locked)
-    T = np.asarray(thetas, dtype=float).reshape(-1, M)
-    X = np.array(guesses, dtype=float).reshape(-1, NPOSE)
-    G, n, p = X.copy(), len(T), list(map(float, params))
+    X, n = G.copy(), len(T)
     ind = _INDICATORS_GRADIENTS_BATCH[subset]
     th_in = list(T.T)
     done = np.zeros(n, dtype=bool)
@@ -133,13 +171,7 @@ def mrp_batch(scheme, thetas, guesses, params, k=0, radius=0.25):
     clean = (done & (np.abs(X - G).max(axis=1) <= radius) & (cond < 1e10)
              & (np.abs(F[sc.driver_subset]) > 1e-6 * norms) & np.all(two_l != 0, axis=0)
              & np.all(np.isfinite(sens), axis=(1, 2)))
-    out = []
-    for r in range(n):
-        if clean[r]:
-            out.append(MRPResult(X[r], th[:, r], sens[r], OK, 0))
-        else:
-            out.append(mrp(scheme, T[r], G[r], p, k, radius))
-    return out
+    return X, th.T, sens, clean
 
 
 class Calibration(NamedTuple):
@@ -156,38 +188,15 @@ class Calibration(NamedTuple):
     message: str
 
 
-def _solve_all(records, p, poses):
-    """MRPResults of all records at p, batched per (scheme, passive)."""
-    out = [None] * len(records)
-    groups = {}
-    for r, (s, k, _) in enumerate(records):
-        groups.setdefault((s, k), []).append(r)
-    for (s, k), idx in groups.items():
-        res = mrp_batch(s, [records[r][2] for r in idx], [poses[r] for r in idx], p, k)
-        for r, o in zip(idx, res):
-            out[r] = o
-    return out
-
-
-def _model(records, p, poses, use_driver, solved=None):
-    """Residual vector, Jacobian (all parameters), per-record status; updates poses.
-    `solved`: MRPResults already computed at p (one per record)."""
-    res, jac, bad = [], [], []
-    solved = solved if solved is not None else _solve_all(records, p, poses)
-    for r, (s, k, t) in enumerate(records):
-        sc = SCHEMES[s]
-        out = solved[r]
-        if out.status != OK:
-            bad.append((r, STATUS[out.status]))
-            continue
-        poses[r] = out.x
-        i = sc.passive[k]
-        res.append(t[i] - out.theta[i])
-        jac.append(-out.dtheta_dparams[i])
-        if use_driver:
-            res.append(t[sc.driver] - out.theta[sc.driver])
-            jac.append(-out.dtheta_dparams[sc.driver])
-    return np.array(res), np.array(jac).reshape(len(res), NPARAMS), bad
+def _solve_all(schemes, ks, T, p, poses):
+    """Model MRPs of all records at p (arrays as _mrp_arrays), batched per (scheme, passive)."""
+    n = len(T)
+    X, TH, SENS = np.empty((n, NPOSE)), np.empty((n, M)), np.empty((n, M, NPARAMS))
+    ST = np.zeros(n, dtype=np.int64)
+    for s, k in sorted(set(zip(schemes.tolist(), ks.tolist()))):
+        idx = np.flatnonzero((schemes == s) & (ks == k))
+        X[idx], TH[idx], SENS[idx], ST[idx], _ = _mrp_arrays(s, T[idx], poses[idx], p, k)
+    return X, TH, SENS, ST
 
 
 def _combination(v, names):
@@ -216,34 +225,52 @@ def calibrate(schemes, readings, passive=None, weights=None, params0=None, calib
     if unknown:
         raise ValueError(f"unknown parameters: {', '.join(unknown)}")
     cols = [PARAMETERS.index(q) for q in names]
+    nper = 2 if use_driver else 1
     # starting poses from the readings alone; records without an MRP near them are excluded
-    excluded, records, poses, index, first = [], [], [], [], []
-    valid = [r for r in range(n) if 0 <= schemes[r] < len(SCHEMES)
-             and 0 <= passive[r] < len(SCHEMES[schemes[r]].passive)]
-    excluded += [(r, "bad scheme or passive index") for r in range(n) if r not in set(valid)]
+    schemes, passive = np.array(schemes, dtype=np.int64), np.array(passive, dtype=np.int64)
+    npass = np.array([len(sc.passive) for sc in SCHEMES])
+    inside = (schemes >= 0) & (schemes < len(SCHEMES))
+    ok = inside & (passive >= 0) & (passive < npass[np.where(inside, schemes, 0)])
+    valid = np.flatnonzero(ok)
+    excluded = [(int(r), "bad scheme or passive index") for r in np.flatnonzero(~ok)]
     # the fit is only a guess (readings and model disagree until calibrated, so Gauss-Newton
     # converges linearly); any finite pose is handed to mrp, which decides
-    fits = fit_pose_batch(readings[valid], params=p) if valid else np.zeros((0, NPOSE))
-    cand = [(schemes[r], passive[r], readings[r]) for r in valid]
-    solved = _solve_all(cand, p, list(fits)) if valid else []
-    for r, rec, out in zip(valid, cand, solved):
-        if out.status != OK:
-            excluded.append((r, f"no model MRP near the readings ({STATUS[out.status]})"))
-            continue
-        records.append(rec)
-        poses.append(out.x)
-        index.append(r)
-        first.append(out)
+    fits = fit_pose_batch(readings[valid], params=p)
+    X, TH, SENS, ST = _solve_all(schemes[valid], passive[valid], readings[valid], p, fits)
+    excluded += [(int(r), f"no model MRP near the readings ({STATUS[int(st)]})")
+                 for r, st in zip(valid[ST != OK], ST[ST != OK])]
     excluded.sort()
-    rows_w = np.repeat(np.sqrt(w[index]), 2 if use_driver else 1) if index else np.ones(0)
+    keep = ST == OK
+    index = valid[keep]
+    sch, ks, T = schemes[index], passive[index], readings[index]
+    poses = X[keep]
+    first = (X[keep], TH[keep], SENS[keep], ST[keep])
+    # the residual rows of each record: its passive actuator [and its driver]
+    passive_of = np.array([[sc.passive[min(j, len(sc.passive) - 1)] for j in range(npass.max())]
+                           for sc in SCHEMES])
+    driver_of = np.array([sc.driver for sc in SCHEMES])
+    which = passive_of[sch, ks][:, None]
+    if use_driver:
+        which = np.concatenate([which, driver_of[sch][:, None]], axis=1)
+    rec = np.arange(len(index))[:, None]
+    rows_w = np.repeat(np.sqrt(w[index]), nper)
 
     def evaluate(params, solved=None):
-        e, J, bad = _model(records, params, poses, use_driver, solved)
-        return e * rows_w if not bad else None, (J[:, cols] * rows_w[:, None]) if not bad else None, bad
+        """Weighted residuals and Jacobian (calibrated columns) at params (None if a record
+        lost its MRP); updates the poses."""
+        Xs, THs, SENSs, STs = solved if solved is not None else _solve_all(sch, ks, T, params,
+                                                                            poses)
+        bad = [(int(index[r]), STATUS[int(STs[r])]) for r in np.flatnonzero(STs != OK)]
+        poses[STs == OK] = Xs[STs == OK]
+        if bad:
+            return None, None, bad
+        e = (T[rec, which] - THs[rec, which]).reshape(-1)
+        J = (-SENSs[rec, which]).reshape(len(e), NPARAMS)
+        return e * rows_w, J[:, cols] * rows_w[:, None], bad
 
     history, status, message, lam = [], "no_convergence", "", 0.0
     rank, cond, combo = 0, math.inf, ""
-    if not records:
+    if not len(index):
         return Calibration("no_records", dict(zip(PARAMETERS, p)), {q: math.nan for q in names},
                            [], 0, math.inf, 0, excluded, np.zeros(0), "",
                            "no record has a model MRP near its readings")
@@ -260,7 +287,10 @@ def calibrate(schemes, readings, passive=None, weights=None, params0=None, calib
         rank = int(np.sum(sv > RANK_TOL * sv[0])) if sv.size and sv[0] > 0 else 0
         cond = float(sv[0] / sv[-1]) if sv.size and sv[-1] > 0 else math.inf
         if rank < len(cols):
-            null = np.linalg.svd(Js, full_matrices=True)[2][rank:]  # null space, all of it
+            # null space, all of it (the thin vt is all of V unless there are fewer rows than
+            # columns; a full SVD of a tall Js would build an n x n U)
+            full = vt if len(Js) >= len(cols) else np.linalg.svd(Js, full_matrices=True)[2]
+            null = full[rank:]
             combos = [_combination(v / scale, names) for v in null]
             combo = "; ".join(combos)
             status = "rank_deficient"
@@ -300,7 +330,6 @@ def calibrate(schemes, readings, passive=None, weights=None, params0=None, calib
         s2 = float(e @ e) / dof
         cov = np.linalg.inv(J.T @ J) * s2
         sigma = {q: float(math.sqrt(max(cov[a, a], 0.0))) for a, q in enumerate(names)}
-    raw = e / rows_w
-    per_record = raw.reshape(len(records), 2 if use_driver else 1)
+    per_record = (e / rows_w).reshape(len(index), nper)
     return Calibration(status, dict(zip(PARAMETERS, p.tolist())), sigma, history, rank, cond,
-                       len(records), excluded, per_record, combo, message)
+                       len(index), excluded, per_record, combo, message)
