@@ -24,8 +24,17 @@ def run(robot, pkg, csv_path: str, use_driver: bool = False, names: list[str] | 
         c = pkg.c_library().calibrate(meas.schemes, meas.readings, meas.passive, meas.weights,
                                       calibrate=names, use_driver=use_driver, max_iter=max_iter)
         calibrated = names or [q for q, f in zip(pkg.PARAMETERS, pkg.CALIBRATE) if f]
-        excluded = [(r, s) for r, s in enumerate(c["record_status"]) if s != "ok"]
-        out = {"status": {"ok": "converged"}.get(c["status"], c["status"]),
+        excluded = c["records_excluded"]  # the reasons of the Python driver (record_reason)
+        lost = c["record_lost"]
+        status = {"ok": "converged"}.get(c["status"], c["status"])
+        message = {"no_records": f"no usable records: all {len(meas.schemes)} excluded",
+                   "no_convergence": (f"not converged in {max_iter} iterations"
+                                      if len(c["history"]) == max_iter + 1
+                                      else "no step decreased the residual")}.get(status, "")
+        if status == "no_convergence" and lost:
+            message += (f"; steps were cut back where record index {lost[0]} lost its model "
+                        f"MRP ({lost[1]})")
+        out = {"status": status, "message": message,
                "parameters": dict(zip(pkg.PARAMETERS, map(float, c["parameters"]))),
                "sigma": {q: float(c["sigma"][pkg.PARAMETERS.index(q)]) for q in calibrated},
                "iterations": [{"iteration": i, "parameters": dict(zip(pkg.PARAMETERS,
@@ -38,12 +47,14 @@ def run(robot, pkg, csv_path: str, use_driver: bool = False, names: list[str] | 
     else:
         res = cal.calibrate(meas.schemes, meas.readings, meas.passive, meas.weights,
                             calibrate=names, use_driver=use_driver, max_iter=max_iter)
-        excluded = res.records_excluded
+        excluded, lost = res.records_excluded, res.record_lost
         out = {"status": res.status, "parameters": res.parameters, "sigma": res.sigma,
                "iterations": res.iterations, "rank": res.rank, "condition": res.condition,
                "records_used": res.records_used, "unidentifiable": res.unidentifiable,
                "message": res.message}
     out["records_excluded"] = [{"line": meas.rows[r], "reason": why} for r, why in excluded]
+    # a used record whose model MRP was lost (or left a stroke) at the last rejected step
+    out["record_lost"] = lost and {"line": meas.rows[lost[0]], "reason": lost[1]}
     out["records"] = len(meas.schemes)
     out["engine"] = engine
     out["file"] = str(csv_path)
@@ -71,6 +82,9 @@ def print_report(out: dict) -> None:
         print(f"  {h['iteration']:4d} " + " ".join(f"{h['parameters'][n]:14.9f}" for n in names)
               + f" {h['rms']:14.3e}")
     print("  sigma" + " ".join(f"{out['sigma'][n]:14.2e}" for n in names))
+    if out.get("record_lost"):
+        print(f"  line {out['record_lost']['line']}: model MRP lost at a rejected step: "
+              f"{out['record_lost']['reason']}")
     if out["status"] != "converged":
         print(f"  {out['status']}: {out.get('message') or out['unidentifiable']}")
     print(summary(out))

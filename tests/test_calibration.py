@@ -100,27 +100,32 @@ def test_paper_eq3_as_printed_does_not_move():
 def test_hexapod_gauge_freedoms_are_named():
     """Self-calibration cannot fix the base or the platform frame (METHOD.md §6): for hexapod7
     all 49 parameters give rank 49 - 12 = 37 and the driver names the null space. (Recovering
-    the geometry of hexapod7 needs an experiment design for spatial machines: a later issue.)"""
+    the geometry of hexapod7 needs an experiment design for spatial machines: a later issue.)
+    One MRP per scheme with every reading inside the strokes (the drivers exclude the others)."""
     hexa = load_package(ROOT / "generated" / "hexapod7")
     lib = hexa.c_library()
     rng = np.random.default_rng(0)
     true = hexa.NOMINAL.copy()
     offsets = [hexa.PARAMETERS.index(f"L{k}") for k in range(1, 8)]
     true[offsets] += 1e-3 * rng.uniform(-1, 1, 7)
+    lo, hi = hexa.STROKES.T
     schemes, readings = [], []
     for s in range(len(hexa.SCHEMES)):
         sc = hexa.SCHEMES[s]
-        x = hexa.HOME + np.r_[rng.uniform(-0.03, 0.03, 3), rng.uniform(-0.1, 0.1, 3)]
-        for _ in range(40):
-            F, gx, _ = hexa.indicators_gradient(sc.indicators[0], x, true)
-            x = x - F[sc.indicators[0]] * gx / (gx @ gx)
-        out = lib.mrp(s, hexa.ik(x, true), x, true)
-        if out.status == hexa.OK:
-            schemes.append(s)
-            readings.append(out.theta)
+        for _ in range(30):
+            x = hexa.HOME + np.r_[rng.uniform(-0.15, 0.15, 3), rng.uniform(-0.6, 0.6, 3)]
+            for _ in range(40):
+                F, gx, _ = hexa.indicators_gradient(sc.indicators[0], x, true)
+                x = x - F[sc.indicators[0]] * gx / (gx @ gx)
+            out = lib.mrp(s, hexa.ik(x, true), x, true)
+            if out.status == hexa.OK and np.all((out.theta >= lo) & (out.theta <= hi)):
+                schemes.append(s)
+                readings.append(out.theta)
+                break
     assert len(schemes) >= 30
     full = lib.calibrate(schemes, readings, calibrate=list(hexa.PARAMETERS))
     assert full["status"] == "rank_deficient" and full["rank"] == 37
+    assert full["records_used"] >= 30
     assert np.allclose(full["parameters"], hexa.NOMINAL)  # no estimate when rank deficient
     py = CAL_HEXA(hexa).calibrate(schemes, readings, calibrate=list(hexa.PARAMETERS))
     assert py.status == "rank_deficient" and py.rank == 37
@@ -174,8 +179,7 @@ def test_result_does_not_depend_on_record_count_or_chunks(monkeypatch):
     c = PKG.c_library().calibrate(*many)
     assert rep.status == one.status == "converged" and rep.records_used == 64 * 31
     assert [r for r, _ in rep.records_excluded] == list(range(4, 2048, 32))
-    assert [i for i, s in enumerate(c["record_status"]) if s != 0 and s != "ok"] == list(
-        range(4, 2048, 32))
+    assert [r for r, _ in c["records_excluded"]] == list(range(4, 2048, 32))
     p1, p64 = (np.array(list(r.parameters.values())) for r in (one, rep))
     assert np.abs(p64 - p1).max() < 1e-13 and np.abs(c["parameters"] - p1).max() < 1e-13
     assert np.abs(rep.residuals - np.tile(one.residuals, (64, 1))).max() < 1e-15

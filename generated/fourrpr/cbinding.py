@@ -31,7 +31,8 @@ class CalibrationInfo(ctypes.Structure):
     _fields_ = [("iterations", ctypes.c_int), ("rank", ctypes.c_int),
                 ("records_used", ctypes.c_int), ("condition", ctypes.c_double),
                 ("rms_first", ctypes.c_double), ("rms_last", ctypes.c_double),
-                ("null_vector", ctypes.c_double * NPARAMS)]
+                ("null_vector", ctypes.c_double * NPARAMS), ("lost_record", ctypes.c_int),
+                ("lost_status", ctypes.c_int)]
 
 
 class CompilerNotFound(RuntimeError):
@@ -168,8 +169,11 @@ class CLibrary:
     def calibrate(self, schemes, readings, passive=None, weights=None, params0=None,
                   calibrate=None, use_driver=False, max_iter=20):
         """The C calibration driver: returns a dict (status, parameters, sigma, history, rank,
-        condition, records_used, record_status, residuals, null_vector, rms_first, rms_last)."""
+        condition, records_used, record_status (codes, as calibration.calibrate's),
+        records_excluded ((record index, reason) as calibration.calibrate's), residuals,
+        null_vector, rms_first, rms_last, record_lost (as calibration.calibrate's))."""
         from . import CALIBRATE, PARAMETERS, STATUS
+        from .calibration import record_reason
 
         readings = np.ascontiguousarray(readings, dtype=float).reshape(-1, M)
         n = len(readings)
@@ -196,9 +200,13 @@ class CLibrary:
         return {"status": STATUS.get(status, str(status)), "parameters": out, "sigma": sig,
                 "history": hist[: info.iterations + 1], "rank": info.rank,
                 "condition": info.condition, "records_used": info.records_used,
-                "record_status": [STATUS.get(int(v), str(v)) for v in rst],
+                "record_status": rst.astype(int),
+                "records_excluded": [(int(r), record_reason(rst[r], readings[r]))
+                                     for r in np.flatnonzero(rst != 0)],
                 "residuals": res.reshape(n, nper), "null_vector": np.array(info.null_vector),
-                "rms_first": info.rms_first, "rms_last": info.rms_last}
+                "rms_first": info.rms_first, "rms_last": info.rms_last,
+                "record_lost": None if info.lost_record < 0 else (
+                    info.lost_record, record_reason(info.lost_status, readings[info.lost_record]))}
 
     def trace(self, scheme, theta, start=None, params=None, step=0.002, n_steps=500,
               direction=1.0):

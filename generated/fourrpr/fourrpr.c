@@ -1137,11 +1137,66 @@ long fourrpr_calibrate_work_size(int n, int use_driver)
     return 2L * n * FOURRPR_NPOSE + 2L * nres * (FOURRPR_NPARAMS + 1);
 }
 
+/* Index of the first reading outside its actuator's stroke (or not finite), -1 if none. */
+static int fourrpr_outside_stroke(const double *theta)
+{
+    double lo[FOURRPR_M], hi[FOURRPR_M];
+    int i;
+    fourrpr_strokes(lo, hi);
+    for (i = 0; i < FOURRPR_M; ++i) {
+        if (!(theta[i] >= lo[i] && theta[i] <= hi[i])) return i;
+    }
+    return -1;
+}
+
+/* Screening of record r from its data alone (the same checks, in the same order, as the
+ * Python screen_records): OK or a RECORD_* code. */
+static int fourrpr_screen_record(int scheme, int k, const double *t, const double *weight,
+    const double *params)
+{
+    double x[FOURRPR_NPOSE], jt[FOURRPR_M * FOURRPR_M];
+    int locked[FOURRPR_DOF] = {0}, driver = 0, passive[FOURRPR_MAX_PASSIVE] = {0};
+    int inds[FOURRPR_MAX_PASSIVE] = {0};
+    int dsub, i;
+    if (fourrpr_scheme(scheme, locked, &driver, passive, inds, &dsub) != FOURRPR_OK
+        || k < 0 || k >= FOURRPR_MAX_PASSIVE)
+        return FOURRPR_RECORD_BAD_SCHEME;
+    if (weight && !(isfinite(*weight) && *weight > 0.0)) return FOURRPR_RECORD_BAD_WEIGHT;
+    for (i = 0; i < FOURRPR_M; ++i) {
+        if (!isfinite(t[i])) return FOURRPR_RECORD_NOT_FINITE + i;
+    }
+    i = fourrpr_outside_stroke(t);
+    if (i >= 0) return FOURRPR_RECORD_OUTSIDE_STROKE + i;
+    /* dg_i/dtheta_i = -2 (offset_i + theta_i) < 0: a positive leg length, not the mirror */
+    fourrpr_home(x);
+    fourrpr_jacobian_theta(x, t, params, jt);
+    for (i = 0; i < FOURRPR_M; ++i) {
+        if (!(jt[i * FOURRPR_M + i] < 0.0)) return FOURRPR_RECORD_NEGATIVE_LENGTH + i;
+    }
+    return FOURRPR_OK;
+}
+
+const char *fourrpr_record_reason(int code)
+{
+    if (code == FOURRPR_OK) return "ok";
+    if (code == FOURRPR_RECORD_BAD_SCHEME) return "bad scheme or passive index";
+    if (code == FOURRPR_RECORD_BAD_WEIGHT) return "weight is not a finite number > 0";
+    if (code > 0 && code < 1000) return "no model MRP near the readings";
+    switch (code / 1000 * 1000) {
+    case FOURRPR_RECORD_NOT_FINITE: return "reading not finite";
+    case FOURRPR_RECORD_OUTSIDE_STROKE: return "outside stroke";
+    case FOURRPR_RECORD_NEGATIVE_LENGTH: return "negative leg length";
+    case FOURRPR_RECORD_MODEL_OUTSIDE_STROKE: return "model MRP outside stroke";
+    default: return "unknown";
+    }
+}
+
 /* Residuals e[nres] and scaled Jacobian A[nres x ncal] (columns cols) of the used records at p;
- * poses are the Newton starts (updated). Returns OK or the status of the first failing record. */
+ * poses are the Newton starts (updated). Returns OK or, for the first failing record (*failed),
+ * the status of its mrp or RECORD_MODEL_OUTSIDE_STROKE + actuator. */
 static int fourrpr_calib_eval(int n, const int *scheme, const int *k, const double *readings,
     const double *weights, const int *record_status, const int *cols, int ncal, int use_driver,
-    const double *p, double *poses, double *e, double *A, int *nres)
+    const double *p, double *poses, double *e, double *A, int *nres, int *failed)
 {
     double th[FOURRPR_M], sens[FOURRPR_M * FOURRPR_NPARAMS], x[FOURRPR_NPOSE];
     int locked[FOURRPR_DOF] = {0}, driver = 0, passive[FOURRPR_MAX_PASSIVE] = {0};
@@ -1154,7 +1209,12 @@ static int fourrpr_calib_eval(int n, const int *scheme, const int *k, const doub
         if (record_status[r] != FOURRPR_OK) continue;
         status = fourrpr_mrp(scheme[r], k[r], t, p, poses + (long)r * FOURRPR_NPOSE, 0.25, x,
                                 th, sens, &it);
-        if (status != FOURRPR_OK) return status;
+        if (status == FOURRPR_OK && (c = fourrpr_outside_stroke(th)) >= 0)
+            status = FOURRPR_RECORD_MODEL_OUTSIDE_STROKE + c;
+        if (status != FOURRPR_OK) {
+            *failed = r;
+            return status;
+        }
         for (c = 0; c < FOURRPR_NPOSE; ++c) poses[(long)r * FOURRPR_NPOSE + c] = x[c];
         fourrpr_scheme(scheme[r], locked, &driver, passive, inds, &dsub);
         for (q = 0; q <= (use_driver != 0); ++q) {
@@ -1224,8 +1284,9 @@ int fourrpr_calibrate(int n, const int *scheme, const int *k, const double *read
     double *e2 = A + nmax * FOURRPR_NPARAMS, *A2 = e2 + nmax;
     double V[FOURRPR_NPARAMS * FOURRPR_NPARAMS], sv[FOURRPR_NPARAMS], scale[FOURRPR_NPARAMS];
     double trial[FOURRPR_NPARAMS], step[FOURRPR_NPARAMS], proj[FOURRPR_NPARAMS];
-    double lam = 0.0, cost, smax;
+    double lam = 0.0, cost, smax, gauss_newton;
     int cols[FOURRPR_NPARAMS], ncal = 0, nres = 0, nres2 = 0, r, c, j, it, status, used = 0;
+    int failed = -1;
     int result = FOURRPR_NO_CONVERGENCE;
     long q;
     if (n < 0 || !info || (n > 0 && (!scheme || !k || !readings || !record_status || !work))
@@ -1243,20 +1304,25 @@ int fourrpr_calibrate(int n, const int *scheme, const int *k, const double *read
     info->records_used = 0;
     info->condition = HUGE_VAL;
     info->rms_first = info->rms_last = NAN;
+    info->lost_record = -1;
+    info->lost_status = FOURRPR_OK;
     if (ncal == 0) return FOURRPR_BAD_ARGUMENT;
-    /* starting poses from the readings alone; records with no MRP near them are excluded */
+    /* screening: the data alone, then the model MRP at params0 from the pose that best fits
+     * the readings; excluded records keep the reason in record_status */
     for (r = 0; r < n; ++r) {
         double home[FOURRPR_NPOSE], x[FOURRPR_NPOSE], th[FOURRPR_M], sens[FOURRPR_M * FOURRPR_NPARAMS];
-        int i, finite = 1;
-        for (i = 0; i < FOURRPR_M; ++i) finite = finite && isfinite(readings[(long)r * FOURRPR_M + i]);
-        if (!finite || (weights && !(weights[r] > 0.0))) {
-            record_status[r] = FOURRPR_BAD_ARGUMENT;
-            continue;
-        }
+        int i;
+        record_status[r] = fourrpr_screen_record(scheme[r], k[r], readings + (long)r * FOURRPR_M,
+                                                    weights ? weights + r : 0, params0);
+        if (record_status[r] != FOURRPR_OK) continue;
         fourrpr_home(home);
         fourrpr_fit_pose(readings + (long)r * FOURRPR_M, params0, home, poses + (long)r * FOURRPR_NPOSE);
         record_status[r] = fourrpr_mrp(scheme[r], k[r], readings + (long)r * FOURRPR_M, params0,
                                           poses + (long)r * FOURRPR_NPOSE, 0.25, x, th, sens, &it);
+        if (record_status[r] == FOURRPR_OK) {
+            i = fourrpr_outside_stroke(th);
+            if (i >= 0) record_status[r] = FOURRPR_RECORD_MODEL_OUTSIDE_STROKE + i;
+        }
         if (record_status[r] == FOURRPR_OK) {
             for (i = 0; i < FOURRPR_NPOSE; ++i) poses[(long)r * FOURRPR_NPOSE + i] = x[i];
             ++used;
@@ -1265,8 +1331,8 @@ int fourrpr_calibrate(int n, const int *scheme, const int *k, const double *read
     info->records_used = used;
     if (used == 0) return FOURRPR_NO_RECORDS;
     status = fourrpr_calib_eval(n, scheme, k, readings, weights, record_status, cols, ncal,
-                                   use_driver, params, poses, e, A, &nres);
-    if (status != FOURRPR_OK) return status;
+                                   use_driver, params, poses, e, A, &nres, &failed);
+    if (status != FOURRPR_OK) return FOURRPR_NO_CONVERGENCE; /* lost what the screening found */
     cost = 0.0;
     for (q = 0; q < nres; ++q) cost += e[q] * e[q];
     info->rms_first = info->rms_last = sqrt(cost / nres);
@@ -1315,6 +1381,13 @@ int fourrpr_calibrate(int n, const int *scheme, const int *k, const double *read
             for (q = 0; q < nres; ++q) s += A2[q * ncal + c] * e[q];
             proj[c] = s;
         }
+        /* converged when the undamped (Gauss-Newton) step is negligible, not a damped one */
+        gauss_newton = 0.0;
+        for (j = 0; j < ncal; ++j) {
+            double s = 0.0;
+            for (c = 0; c < ncal; ++c) s += V[j * ncal + c] * proj[c] / (sv[c] * sv[c] + 0.0);
+            if (fabs(-s / scale[j]) > gauss_newton) gauss_newton = fabs(-s / scale[j]);
+        }
         for (tries = 0; tries < 30; ++tries) {
             for (j = 0; j < FOURRPR_NPARAMS; ++j) step[j] = 0.0;
             biggest = 0.0;
@@ -1331,8 +1404,12 @@ int fourrpr_calibrate(int n, const int *scheme, const int *k, const double *read
             }
             for (q = 0; q < (long)n * FOURRPR_NPOSE; ++q) poses2[q] = poses[q];
             status = fourrpr_calib_eval(n, scheme, k, readings, weights, record_status, cols,
-                                           ncal, use_driver, trial, poses2, e2, A2, &nres2);
-            if (status == FOURRPR_OK) {
+                                           ncal, use_driver, trial, poses2, e2, A2, &nres2,
+                                           &failed);
+            if (status != FOURRPR_OK) { /* damp: a record lost its model MRP at the trial */
+                info->lost_record = failed;
+                info->lost_status = status;
+            } else {
                 cost2 = 0.0;
                 for (q = 0; q < nres2; ++q) cost2 += e2[q] * e2[q];
                 if (biggest <= 1e-13 * size || cost2 <= cost * (1.0 + 1e-9)) {
@@ -1355,7 +1432,7 @@ int fourrpr_calibrate(int n, const int *scheme, const int *k, const double *read
             for (j = 0; j < FOURRPR_NPARAMS; ++j) history[it * (FOURRPR_NPARAMS + 1) + j] = params[j];
             history[it * (FOURRPR_NPARAMS + 1) + FOURRPR_NPARAMS] = info->rms_last;
         }
-        if (biggest <= 1e-13 * size || cost == 0.0) {
+        if (gauss_newton <= 1e-13 * size || cost == 0.0) {
             result = FOURRPR_OK;
             break;
         }

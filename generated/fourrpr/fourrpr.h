@@ -118,7 +118,23 @@ typedef struct {
     double rms_first;     /* rms residual at params0 (weighted) */
     double rms_last;      /* rms residual at the estimate */
     double null_vector[FOURRPR_NPARAMS]; /* unidentifiable combination when rank deficient */
+    int lost_record;      /* first record that lost its model MRP at the last rejected step, -1 */
+    int lost_status;      /* why: a status of mrp or RECORD_MODEL_OUTSIDE_STROKE + actuator */
 } fourrpr_calibration_info;
+
+/* record_status of fourrpr_calibrate: OK (used), a status of fourrpr_mrp at params0 (no model
+ * MRP near the readings), or one of these; the last four plus the index of the actuator at fault.
+ * Screened in this order: scheme/k, weight, readings not finite, outside the strokes, mirror
+ * branch, then the model MRP (its readings inside the strokes). */
+#define FOURRPR_RECORD_BAD_SCHEME 16
+#define FOURRPR_RECORD_BAD_WEIGHT 17
+#define FOURRPR_RECORD_NOT_FINITE 1000 /* reading NaN or infinite */
+#define FOURRPR_RECORD_OUTSIDE_STROKE 2000 /* reading outside the actuator's stroke */
+#define FOURRPR_RECORD_NEGATIVE_LENGTH 3000 /* offset + reading <= 0: mirror of the closure */
+#define FOURRPR_RECORD_MODEL_OUTSIDE_STROKE 4000 /* the model MRP's reading outside the stroke */
+
+/* The kind of a record_status code ("ok", "outside stroke", ...; the actuator is code % 1000). */
+const char *fourrpr_record_reason(int code);
 
 /* Doubles of workspace fourrpr_calibrate needs for n records. */
 long fourrpr_calibrate_work_size(int n, int use_driver);
@@ -129,9 +145,11 @@ long fourrpr_calibrate_work_size(int n, int use_driver);
  * (and of the driver when use_driver). Gauss-Newton with Levenberg-Marquardt fallback from
  * params0; writes params (estimate, all 5), sigma (standard deviations, NaN where
  * undetermined), residuals[r * (1 + use_driver) + .] at the estimate, record_status[r] (OK, or
- * why the record was excluded), history[(max_iter + 1) * (5 + 1)] (parameters and rms
+ * why the record was excluded: see RECORD_BAD_SCHEME), history[(max_iter + 1) * (5 + 1)] (parameters and rms
  * per iteration, may be null) and info. Returns OK, NO_CONVERGENCE, RANK_DEFICIENT (info->
- * null_vector names the combination; params stays at params0), NO_RECORDS or BAD_ARGUMENT. */
+ * null_vector names the combination; params stays at params0), NO_RECORDS or BAD_ARGUMENT.
+ * A trial step at which a used record loses its model MRP, or that MRP leaves a stroke, is
+ * rejected (damped); convergence needs a negligible undamped step. */
 int fourrpr_calibrate(int n, const int *scheme, const int *k, const double *readings,
     const double *weights, const int *cal, int use_driver, const double *params0, int max_iter,
     double *params, double *sigma, double *residuals, int *record_status, double *history,

@@ -218,9 +218,13 @@ int main(int argc, char **argv)
     status = fourrpr_calibrate((int)n, scheme, kk, readings, weights, cal, use_driver, p0,
                                   max_iter, params, sigma, residuals, rstatus, history, &info, work);
     for (i = 0; i < n; ++i) {
-        if (rstatus[i] != FOURRPR_OK)
-            fprintf(stderr, "%s: record %ld excluded: no model MRP near its readings (%s)\n", path,
-                    (long)i + 1, fourrpr_status_name(rstatus[i]));
+        if (rstatus[i] == FOURRPR_OK) continue;
+        fprintf(stderr, "%s: record %ld excluded: %s", path, (long)i + 1,
+                fourrpr_record_reason(rstatus[i]));
+        if (rstatus[i] >= 1000)
+            fprintf(stderr, ": %s\n", fourrpr_actuator_name(rstatus[i] % 1000));
+        else
+            fprintf(stderr, " (%s)\n", fourrpr_status_name(rstatus[i]));
     }
     if (status == FOURRPR_RANK_DEFICIENT) {
         fprintf(stderr, "%s: rank_deficient: rank %d; these records cannot identify", path, info.rank);

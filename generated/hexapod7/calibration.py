@@ -11,6 +11,13 @@ where theta0 is the model MRP (`mrp`) with the locked actuators at their measure
 started from the pose that best fits all readings of the record (`fit_pose`, assembly branch
 through HOME). d(theta0)/d(params) comes from `mrp` (implicit differentiation). This is the
 consistent form of the paper's update (METHOD.md §6), not its Eq. (3) as printed.
+
+Records are screened first (`screen_records`, then the model MRP at params0): a record with a
+reading that is not finite, outside its actuator's stroke (STROKES) or on the mirror branch of
+its closure (offset + reading <= 0), without a model MRP near its readings, or whose model MRP
+has a reading outside a stroke, is excluded with a record_status code (the C driver's codes,
+same values; `record_reason` gives the text). The cost is linear in the record count: the
+numpy batches run in chunks of CHUNK rows.
 """
 
 import math
@@ -18,13 +25,78 @@ from typing import NamedTuple
 
 import numpy as np
 
-from . import (_INDICATORS_GRADIENTS_BATCH, CALIBRATE, FK_MAX_ITER, HOME, M,
-               NO_CONVERGENCE, NOMINAL, NPARAMS, NPOSE, OK, PARAMETERS, SCHEMES, STATUS,
-               MRPResult, _closure_and_jacobian_batch, _ik_batch,
-               _jacobian_params_batch, _jacobian_theta_batch, mrp)
+from . import (_INDICATORS_GRADIENTS_BATCH, ACTUATORS, CALIBRATE, FK_MAX_ITER, HOME, M,
+               NO_CONVERGENCE, NOMINAL, NPARAMS, NPOSE, OK, PARAMETERS, SCHEMES, STATUS, STROKES,
+               MRPResult, _closure_and_jacobian_batch, _ik_batch, _jacobian_params_batch,
+               _jacobian_theta_batch, mrp)
 
 RANK_TOL = 1e-9  # singular values below RANK_TOL * largest (scaled columns) count as zero
 CHUNK = 4096  # rows per numpy batch (records x starts): bounded memory, cost linear in records
+
+#: record_status codes (as in the C driver): OK (used), a status of `mrp` at params0 (no model
+#: MRP near the readings), or one of these; the last four plus the index of the actuator at fault
+RECORD_BAD_SCHEME = 16  # scheme or passive index out of range
+RECORD_BAD_WEIGHT = 17  # weight not a finite number > 0
+RECORD_NOT_FINITE = 1000  # + i: reading of actuator i is NaN or infinite
+RECORD_OUTSIDE_STROKE = 2000  # + i: reading of actuator i outside STROKES[i]
+RECORD_NEGATIVE_LENGTH = 3000  # + i: offset + reading <= 0 (the mirror of the squared closure)
+RECORD_MODEL_OUTSIDE_STROKE = 4000  # + i: the model MRP's reading of actuator i outside STROKES[i]
+
+
+def record_reason(code, readings=None):
+    """Why a record was excluded, from its record_status code (the text `mrpgen calibrate`
+    reports for both engines); `readings`: the record's readings, to quote the one at fault."""
+    code = int(code)
+    if code == OK:
+        return "ok"
+    if code == RECORD_BAD_SCHEME:
+        return "bad scheme or passive index"
+    if code == RECORD_BAD_WEIGHT:
+        return "weight is not a finite number > 0"
+    kind, i = divmod(code, 1000)
+    if kind == 0:
+        return f"no model MRP near the readings ({STATUS.get(code, str(code))})"
+    if not (1 <= kind <= 4 and i < M):
+        return f"unknown record status {code}"
+    lo, hi = map(float, STROKES[i])
+    stroke = f"stroke [{lo!r}, {hi!r}]"
+    value = "" if readings is None else f" = {float(readings[i])!r}"
+    return [f"reading not finite: {ACTUATORS[i]}{value}",
+            f"outside stroke: {ACTUATORS[i]}{value}, {stroke}",
+            f"negative leg length: {ACTUATORS[i]}{value} (offset + reading <= 0, the mirror "
+            "solution of the closure)",
+            f"model MRP outside stroke: {ACTUATORS[i]}, {stroke}"][kind - 1]
+
+
+def _first_actuator(bad, base):
+    """Per row of the boolean (n, M) `bad`: base + the first actuator flagged, 0 if none."""
+    return np.where(bad.any(axis=1), base + np.argmax(bad, axis=1), 0)
+
+
+def screen_records(schemes, passive, readings, weights=None, params=None):
+    """record_status of each record from its data alone (before any MRP is solved): in this
+    order RECORD_BAD_SCHEME, RECORD_BAD_WEIGHT, RECORD_NOT_FINITE, RECORD_OUTSIDE_STROKE,
+    RECORD_NEGATIVE_LENGTH (first actuator at fault), else OK. Same checks as the C driver."""
+    T = np.asarray(readings, dtype=float).reshape(-1, M)
+    n = len(T)
+    s = np.asarray(schemes, dtype=np.int64).reshape(n)
+    k = np.zeros(n, dtype=np.int64) if passive is None else np.asarray(passive, np.int64).reshape(n)
+    w = np.ones(n) if weights is None else np.asarray(weights, dtype=float).reshape(n)
+    p = NOMINAL if params is None else np.asarray(params, dtype=float)
+    npass = np.array([len(sc.passive) for sc in SCHEMES])
+    inside = (s >= 0) & (s < len(SCHEMES))
+    code = np.where(inside & (k >= 0) & (k < npass[np.where(inside, s, 0)]), OK, RECORD_BAD_SCHEME)
+    code = np.where((code == OK) & ~(np.isfinite(w) & (w > 0)), RECORD_BAD_WEIGHT, code)
+    checks = [(~np.isfinite(T), RECORD_NOT_FINITE),
+              (~((T >= STROKES[:, 0]) & (T <= STROKES[:, 1])), RECORD_OUTSIDE_STROKE)]
+    for bad, base in checks:
+        code = np.where(code == OK, _first_actuator(bad, base), code)
+    rest = np.flatnonzero(code == OK)
+    if rest.size:  # dg_i/dtheta_i = -2 (offset_i + theta_i) must be < 0: a positive leg length
+        jt = _stack(_jacobian_theta_batch(list(HOME), list(T[rest].T), list(p)), len(rest))
+        diag = jt.reshape(M, M, len(rest))[np.arange(M), np.arange(M)].T
+        code[rest] = _first_actuator(~(diag < 0.0), RECORD_NEGATIVE_LENGTH)
+    return code
 
 
 FIT_STARTS = 6  # orientations tried by fit_pose: the last pose angle turned by 2 pi k / 6
@@ -55,6 +127,30 @@ def _chunks(n, rows_per_record=1):
     """Slices of at most CHUNK // rows_per_record records covering range(n)."""
     size = max(1, CHUNK // rows_per_record)
     return [slice(a, min(n, a + size)) for a in range(0, n, size)]
+
+
+def _solve_batch(A, B):
+    """np.linalg.solve over a batch of systems A[r] X[r] = B[r] (B: (n, d, nrhs)) that never
+    raises: X[r] is NaN where A[r] or B[r] is not finite or A[r] is exactly singular."""
+    finite = np.isfinite(A).all(axis=(1, 2)) & np.isfinite(B).all(axis=(1, 2))
+    if finite.all():
+        try:
+            return np.linalg.solve(A, B)
+        except np.linalg.LinAlgError:
+            pass
+    out = np.full(B.shape, np.nan)
+    idx = np.flatnonzero(finite)
+    if idx.size == 0:
+        return out
+    try:
+        out[idx] = np.linalg.solve(A[idx], B[idx])
+    except np.linalg.LinAlgError:  # some system is exactly singular: solve them one by one
+        for r in idx:
+            try:
+                out[r] = np.linalg.solve(A[r], B[r])
+            except np.linalg.LinAlgError:
+                pass
+    return out
 
 
 def fit_pose_batch(thetas, params=None, guess=None, max_iter=8):
@@ -95,23 +191,26 @@ def _fit_pose_chunk(T, p, x0, starts, max_iter):
             ok = np.abs(np.linalg.det(A)) > 1e-300
             step = np.zeros_like(X)
             if ok.any():
-                step[ok] = np.linalg.solve(A[ok], b[ok][..., None])[..., 0]
+                step[ok] = _solve_batch(A[ok], b[ok][..., None])[..., 0]
             X = X + step
         return X, cost
 
-    X, cost = gauss_newton(X, TT, FIT_STEPS)
-    cost = np.where(np.all(np.isfinite(X), axis=1), cost, np.inf).reshape(n, S)
-    best = np.argmin(cost, axis=1)
-    Xb = X.reshape(n, S, NPOSE)[np.arange(n), best]
-    Xb, _ = gauss_newton(Xb, T, max_iter)
-    Xb[:, -1] = x0[-1] + np.remainder(Xb[:, -1] - x0[-1] + math.pi, 2 * math.pi) - math.pi
+    with np.errstate(all="ignore"):  # absurd readings may overflow: they give non-finite fits
+        X, cost = gauss_newton(X, TT, FIT_STEPS)
+        finite = np.all(np.isfinite(X), axis=1) & np.isfinite(cost)
+        cost = np.where(finite, cost, np.inf).reshape(n, S)
+        best = np.argmin(cost, axis=1)
+        Xb = X.reshape(n, S, NPOSE)[np.arange(n), best]
+        Xb, _ = gauss_newton(Xb, T, max_iter)
+        Xb[:, -1] = x0[-1] + np.remainder(Xb[:, -1] - x0[-1] + math.pi, 2 * math.pi) - math.pi
     return Xb
 
 
 def mrp_batch(scheme, thetas, guesses, params, k=0, radius=0.25):
     """mrp for many records of one scheme at once. Records the batch does not settle cleanly
-    (no convergence, a nearly singular system, outside the radius, driver near singular) are
-    re-solved one by one with `mrp`, so statuses are exactly those of `mrp`."""
+    (no convergence, a nearly singular system, outside the radius, driver near singular, data
+    that are not finite) are re-solved one by one with `mrp`, so statuses are exactly those of
+    `mrp`. Never raises on bad data."""
     X, TH, SENS, ST, IT = _mrp_arrays(scheme, thetas, guesses, params, k, radius)
     return [MRPResult(X[r], TH[r], SENS[r], int(ST[r]), int(IT[r])) for r in range(len(X))]
 
@@ -141,37 +240,45 @@ def _mrp_chunk(scheme, T, G, p, k, radius):
     ind = _INDICATORS_GRADIENTS_BATCH[subset]
     th_in = list(T.T)
     done = np.zeros(n, dtype=bool)
-    for _ in range(FK_MAX_ITER):
+    failed = ~(np.isfinite(T[:, locked]).all(axis=1) & np.isfinite(X).all(axis=1))
+    with np.errstate(all="ignore"):  # rows that fail are left to the scalar mrp
+        for _ in range(FK_MAX_ITER):
+            xs = list(X.T)
+            g, J = _closure_and_jacobian_batch(xs, th_in, p)
+            g, J = _stack(g, n), _stack(J, n).reshape(M, NPOSE, n)
+            F, dFdx, _ = ind(xs, p)
+            A = np.concatenate([J[locked], _stack(dFdx, n)[None]]).transpose(2, 0, 1)
+            b = np.concatenate([g[locked], _stack(F, n)[subset][None]]).T
+            step = _solve_batch(A, -b[..., None])[..., 0]
+            failed |= ~np.isfinite(step).all(axis=1)
+            step[failed] = 0.0
+            big = np.abs(step).max(axis=1)
+            step *= np.minimum(1.0, 0.25 * radius / np.maximum(big, 1e-300))[:, None]
+            X = X + np.where(done[:, None], 0.0, step)
+            done |= ~failed & (big <= 1e-13 * np.maximum(1.0, np.abs(X).max(axis=1)))
+            if (done | failed).all():
+                break
         xs = list(X.T)
-        g, J = _closure_and_jacobian_batch(xs, th_in, p)
-        g, J = _stack(g, n), _stack(J, n).reshape(M, NPOSE, n)
-        F, dFdx, _ = ind(xs, p)
-        A = np.concatenate([J[locked], _stack(dFdx, n)[None]]).transpose(2, 0, 1)
-        b = np.concatenate([g[locked], _stack(F, n)[subset][None]]).T
-        step = np.linalg.solve(A, -b[..., None])[..., 0]
-        big = np.abs(step).max(axis=1)
-        step *= np.minimum(1.0, 0.25 * radius / np.maximum(big, 1e-300))[:, None]
-        X = X + np.where(done[:, None], 0.0, step)
-        done |= big <= 1e-13 * np.maximum(1.0, np.abs(X).max(axis=1))
-        if done.all():
-            break
-    xs = list(X.T)
-    th = _stack(_ik_batch(xs, p), n)  # (M, n)
-    g, J = _closure_and_jacobian_batch(xs, list(th), p)
-    J = _stack(J, n).reshape(M, NPOSE, n)
-    F, dFdx, dFdp = (_stack(v, n) for v in ind(xs, p))
-    rows = locked + [sc.driver]
-    norms = np.prod(np.linalg.norm(J[rows], axis=1), axis=0)
-    A = np.concatenate([J[locked], dFdx[None]]).transpose(2, 0, 1)
-    Jp = _stack(_jacobian_params_batch(xs, list(th), p), n).reshape(M, NPARAMS, n)
-    gp = np.concatenate([Jp[locked], dFdp[None]]).transpose(2, 0, 1)
-    cond = np.linalg.cond(A)
-    dx = np.linalg.solve(A, -gp)  # (n, NPOSE, NPARAMS)
-    two_l = -np.diagonal(_stack(_jacobian_theta_batch(xs, list(th), p), n).reshape(M, M, n)).T
-    sens = (Jp.transpose(2, 0, 1) + np.einsum("mjn,njp->nmp", J, dx)) / two_l.T[..., None]
-    clean = (done & (np.abs(X - G).max(axis=1) <= radius) & (cond < 1e10)
-             & (np.abs(F[sc.driver_subset]) > 1e-6 * norms) & np.all(two_l != 0, axis=0)
-             & np.all(np.isfinite(sens), axis=(1, 2)))
+        th = _stack(_ik_batch(xs, p), n)  # (M, n)
+        g, J = _closure_and_jacobian_batch(xs, list(th), p)
+        J = _stack(J, n).reshape(M, NPOSE, n)
+        F, dFdx, dFdp = (_stack(v, n) for v in ind(xs, p))
+        rows = locked + [sc.driver]
+        norms = np.prod(np.linalg.norm(J[rows], axis=1), axis=0)
+        A = np.concatenate([J[locked], dFdx[None]]).transpose(2, 0, 1)
+        Jp = _stack(_jacobian_params_batch(xs, list(th), p), n).reshape(M, NPARAMS, n)
+        gp = np.concatenate([Jp[locked], dFdp[None]]).transpose(2, 0, 1)
+        finite = np.isfinite(A).all(axis=(1, 2))
+        cond = np.full(n, np.inf)
+        if finite.any():
+            cond[finite] = np.linalg.cond(A[finite])
+        dx = _solve_batch(A, -gp)  # (n, NPOSE, NPARAMS)
+        two_l = -np.diagonal(_stack(_jacobian_theta_batch(xs, list(th), p), n)
+                             .reshape(M, M, n)).T
+        sens = (Jp.transpose(2, 0, 1) + np.einsum("mjn,njp->nmp", J, dx)) / two_l.T[..., None]
+        clean = (done & ~failed & (np.abs(X - G).max(axis=1) <= radius) & (cond < 1e10)
+                 & (np.abs(F[sc.driver_subset]) > 1e-6 * norms) & np.all(two_l != 0, axis=0)
+                 & np.all(np.isfinite(sens), axis=(1, 2)))
     return X, th.T, sens, clean
 
 
@@ -183,10 +290,18 @@ class Calibration(NamedTuple):
     rank: int
     condition: float
     records_used: int
-    records_excluded: list  # (record index, reason)
+    records_excluded: list  # (record index, reason), reason = record_reason(record_status)
     residuals: np.ndarray  # per used record (rows: passive, [driver]) at the estimate
     unidentifiable: str  # the parameter combination of the null space, '' when full rank
     message: str
+    record_status: np.ndarray  # per input record: OK (used) or why excluded (RECORD_* codes)
+    record_lost: tuple  # (record index, reason) of the first record that lost its model MRP
+    #                     at the last rejected step (None if none; info.lost_record in C)
+
+
+def _outside(TH):
+    """(n, M) boolean: model readings outside the strokes (or not finite)."""
+    return ~((TH >= STROKES[:, 0]) & (TH <= STROKES[:, 1]))
 
 
 def _solve_all(schemes, ks, T, p, poses):
@@ -213,41 +328,44 @@ def calibrate(schemes, readings, passive=None, weights=None, params0=None, calib
 
     schemes[r]: scheme index of record r; readings[r]: all M readings at its MRP; passive[r]:
     which passive actuator of the scheme (default 0); weights[r] (default 1); params0 (default
-    NOMINAL); calibrate: parameter names (default: those marked in the robot file).
+    NOMINAL); calibrate: parameter names (default: those marked in the robot file). Records
+    with bad data are excluded (record_status, records_excluded), never raised on.
     """
     readings = np.asarray(readings, dtype=float).reshape(-1, M)
     n = len(readings)
-    schemes = [int(s) for s in schemes]
-    passive = [0] * n if passive is None else [int(k) for k in passive]
-    w = np.ones(n) if weights is None else np.asarray(weights, dtype=float)
+    schemes = np.asarray(schemes, dtype=np.int64).reshape(n)
+    passive = (np.zeros(n, dtype=np.int64) if passive is None
+               else np.asarray(passive, dtype=np.int64).reshape(n))
+    w = np.ones(n) if weights is None else np.asarray(weights, dtype=float).reshape(n)
     p = np.array(NOMINAL if params0 is None else params0, dtype=float)
     names = [q for q, c in zip(PARAMETERS, CALIBRATE) if c] if calibrate is None else list(calibrate)
     unknown = [q for q in names if q not in PARAMETERS]
     if unknown:
         raise ValueError(f"unknown parameters: {', '.join(unknown)}")
+    with np.errstate(all="ignore"):  # bad records are excluded by status, not by warnings
+        return _calibrate(schemes, readings, passive, w, p, names, use_driver, max_iter, tol)
+
+
+def _calibrate(schemes, readings, passive, w, p, names, use_driver, max_iter, tol):
     cols = [PARAMETERS.index(q) for q in names]
     nper = 2 if use_driver else 1
-    # starting poses from the readings alone; records without an MRP near them are excluded
-    schemes, passive = np.array(schemes, dtype=np.int64), np.array(passive, dtype=np.int64)
-    npass = np.array([len(sc.passive) for sc in SCHEMES])
-    inside = (schemes >= 0) & (schemes < len(SCHEMES))
-    ok = inside & (passive >= 0) & (passive < npass[np.where(inside, schemes, 0)])
-    valid = np.flatnonzero(ok)
-    excluded = [(int(r), "bad scheme or passive index") for r in np.flatnonzero(~ok)]
-    # the fit is only a guess (readings and model disagree until calibrated, so Gauss-Newton
-    # converges linearly); any finite pose is handed to mrp, which decides
-    fits = fit_pose_batch(readings[valid], params=p)
-    X, TH, SENS, ST = _solve_all(schemes[valid], passive[valid], readings[valid], p, fits)
-    excluded += [(int(r), f"no model MRP near the readings ({STATUS[int(st)]})")
-                 for r, st in zip(valid[ST != OK], ST[ST != OK])]
-    excluded.sort()
-    keep = ST == OK
-    index = valid[keep]
+    # screening: the data alone, then the model MRP at params0 from the pose that best fits the
+    # readings (only a guess: readings and model disagree until calibrated, so Gauss-Newton
+    # converges linearly; any finite pose is handed to mrp, which decides)
+    code = screen_records(schemes, passive, readings, w, p)
+    cand = np.flatnonzero(code == OK)
+    fits = fit_pose_batch(readings[cand], params=p)
+    X, TH, SENS, ST = _solve_all(schemes[cand], passive[cand], readings[cand], p, fits)
+    code[cand] = np.where(ST != OK, ST, _first_actuator(_outside(TH), RECORD_MODEL_OUTSIDE_STROKE))
+    keep = code[cand] == OK
+    index = cand[keep]
+    excluded = [(int(r), record_reason(code[r], readings[r])) for r in np.flatnonzero(code != OK)]
     sch, ks, T = schemes[index], passive[index], readings[index]
     poses = X[keep]
     first = (X[keep], TH[keep], SENS[keep], ST[keep])
     # the residual rows of each record: its passive actuator [and its driver]
-    passive_of = np.array([[sc.passive[min(j, len(sc.passive) - 1)] for j in range(npass.max())]
+    npass = max(len(sc.passive) for sc in SCHEMES)
+    passive_of = np.array([[sc.passive[min(j, len(sc.passive) - 1)] for j in range(npass)]
                            for sc in SCHEMES])
     driver_of = np.array([sc.driver for sc in SCHEMES])
     which = passive_of[sch, ks][:, None]
@@ -257,27 +375,30 @@ def calibrate(schemes, readings, passive=None, weights=None, params0=None, calib
     rows_w = np.repeat(np.sqrt(w[index]), nper)
 
     def evaluate(params, solved=None):
-        """Weighted residuals and Jacobian (calibrated columns) at params (None if a record
-        lost its MRP); updates the poses."""
+        """Weighted residuals, Jacobian (calibrated columns), new poses; or None and the
+        records whose model MRP was lost [(record index, code)]."""
         Xs, THs, SENSs, STs = solved if solved is not None else _solve_all(sch, ks, T, params,
                                                                             poses)
-        bad = [(int(index[r]), STATUS[int(STs[r])]) for r in np.flatnonzero(STs != OK)]
-        poses[STs == OK] = Xs[STs == OK]
-        if bad:
-            return None, None, bad
+        bad = np.where(STs != OK, STs, _first_actuator(_outside(THs), RECORD_MODEL_OUTSIDE_STROKE))
+        if bad.any():
+            return None, None, None, [(int(index[r]), int(bad[r])) for r in np.flatnonzero(bad)]
         e = (T[rec, which] - THs[rec, which]).reshape(-1)
         J = (-SENSs[rec, which]).reshape(len(e), NPARAMS)
-        return e * rows_w, J[:, cols] * rows_w[:, None], bad
+        return e * rows_w, J[:, cols] * rows_w[:, None], Xs, []
 
     history, status, message, lam = [], "no_convergence", "", 0.0
-    rank, cond, combo = 0, math.inf, ""
+    rank, cond, combo, lost = 0, math.inf, "", None
+
+    def result(status, p, sigma, e, message):
+        per_record = (e / rows_w).reshape(len(index), nper) if e is not None else np.zeros(0)
+        return Calibration(status, dict(zip(PARAMETERS, p.tolist())), sigma, history, rank, cond,
+                           len(index), excluded, per_record, combo, message, code,
+                           lost and (lost[0], record_reason(lost[1], readings[lost[0]])))
+
     if not len(index):
-        return Calibration("no_records", dict(zip(PARAMETERS, p)), {q: math.nan for q in names},
-                           [], 0, math.inf, 0, excluded, np.zeros(0), "",
-                           "no record has a model MRP near its readings")
-    e, J, bad = evaluate(p, first)  # the screening already solved every MRP at params0
-    if bad:
-        raise RuntimeError(f"records lost their MRP at the start: {bad}")
+        return result("no_records", p, {q: math.nan for q in names}, None,
+                      f"no usable records: all {len(readings)} excluded")
+    e, J, _, bad = evaluate(p, first)  # the screening already solved every MRP at params0
     history.append({"iteration": 0, "parameters": dict(zip(PARAMETERS, p.tolist())),
                     "rms": float(np.sqrt(np.mean(e * e))), "step": 0.0, "damping": 0.0})
     for it in range(1, max_iter + 1):
@@ -299,14 +420,23 @@ def calibrate(schemes, readings, passive=None, weights=None, params0=None, calib
                        f"cannot identify the combination{'s' if len(combos) > 1 else ''} {combo}")
             break
         cost = float(e @ e)
+        ue = u.T @ e
+
+        def step_for(lam):
+            step = np.zeros(NPARAMS)
+            step[cols] = -(vt.T @ ((sv / (sv * sv + lam)) * ue)) / scale
+            return step
+
+        # converged when the undamped (Gauss-Newton) step is negligible, not a damped one
+        gauss_newton = step_for(0.0)
         # Gauss-Newton step (lam = 0), Levenberg-Marquardt damping when it does not decrease
+        # the cost or a record loses its model MRP (or it leaves a stroke) at the trial
         accepted = False
         for _ in range(30):
-            step_s = -(vt.T @ ((sv / (sv * sv + lam)) * (u.T @ e)))
-            step = np.zeros(NPARAMS)
-            step[cols] = step_s / scale
+            step = gauss_newton if lam == 0.0 else step_for(lam)
             trial = p + step
-            e2, J2, bad = evaluate(trial)
+            e2, J2, X2, bad = evaluate(trial)
+            lost = bad[0] if bad else lost
             small = np.abs(step).max() <= tol * max(1.0, np.abs(p).max())
             if e2 is not None and (small or float(e2 @ e2) <= cost * (1 + 1e-9)):
                 accepted = True
@@ -316,21 +446,22 @@ def calibrate(schemes, readings, passive=None, weights=None, params0=None, calib
             message = "no step decreased the residual"
             break
         lam = lam / 10.0 if lam > 1e-12 * sv[0] ** 2 else 0.0
-        p, e, J = trial, e2, J2
+        p, e, J, poses = trial, e2, J2, X2
         history.append({"iteration": it, "parameters": dict(zip(PARAMETERS, p.tolist())),
                         "rms": float(np.sqrt(np.mean(e * e))),
                         "step": float(np.abs(step).max()), "damping": float(lam)})
-        if np.abs(step).max() <= tol * max(1.0, np.abs(p).max()) or float(e @ e) == 0.0:
+        if np.abs(gauss_newton).max() <= tol * max(1.0, np.abs(p).max()) or float(e @ e) == 0.0:
             status = "converged"
             break
     else:
         status, message = "no_convergence", f"not converged in {max_iter} iterations"
+    if status == "no_convergence" and lost:
+        message += (f"; steps were cut back where record index {lost[0]} lost its model "
+                    f"MRP ({record_reason(lost[1], readings[lost[0]])})")
     dof = len(e) - len(cols)
     sigma = {q: math.nan for q in names}
     if status != "rank_deficient" and dof > 0:
         s2 = float(e @ e) / dof
         cov = np.linalg.inv(J.T @ J) * s2
         sigma = {q: float(math.sqrt(max(cov[a, a], 0.0))) for a, q in enumerate(names)}
-    per_record = (e / rows_w).reshape(len(index), nper)
-    return Calibration(status, dict(zip(PARAMETERS, p.tolist())), sigma, history, rank, cond,
-                       len(index), excluded, per_record, combo, message)
+    return result(status, p, sigma, e, message)

@@ -6526,11 +6526,66 @@ long hexapod7_calibrate_work_size(int n, int use_driver)
     return 2L * n * HEXAPOD7_NPOSE + 2L * nres * (HEXAPOD7_NPARAMS + 1);
 }
 
+/* Index of the first reading outside its actuator's stroke (or not finite), -1 if none. */
+static int hexapod7_outside_stroke(const double *theta)
+{
+    double lo[HEXAPOD7_M], hi[HEXAPOD7_M];
+    int i;
+    hexapod7_strokes(lo, hi);
+    for (i = 0; i < HEXAPOD7_M; ++i) {
+        if (!(theta[i] >= lo[i] && theta[i] <= hi[i])) return i;
+    }
+    return -1;
+}
+
+/* Screening of record r from its data alone (the same checks, in the same order, as the
+ * Python screen_records): OK or a RECORD_* code. */
+static int hexapod7_screen_record(int scheme, int k, const double *t, const double *weight,
+    const double *params)
+{
+    double x[HEXAPOD7_NPOSE], jt[HEXAPOD7_M * HEXAPOD7_M];
+    int locked[HEXAPOD7_DOF] = {0}, driver = 0, passive[HEXAPOD7_MAX_PASSIVE] = {0};
+    int inds[HEXAPOD7_MAX_PASSIVE] = {0};
+    int dsub, i;
+    if (hexapod7_scheme(scheme, locked, &driver, passive, inds, &dsub) != HEXAPOD7_OK
+        || k < 0 || k >= HEXAPOD7_MAX_PASSIVE)
+        return HEXAPOD7_RECORD_BAD_SCHEME;
+    if (weight && !(isfinite(*weight) && *weight > 0.0)) return HEXAPOD7_RECORD_BAD_WEIGHT;
+    for (i = 0; i < HEXAPOD7_M; ++i) {
+        if (!isfinite(t[i])) return HEXAPOD7_RECORD_NOT_FINITE + i;
+    }
+    i = hexapod7_outside_stroke(t);
+    if (i >= 0) return HEXAPOD7_RECORD_OUTSIDE_STROKE + i;
+    /* dg_i/dtheta_i = -2 (offset_i + theta_i) < 0: a positive leg length, not the mirror */
+    hexapod7_home(x);
+    hexapod7_jacobian_theta(x, t, params, jt);
+    for (i = 0; i < HEXAPOD7_M; ++i) {
+        if (!(jt[i * HEXAPOD7_M + i] < 0.0)) return HEXAPOD7_RECORD_NEGATIVE_LENGTH + i;
+    }
+    return HEXAPOD7_OK;
+}
+
+const char *hexapod7_record_reason(int code)
+{
+    if (code == HEXAPOD7_OK) return "ok";
+    if (code == HEXAPOD7_RECORD_BAD_SCHEME) return "bad scheme or passive index";
+    if (code == HEXAPOD7_RECORD_BAD_WEIGHT) return "weight is not a finite number > 0";
+    if (code > 0 && code < 1000) return "no model MRP near the readings";
+    switch (code / 1000 * 1000) {
+    case HEXAPOD7_RECORD_NOT_FINITE: return "reading not finite";
+    case HEXAPOD7_RECORD_OUTSIDE_STROKE: return "outside stroke";
+    case HEXAPOD7_RECORD_NEGATIVE_LENGTH: return "negative leg length";
+    case HEXAPOD7_RECORD_MODEL_OUTSIDE_STROKE: return "model MRP outside stroke";
+    default: return "unknown";
+    }
+}
+
 /* Residuals e[nres] and scaled Jacobian A[nres x ncal] (columns cols) of the used records at p;
- * poses are the Newton starts (updated). Returns OK or the status of the first failing record. */
+ * poses are the Newton starts (updated). Returns OK or, for the first failing record (*failed),
+ * the status of its mrp or RECORD_MODEL_OUTSIDE_STROKE + actuator. */
 static int hexapod7_calib_eval(int n, const int *scheme, const int *k, const double *readings,
     const double *weights, const int *record_status, const int *cols, int ncal, int use_driver,
-    const double *p, double *poses, double *e, double *A, int *nres)
+    const double *p, double *poses, double *e, double *A, int *nres, int *failed)
 {
     double th[HEXAPOD7_M], sens[HEXAPOD7_M * HEXAPOD7_NPARAMS], x[HEXAPOD7_NPOSE];
     int locked[HEXAPOD7_DOF] = {0}, driver = 0, passive[HEXAPOD7_MAX_PASSIVE] = {0};
@@ -6543,7 +6598,12 @@ static int hexapod7_calib_eval(int n, const int *scheme, const int *k, const dou
         if (record_status[r] != HEXAPOD7_OK) continue;
         status = hexapod7_mrp(scheme[r], k[r], t, p, poses + (long)r * HEXAPOD7_NPOSE, 0.25, x,
                                 th, sens, &it);
-        if (status != HEXAPOD7_OK) return status;
+        if (status == HEXAPOD7_OK && (c = hexapod7_outside_stroke(th)) >= 0)
+            status = HEXAPOD7_RECORD_MODEL_OUTSIDE_STROKE + c;
+        if (status != HEXAPOD7_OK) {
+            *failed = r;
+            return status;
+        }
         for (c = 0; c < HEXAPOD7_NPOSE; ++c) poses[(long)r * HEXAPOD7_NPOSE + c] = x[c];
         hexapod7_scheme(scheme[r], locked, &driver, passive, inds, &dsub);
         for (q = 0; q <= (use_driver != 0); ++q) {
@@ -6613,8 +6673,9 @@ int hexapod7_calibrate(int n, const int *scheme, const int *k, const double *rea
     double *e2 = A + nmax * HEXAPOD7_NPARAMS, *A2 = e2 + nmax;
     double V[HEXAPOD7_NPARAMS * HEXAPOD7_NPARAMS], sv[HEXAPOD7_NPARAMS], scale[HEXAPOD7_NPARAMS];
     double trial[HEXAPOD7_NPARAMS], step[HEXAPOD7_NPARAMS], proj[HEXAPOD7_NPARAMS];
-    double lam = 0.0, cost, smax;
+    double lam = 0.0, cost, smax, gauss_newton;
     int cols[HEXAPOD7_NPARAMS], ncal = 0, nres = 0, nres2 = 0, r, c, j, it, status, used = 0;
+    int failed = -1;
     int result = HEXAPOD7_NO_CONVERGENCE;
     long q;
     if (n < 0 || !info || (n > 0 && (!scheme || !k || !readings || !record_status || !work))
@@ -6632,20 +6693,25 @@ int hexapod7_calibrate(int n, const int *scheme, const int *k, const double *rea
     info->records_used = 0;
     info->condition = HUGE_VAL;
     info->rms_first = info->rms_last = NAN;
+    info->lost_record = -1;
+    info->lost_status = HEXAPOD7_OK;
     if (ncal == 0) return HEXAPOD7_BAD_ARGUMENT;
-    /* starting poses from the readings alone; records with no MRP near them are excluded */
+    /* screening: the data alone, then the model MRP at params0 from the pose that best fits
+     * the readings; excluded records keep the reason in record_status */
     for (r = 0; r < n; ++r) {
         double home[HEXAPOD7_NPOSE], x[HEXAPOD7_NPOSE], th[HEXAPOD7_M], sens[HEXAPOD7_M * HEXAPOD7_NPARAMS];
-        int i, finite = 1;
-        for (i = 0; i < HEXAPOD7_M; ++i) finite = finite && isfinite(readings[(long)r * HEXAPOD7_M + i]);
-        if (!finite || (weights && !(weights[r] > 0.0))) {
-            record_status[r] = HEXAPOD7_BAD_ARGUMENT;
-            continue;
-        }
+        int i;
+        record_status[r] = hexapod7_screen_record(scheme[r], k[r], readings + (long)r * HEXAPOD7_M,
+                                                    weights ? weights + r : 0, params0);
+        if (record_status[r] != HEXAPOD7_OK) continue;
         hexapod7_home(home);
         hexapod7_fit_pose(readings + (long)r * HEXAPOD7_M, params0, home, poses + (long)r * HEXAPOD7_NPOSE);
         record_status[r] = hexapod7_mrp(scheme[r], k[r], readings + (long)r * HEXAPOD7_M, params0,
                                           poses + (long)r * HEXAPOD7_NPOSE, 0.25, x, th, sens, &it);
+        if (record_status[r] == HEXAPOD7_OK) {
+            i = hexapod7_outside_stroke(th);
+            if (i >= 0) record_status[r] = HEXAPOD7_RECORD_MODEL_OUTSIDE_STROKE + i;
+        }
         if (record_status[r] == HEXAPOD7_OK) {
             for (i = 0; i < HEXAPOD7_NPOSE; ++i) poses[(long)r * HEXAPOD7_NPOSE + i] = x[i];
             ++used;
@@ -6654,8 +6720,8 @@ int hexapod7_calibrate(int n, const int *scheme, const int *k, const double *rea
     info->records_used = used;
     if (used == 0) return HEXAPOD7_NO_RECORDS;
     status = hexapod7_calib_eval(n, scheme, k, readings, weights, record_status, cols, ncal,
-                                   use_driver, params, poses, e, A, &nres);
-    if (status != HEXAPOD7_OK) return status;
+                                   use_driver, params, poses, e, A, &nres, &failed);
+    if (status != HEXAPOD7_OK) return HEXAPOD7_NO_CONVERGENCE; /* lost what the screening found */
     cost = 0.0;
     for (q = 0; q < nres; ++q) cost += e[q] * e[q];
     info->rms_first = info->rms_last = sqrt(cost / nres);
@@ -6704,6 +6770,13 @@ int hexapod7_calibrate(int n, const int *scheme, const int *k, const double *rea
             for (q = 0; q < nres; ++q) s += A2[q * ncal + c] * e[q];
             proj[c] = s;
         }
+        /* converged when the undamped (Gauss-Newton) step is negligible, not a damped one */
+        gauss_newton = 0.0;
+        for (j = 0; j < ncal; ++j) {
+            double s = 0.0;
+            for (c = 0; c < ncal; ++c) s += V[j * ncal + c] * proj[c] / (sv[c] * sv[c] + 0.0);
+            if (fabs(-s / scale[j]) > gauss_newton) gauss_newton = fabs(-s / scale[j]);
+        }
         for (tries = 0; tries < 30; ++tries) {
             for (j = 0; j < HEXAPOD7_NPARAMS; ++j) step[j] = 0.0;
             biggest = 0.0;
@@ -6720,8 +6793,12 @@ int hexapod7_calibrate(int n, const int *scheme, const int *k, const double *rea
             }
             for (q = 0; q < (long)n * HEXAPOD7_NPOSE; ++q) poses2[q] = poses[q];
             status = hexapod7_calib_eval(n, scheme, k, readings, weights, record_status, cols,
-                                           ncal, use_driver, trial, poses2, e2, A2, &nres2);
-            if (status == HEXAPOD7_OK) {
+                                           ncal, use_driver, trial, poses2, e2, A2, &nres2,
+                                           &failed);
+            if (status != HEXAPOD7_OK) { /* damp: a record lost its model MRP at the trial */
+                info->lost_record = failed;
+                info->lost_status = status;
+            } else {
                 cost2 = 0.0;
                 for (q = 0; q < nres2; ++q) cost2 += e2[q] * e2[q];
                 if (biggest <= 1e-13 * size || cost2 <= cost * (1.0 + 1e-9)) {
@@ -6744,7 +6821,7 @@ int hexapod7_calibrate(int n, const int *scheme, const int *k, const double *rea
             for (j = 0; j < HEXAPOD7_NPARAMS; ++j) history[it * (HEXAPOD7_NPARAMS + 1) + j] = params[j];
             history[it * (HEXAPOD7_NPARAMS + 1) + HEXAPOD7_NPARAMS] = info->rms_last;
         }
-        if (biggest <= 1e-13 * size || cost == 0.0) {
+        if (gauss_newton <= 1e-13 * size || cost == 0.0) {
             result = HEXAPOD7_OK;
             break;
         }
