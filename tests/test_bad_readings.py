@@ -171,6 +171,25 @@ def variant(tmp_path, name, text):
     return path, out
 
 
+def test_without_strokes_the_mirror_branch_is_excluded(plant, tmp_path):
+    """A robot file without strokes: a reading with offset + reading < 0 is the mirror solution
+    of the squared closure; absurd readings find no model MRP. Both engines alike."""
+    text = re.sub(r",\s*stroke: \[[^\]]*\]", "", (ROOT / "robots" / "4rpr.yaml").read_text())
+    robot, folder = variant(tmp_path, "free", text)
+    assert np.all(np.isinf(load_package(folder).STROKES))
+    path = corrupt(plant, tmp_path / "bad.csv", {3: {"theta3": "-0.25"}, 7: {"theta3": "-0.25"},
+                                                 11: {"theta1": "1e6"}, 12: {"theta2": "1e300"}})
+    py, c = both_engines(path, "-g", str(folder), robot=robot)
+    reasons = {e["line"]: e["reason"] for e in py["records_excluded"]}
+    mirror = ("negative leg length: theta3 = -0.25 (offset + reading <= 0, the mirror solution "
+              "of the closure)")
+    assert reasons[3] == reasons[7] == mirror
+    assert sorted(reasons) == [3, 7, 11, 12]
+    assert reasons[11].startswith("no model MRP near the readings (")
+    assert py["status"] == "converged"
+    assert np.abs(estimate(py) - estimate(c)).max() < 1e-9
+
+
 def test_model_mrp_leaving_the_stroke_is_not_used(tmp_path):
     """A stroke bound that every measured reading and every model MRP at the nominal parameters
     respects, but the model MRP of one record crosses at the estimate: no engine uses it there.

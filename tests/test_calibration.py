@@ -101,7 +101,8 @@ def test_hexapod_gauge_freedoms_are_named():
     """Self-calibration cannot fix the base or the platform frame (METHOD.md §6): for hexapod7
     all 49 parameters give rank 49 - 12 = 37 and the driver names the null space. (Recovering
     the geometry of hexapod7 needs an experiment design for spatial machines: a later issue.)
-    One MRP per scheme with every reading inside the strokes (the drivers exclude the others)."""
+    One MRP per scheme with every reading inside the strokes (the drivers exclude the others);
+    both drivers exclude the same records."""
     hexa = load_package(ROOT / "generated" / "hexapod7")
     lib = hexa.c_library()
     rng = np.random.default_rng(0)
@@ -130,6 +131,7 @@ def test_hexapod_gauge_freedoms_are_named():
     py = CAL_HEXA(hexa).calibrate(schemes, readings, calibrate=list(hexa.PARAMETERS))
     assert py.status == "rank_deficient" and py.rank == 37
     assert py.unidentifiable.count(";") == 11  # twelve null directions, all named
+    assert py.records_excluded == full["records_excluded"]  # one fit_pose in both languages
 
 
 def CAL_HEXA(pkg):  # noqa: N802

@@ -26,8 +26,8 @@ from typing import NamedTuple
 import numpy as np
 
 from . import (_INDICATORS_GRADIENTS_BATCH, ACTUATORS, CALIBRATE, FK_MAX_ITER, HOME, M,
-               NO_CONVERGENCE, NOMINAL, NPARAMS, NPOSE, OK, PARAMETERS, SCHEMES, STATUS, STROKES,
-               MRPResult, _closure_and_jacobian_batch, _ik_batch, _jacobian_params_batch,
+               NO_CONVERGENCE, NOMINAL, NPARAMS, NPOSE, OK, PARAMETERS, SCHEMES, SINGULAR, STATUS,
+               STROKES, MRPResult, _closure_and_jacobian_batch, _ik_batch, _jacobian_params_batch,
                _jacobian_theta_batch, mrp)
 
 RANK_TOL = 1e-9  # singular values below RANK_TOL * largest (scaled columns) count as zero
@@ -110,9 +110,9 @@ def fit_pose(theta, guess=None, params=None, max_iter=8):
     `guess` (default HOME) and from more starts with the last pose angle turned by multiples of
     2 pi / FIT_STARTS and roll/pitch tilted (FIT_TILTS) (one start can end in a local minimum: another
     orientation): FIT_STEPS steps from each, then the smallest residual is refined. The same
-    algorithm as fit_pose_batch, for one record. Returns (x, status)."""
-    x = fit_pose_batch([theta], params, guess, max_iter)[0]
-    return x, OK if np.all(np.isfinite(x)) else NO_CONVERGENCE
+    algorithm as fit_pose_batch, for one record, and as the C fit_pose. Returns (x, status)."""
+    x, found = _fit_pose_all(np.asarray(theta, dtype=float).reshape(1, M), params, guess, max_iter)
+    return x[0], OK if found[0] and np.all(np.isfinite(x[0])) else NO_CONVERGENCE
 
 
 def _stack(values, n):
@@ -157,7 +157,11 @@ def fit_pose_batch(thetas, params=None, guess=None, max_iter=8):
     """fit_pose for many records at once (rows of `thetas`), vectorised; the starts of all
     records run as one batch (in chunks of CHUNK rows; each record's fit is independent of
     the others)."""
-    T = np.asarray(thetas, dtype=float).reshape(-1, M)
+    return _fit_pose_all(np.asarray(thetas, dtype=float).reshape(-1, M), params, guess,
+                         max_iter)[0]
+
+
+def _fit_pose_all(T, params, guess, max_iter):
     p = list(NOMINAL if params is None else np.asarray(params, dtype=float))
     x0 = np.array(HOME if guess is None else guess, dtype=float)
     starts = []
@@ -168,42 +172,102 @@ def fit_pose_batch(thetas, params=None, guess=None, max_iter=8):
             for j, v in enumerate(tilt):
                 st[NPOSE - 3 + j] += v
             starts.append(st)
-    out = np.empty((len(T), NPOSE))
+    X, found = np.empty((len(T), NPOSE)), np.zeros(len(T), dtype=bool)
     for c in _chunks(len(T), len(starts)):
-        out[c] = _fit_pose_chunk(T[c], p, x0, np.array(starts), max_iter)
-    return out
+        X[c], found[c] = _fit_pose_chunk(T[c], p, x0, np.array(starts), max_iter)
+    return X, found
+
+
+def _solve_pivot_batch(a, b):
+    """The C solve over a batch: Gaussian elimination with partial pivoting, the same operations
+    in the same order, `ok` False where a pivot falls below 1e-13 of the largest entry of a[r]
+    (the C's SINGULAR). a: (n, d, d), b: (n, d, nrhs); returns (x, ok)."""
+    a, b = a.copy(), b.copy()
+    n, d = a.shape[:2]
+    rows = np.arange(n)
+    scale = np.abs(a).reshape(n, -1).max(axis=1) if d else np.zeros(n)
+    ok = scale > 0.0
+    for k in range(d):
+        col = np.abs(a[:, k:, k])
+        piv = k + np.argmax(col, axis=1)  # the first largest, as the C
+        ok &= col[rows, piv - k] > 1e-13 * scale
+        swap = np.flatnonzero(piv != k)
+        if swap.size:
+            pk = piv[swap]
+            a[swap, k], a[swap, pk] = a[swap, pk], a[swap, k].copy()
+            b[swap, k], b[swap, pk] = b[swap, pk], b[swap, k].copy()
+        for i in range(k + 1, d):
+            f = a[:, i, k] / a[:, k, k]
+            a[:, i, k:] -= f[:, None] * a[:, k, k:]
+            b[:, i] -= f[:, None] * b[:, k]
+    for k in range(d - 1, -1, -1):
+        s = b[:, k].copy()
+        for j in range(k + 1, d):
+            s -= a[:, k, j, None] * b[:, j]
+        b[:, k] = s / a[:, k, k, None]
+    return b, ok
+
+
+def _closure_rows(X, T, p):
+    """Closure g (rows, M) and pose Jacobian (rows, M, NPOSE) of every row (pose, readings)."""
+    g, J = _closure_and_jacobian_batch(list(X.T), list(T.T), p)
+    return _stack(g, len(X)).T, _stack(J, len(X)).T.reshape(len(X), M, NPOSE)
+
+
+def _gauss_newton_fit(X, T, p, steps):
+    """The C fit_from on every row (pose X[r], readings T[r]): Gauss-Newton on the normal
+    equations of the closure, stopping when a step is below 1e-8 of the pose size (OK), when the
+    normal matrix is singular (SINGULAR, pose unchanged) or a step is not finite
+    (NO_CONVERGENCE); NO_CONVERGENCE after `steps` steps. Returns (X, status)."""
+    X = X.copy()
+    status, live = np.full(len(X), NO_CONVERGENCE), np.ones(len(X), dtype=bool)
+    for _ in range(steps):
+        act = np.flatnonzero(live)
+        if act.size == 0:
+            break
+        g, J = _closure_rows(X, T, p) if act.size == len(X) else _closure_rows(X[act], T[act], p)
+        A, b = np.zeros((act.size, NPOSE, NPOSE)), np.zeros((act.size, NPOSE))
+        for r in range(M):  # summed in the order of the C
+            A += J[:, r, :, None] * J[:, r, None, :]
+            b -= J[:, r, :] * g[:, r, None]
+        step, ok = _solve_pivot_batch(A, b[..., None])
+        status[act[~ok]], live[act[~ok]] = SINGULAR, False
+        go, step = act[ok], step[ok, :, 0]
+        X[go] = X[go] + step
+        big = np.abs(step).max(axis=1)
+        bad = ~np.isfinite(big)
+        conv = ~bad & (big <= 1e-8 * np.maximum(1.0, np.abs(X[go]).max(axis=1)))
+        status[go[conv]] = OK
+        live[go[bad | conv]] = False
+    return X, status
 
 
 def _fit_pose_chunk(T, p, x0, starts, max_iter):
+    """The C fit_pose on every record (row of T): returns (poses, found)."""
     n, S = len(T), len(starts)
     X = np.repeat(starts[None], n, axis=0).reshape(n * S, NPOSE)
     TT = np.repeat(T, S, axis=0)
-
-    def gauss_newton(X, TT, steps):
-        cost = np.full(len(X), np.inf)
-        for _ in range(steps):
-            g, J = _closure_and_jacobian_batch(list(X.T), list(TT.T), p)
-            g = _stack(g, len(X)).T  # (rows, M)
-            J = _stack(J, len(X)).T.reshape(len(X), M, NPOSE)
-            cost = np.einsum("ij,ij->i", g, g)
-            A = np.einsum("rmi,rmj->rij", J, J)
-            b = -np.einsum("rmi,rm->ri", J, g)
-            ok = np.abs(np.linalg.det(A)) > 1e-300
-            step = np.zeros_like(X)
-            if ok.any():
-                step[ok] = _solve_batch(A[ok], b[ok][..., None])[..., 0]
-            X = X + step
-        return X, cost
-
     with np.errstate(all="ignore"):  # absurd readings may overflow: they give non-finite fits
-        X, cost = gauss_newton(X, TT, FIT_STEPS)
-        finite = np.all(np.isfinite(X), axis=1) & np.isfinite(cost)
-        cost = np.where(finite, cost, np.inf).reshape(n, S)
-        best = np.argmin(cost, axis=1)
-        Xb = X.reshape(n, S, NPOSE)[np.arange(n), best]
-        Xb, _ = gauss_newton(Xb, T, max_iter)
-        Xb[:, -1] = x0[-1] + np.remainder(Xb[:, -1] - x0[-1] + math.pi, 2 * math.pi) - math.pi
-    return Xb
+        X, status = _gauss_newton_fit(X, TT, p, FIT_STEPS)  # unconverged fits count too
+        usable = (status != SINGULAR) & np.all(np.isfinite(X), axis=1)
+        g = _closure_rows(X, TT, p)[0]
+        cost = np.zeros(n * S)
+        for r in range(M):
+            cost += g[:, r] * g[:, r]
+        cost = np.where(usable, cost, np.nan).reshape(n, S)
+        # the first start better than all before it by 1e-9 (relative), as in the C
+        best, pick = np.full(n, np.inf), np.full(n, -1)
+        for s in range(S):
+            better = cost[:, s] < best * (1.0 - 1e-9)
+            best, pick = np.where(better, cost[:, s], best), np.where(better, s, pick)
+        found = pick >= 0
+        Xb = np.where(found[:, None], X.reshape(n, S, NPOSE)[np.arange(n), np.maximum(pick, 0)],
+                      x0)
+        Xb[found] = _gauss_newton_fit(Xb[found], T[found], p, max_iter)[0]  # refine the best
+        d = Xb[:, -1] - x0[-1]  # reported on the turn nearest the guess
+        Xb[:, -1] = np.where(found, x0[-1] + (d - 2 * math.pi * np.floor(d / (2 * math.pi) + 0.5)),
+                             Xb[:, -1])
+    return Xb, found
 
 
 def mrp_batch(scheme, thetas, guesses, params, k=0, radius=0.25):

@@ -6494,8 +6494,8 @@ int hexapod7_fit_pose(const double *theta, const double *params, const double *g
         int st, finite;
         for (i = 0; i < HEXAPOD7_NPOSE; ++i) y[i] = guess[i];
         y[HEXAPOD7_NPOSE - 1] += two_pi * (k % 6) / 6.0;
-        y[HEXAPOD7_NPOSE - 3] += tilt[(k / 6) % 3];
-        y[HEXAPOD7_NPOSE - 2] += tilt[(k / 18) % 3];
+        y[HEXAPOD7_NPOSE - 3] += tilt[(k / 18) % 3]; /* the order of the Python FIT_TILTS */
+        y[HEXAPOD7_NPOSE - 2] += tilt[(k / 6) % 3];
         st = hexapod7_fit_from(theta, params, y, 4); /* unconverged fits count too */
         finite = st != HEXAPOD7_SINGULAR;
         for (i = 0; i < HEXAPOD7_NPOSE; ++i) finite = finite && isfinite(y[i]);
