@@ -84,7 +84,7 @@ def test_program_names_excluded_records_by_line(program, tmp_path):
     res = run_program(program, str(tmp_path / "m.csv"))
     check_clean(res, "excluded")
     excluded = [x for x in res.stderr.splitlines() if "excluded" in x]
-    assert excluded == [f"{tmp_path / 'm.csv'}:11: excluded: no model MRP near its readings "
+    assert excluded == [f"{tmp_path / 'm.csv'}:11: excluded: no model MRP near the readings "
                         "(mrp_not_found)"], res.stderr
     assert res.returncode == 0 and "5 parameters from 32 MRPs" in res.stderr
 

@@ -545,8 +545,8 @@ static int mrp_fit_pose(const mrp_model *md, mrp_ws w, const double *theta,
         for (i = 0; i < np; ++i) y[i] = guess[i];
         y[np - 1] += two_pi * (k % 6) / 6.0;
         if (spatial) {
-            y[np - 3] += tilt[(k / 6) % 3];
-            y[np - 2] += tilt[(k / 18) % 3];
+            y[np - 3] += tilt[(k / 18) % 3]; /* the order of the Python runtime */
+            y[np - 2] += tilt[(k / 6) % 3];
         }
         st = mrp_fit_from(md, w, theta, params, y, 4); /* unconverged fits count too */
         if (st == MRP_SINGULAR || !mrp_all_finite(y, np)) continue;
@@ -580,11 +580,64 @@ static long mrp_calibrate_work_size(const mrp_model *md, long n, int use_driver)
            + 6L * md->nparams + mrp_work_size(md);
 }
 
+/* Index of the first reading outside its actuator's stroke (or not finite), -1 if none. */
+static int mrp_outside_stroke(const mrp_model *md, const double *theta)
+{
+    int i;
+    for (i = 0; i < md->m; ++i) {
+        if (!(theta[i] >= md->stroke_min[i] && theta[i] <= md->stroke_max[i])) return i;
+    }
+    return -1;
+}
+
+/* Screening of one record from its data alone (the same checks, in the same order, as the
+ * Python runtime's screen_records): OK or an MRP_RECORD_* code. */
+static int mrp_screen_record(const mrp_model *md, mrp_ws w, int scheme, int k, const double *t,
+    const double *weight, const double *params)
+{
+    const int *locked = 0, *passive = 0, *inds = 0;
+    int driver = 0, dsub = 0, i;
+    double *jt = mrp_take(&w, (long)md->m * md->m);
+    if (mrp_scheme(md, scheme, &locked, &driver, &passive, &inds, &dsub) != MRP_OK
+        || k < 0 || k >= md->max_passive || passive[k] < 0)
+        return MRP_RECORD_BAD_SCHEME;
+    if (weight && !(isfinite(*weight) && *weight > 0.0)) return MRP_RECORD_BAD_WEIGHT;
+    for (i = 0; i < md->m; ++i) {
+        if (!isfinite(t[i])) return MRP_RECORD_NOT_FINITE + i;
+    }
+    i = mrp_outside_stroke(md, t);
+    if (i >= 0) return MRP_RECORD_OUTSIDE_STROKE + i;
+    /* dg_i/dtheta_i = -2 (offset_i + theta_i) < 0: a positive leg length, not the mirror */
+    md->jacobian_theta(md->home, t, params, jt);
+    for (i = 0; i < md->m; ++i) {
+        if (!(jt[i * md->m + i] < 0.0)) return MRP_RECORD_NEGATIVE_LENGTH + i;
+    }
+    return MRP_OK;
+}
+
+/* The kind of a record_status code ("ok", "outside stroke", ...; the actuator is code % 1000). */
+static const char *mrp_record_reason(int code)
+{
+    if (code == MRP_OK) return "ok";
+    if (code == MRP_RECORD_BAD_SCHEME) return "bad scheme or passive index";
+    if (code == MRP_RECORD_BAD_WEIGHT) return "weight is not a finite number > 0";
+    if (code > 0 && code < 1000) return "no model MRP near the readings";
+    switch (code / 1000 * 1000) {
+    case MRP_RECORD_NOT_FINITE: return "reading not finite";
+    case MRP_RECORD_OUTSIDE_STROKE: return "outside stroke";
+    case MRP_RECORD_NEGATIVE_LENGTH: return "negative leg length";
+    case MRP_RECORD_MODEL_OUTSIDE_STROKE: return "model MRP outside stroke";
+    default: return "unknown";
+    }
+}
+
 /* Residuals e[nres] and scaled Jacobian A[nres x ncal] (columns cols) of the used records at p;
- * poses are the Newton starts (updated). Returns OK or the status of the first failing record. */
+ * poses are the Newton starts (updated). Returns OK or, for the first failing record (*failed),
+ * the status of its mrp or MRP_RECORD_MODEL_OUTSIDE_STROKE + actuator. */
 static int mrp_calib_eval(const mrp_model *md, mrp_ws w, int n, const int *scheme, const int *k,
-    const double *readings, const double *weights, const int *record_status, const int *cols,
-    int ncal, int use_driver, const double *p, double *poses, double *e, double *A, long *nres)
+    const double *readings, const double *weights, double wmax, const int *record_status,
+    const int *cols, int ncal, int use_driver, const double *p, double *poses, double *e,
+    double *A, long *nres, int *failed)
 {
     const int np = md->npose, nq = md->nparams, m = md->m;
     double *th = mrp_take(&w, m), *sens = mrp_take(&w, (long)m * nq), *x = mrp_take(&w, np);
@@ -593,12 +646,17 @@ static int mrp_calib_eval(const mrp_model *md, mrp_ws w, int n, const int *schem
     long row = 0;
     for (r = 0; r < n; ++r) {
         const double *t = readings + (long)r * m;
-        const double wr = weights ? sqrt(weights[r]) : 1.0;
+        const double wr = weights ? sqrt(weights[r] / wmax) : 1.0;
         int q;
         if (record_status[r] != MRP_OK) continue;
         status = mrp_mrp(md, w, scheme[r], k[r], t, p, poses + (long)r * np, 0.25, x, th, sens,
                          &it);
-        if (status != MRP_OK) return status;
+        if (status == MRP_OK && (c = mrp_outside_stroke(md, th)) >= 0)
+            status = MRP_RECORD_MODEL_OUTSIDE_STROKE + c;
+        if (status != MRP_OK) {
+            *failed = r;
+            return status;
+        }
         for (c = 0; c < np; ++c) poses[(long)r * np + c] = x[c];
         mrp_scheme(md, scheme[r], &locked, &driver, &passive, &inds, &dsub);
         for (q = 0; q <= (use_driver != 0); ++q) {
@@ -625,8 +683,8 @@ static int mrp_calibrate(const mrp_model *md, double *work, long nwork, int *col
     const long nmax = (long)n * (1 + (use_driver != 0));
     mrp_ws w;
     double *poses, *poses2, *e, *A, *e2, *A2, *V, *sv, *scale, *trial, *step, *proj;
-    double lam = 0.0, cost, smax;
-    int ncal = 0, r, c, j, it, status, used = 0;
+    double lam = 0.0, cost, smax, gauss_newton, wmax = 0.0;
+    int ncal = 0, r, c, j, it, status, used = 0, failed = -1;
     int result = MRP_NO_CONVERGENCE;
     long q, nres = 0, nres2 = 0;
     if (!info) return MRP_BAD_ARGUMENT;
@@ -635,6 +693,8 @@ static int mrp_calibrate(const mrp_model *md, double *work, long nwork, int *col
     info->records_used = 0;
     info->condition = HUGE_VAL;
     info->rms_first = info->rms_last = NAN;
+    info->lost_record = -1;
+    info->lost_status = MRP_OK;
     if (n < 0 || !null_vector || !cal || !params0 || !params || !sigma || !cols
         || (n > 0 && (!scheme || !k || !readings || !record_status)) || !work
         || max_iter < 0 || max_iter > MRP_MAX_ITER_LIMIT
@@ -662,22 +722,25 @@ static int mrp_calibrate(const mrp_model *md, double *work, long nwork, int *col
         if (cal[j]) cols[ncal++] = j;
     }
     if (ncal == 0) return MRP_BAD_ARGUMENT;
-    /* starting poses from the readings alone; records with no MRP near them are excluded */
+    /* screening: the data alone, then the model MRP at params0 from the pose that best fits
+     * the readings; excluded records keep the reason in record_status */
     for (r = 0; r < n; ++r) {
         mrp_ws inner = w; /* scratch beyond the arrays above */
         double *x, *th, *sens;
-        int i, finite = 1;
+        int i;
         x = mrp_take(&inner, np);
         th = mrp_take(&inner, m);
         sens = mrp_take(&inner, (long)m * nq);
-        for (i = 0; i < m; ++i) finite = finite && isfinite(readings[(long)r * m + i]);
-        if (!finite || (weights && !(weights[r] > 0.0 && weights[r] < HUGE_VAL))) {
-            record_status[r] = MRP_BAD_ARGUMENT;
-            continue;
-        }
+        record_status[r] = mrp_screen_record(md, inner, scheme[r], k[r], readings + (long)r * m,
+                                             weights ? weights + r : 0, params0);
+        if (record_status[r] != MRP_OK) continue;
         mrp_fit_pose(md, inner, readings + (long)r * m, params0, md->home, poses + (long)r * np);
         record_status[r] = mrp_mrp(md, inner, scheme[r], k[r], readings + (long)r * m, params0,
                                    poses + (long)r * np, 0.25, x, th, sens, &it);
+        if (record_status[r] == MRP_OK) {
+            i = mrp_outside_stroke(md, th);
+            if (i >= 0) record_status[r] = MRP_RECORD_MODEL_OUTSIDE_STROKE + i;
+        }
         if (record_status[r] == MRP_OK) {
             for (i = 0; i < np; ++i) poses[(long)r * np + i] = x[i];
             ++used;
@@ -685,9 +748,12 @@ static int mrp_calibrate(const mrp_model *md, double *work, long nwork, int *col
     }
     info->records_used = used;
     if (used == 0) return MRP_NO_RECORDS;
-    status = mrp_calib_eval(md, w, n, scheme, k, readings, weights, record_status, cols, ncal,
-                            use_driver, params, poses, e, A, &nres);
-    if (status != MRP_OK) return status;
+    for (r = 0; r < n; ++r) { /* weights are relative: normalised by the largest used one */
+        if (weights && record_status[r] == MRP_OK && weights[r] > wmax) wmax = weights[r];
+    }
+    status = mrp_calib_eval(md, w, n, scheme, k, readings, weights, wmax, record_status, cols,
+                            ncal, use_driver, params, poses, e, A, &nres, &failed);
+    if (status != MRP_OK) return MRP_NO_CONVERGENCE; /* lost what the screening found */
     cost = 0.0;
     for (q = 0; q < nres; ++q) cost += e[q] * e[q];
     info->rms_first = info->rms_last = sqrt(cost / nres);
@@ -736,6 +802,13 @@ static int mrp_calibrate(const mrp_model *md, double *work, long nwork, int *col
             for (q = 0; q < nres; ++q) s += A2[q * ncal + c] * e[q];
             proj[c] = s;
         }
+        /* converged when the undamped (Gauss-Newton) step is negligible, not a damped one */
+        gauss_newton = 0.0;
+        for (j = 0; j < ncal; ++j) {
+            double s = 0.0;
+            for (c = 0; c < ncal; ++c) s += V[j * ncal + c] * proj[c] / (sv[c] * sv[c] + 0.0);
+            if (fabs(-s / scale[j]) > gauss_newton) gauss_newton = fabs(-s / scale[j]);
+        }
         for (tries = 0; tries < 30; ++tries) {
             for (j = 0; j < nq; ++j) step[j] = 0.0;
             biggest = 0.0;
@@ -751,9 +824,13 @@ static int mrp_calibrate(const mrp_model *md, double *work, long nwork, int *col
                 if (fabs(params[j]) > size) size = fabs(params[j]);
             }
             for (q = 0; q < (long)n * np; ++q) poses2[q] = poses[q];
-            status = mrp_calib_eval(md, w, n, scheme, k, readings, weights, record_status, cols,
-                                    ncal, use_driver, trial, poses2, e2, A2, &nres2);
-            if (status == MRP_OK) {
+            status = mrp_calib_eval(md, w, n, scheme, k, readings, weights, wmax, record_status,
+                                    cols, ncal, use_driver, trial, poses2, e2, A2, &nres2,
+                                    &failed);
+            if (status != MRP_OK) { /* damp: a record lost its model MRP at the trial */
+                info->lost_record = failed;
+                info->lost_status = status;
+            } else {
                 cost2 = 0.0;
                 for (q = 0; q < nres2; ++q) cost2 += e2[q] * e2[q];
                 if (biggest <= 1e-13 * size || cost2 <= cost * (1.0 + 1e-9)) {
@@ -776,7 +853,7 @@ static int mrp_calibrate(const mrp_model *md, double *work, long nwork, int *col
             for (j = 0; j < nq; ++j) history[(long)it * (nq + 1) + j] = params[j];
             history[(long)it * (nq + 1) + nq] = info->rms_last;
         }
-        if (biggest <= 1e-13 * size || cost == 0.0) {
+        if (gauss_newton <= 1e-13 * size || cost == 0.0) {
             result = MRP_OK;
             break;
         }
@@ -802,7 +879,7 @@ static int mrp_calibrate(const mrp_model *md, double *work, long nwork, int *col
     if (residuals) {
         long row = 0;
         for (r = 0; r < n; ++r) {
-            const double wr = weights ? sqrt(weights[r]) : 1.0;
+            const double wr = weights ? sqrt(weights[r] / wmax) : 1.0;
             for (c = 0; c <= (use_driver != 0); ++c) {
                 residuals[(long)r * (1 + (use_driver != 0)) + c] =
                     record_status[r] == MRP_OK ? e[row++] / wr : NAN;

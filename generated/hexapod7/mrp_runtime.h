@@ -21,6 +21,17 @@
 #define MRP_NO_RECORDS 6
 #define MRP_OUTSIDE_STROKE 7
 
+/* Why calibration excluded a record (record_status): OK (used), a status of mrp at params0
+ * (no model MRP near the readings), or one of these; the last four plus the index of the
+ * actuator at fault. Screened in this order: scheme/k, weight, readings not finite, outside
+ * the strokes, mirror branch, then the model MRP (its readings inside the strokes). */
+#define MRP_RECORD_BAD_SCHEME 16
+#define MRP_RECORD_BAD_WEIGHT 17
+#define MRP_RECORD_NOT_FINITE 1000
+#define MRP_RECORD_OUTSIDE_STROKE 2000
+#define MRP_RECORD_NEGATIVE_LENGTH 3000
+#define MRP_RECORD_MODEL_OUTSIDE_STROKE 4000
+
 #define MRP_FK_MAX_ITER 50
 #define MRP_MAX_ITER_LIMIT 1000
 
@@ -63,6 +74,8 @@ typedef struct {
     double condition;     /* its condition number (scaled columns) */
     double rms_first;     /* rms residual at params0 (weighted) */
     double rms_last;      /* rms residual at the estimate */
+    int lost_record;      /* first record that lost its model MRP at the last rejected step, -1 */
+    int lost_status;      /* why: a status of mrp or MRP_RECORD_MODEL_OUTSIDE_STROKE + actuator */
 } mrp_calibration_summary;
 
 #endif /* MRP_RUNTIME_H */

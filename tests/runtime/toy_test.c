@@ -4,6 +4,7 @@
  * "N checks, F failed"; exit status 1 on any failure. Built strict and with sanitizers.
  */
 #include <stdio.h>
+#include <string.h>
 
 #include "mrp_runtime.c"
 #include "toy_model.h"
@@ -191,7 +192,39 @@ static void test_calibrate(void)
     readings[3 * 2 + 1] = NAN;
     CHECK(mrp_calibrate(md, work, nw, cols, n, scheme, k, readings, 0, toy_cal, 0, toy_nominal,
                         20, params, sigma, res, rst, hist, &info, nv) == MRP_OK);
-    CHECK(rst[2] == MRP_BAD_ARGUMENT && info.records_used == n - 1 && isnan(res[2]));
+    CHECK(rst[2] == MRP_RECORD_NOT_FINITE + 1 && info.records_used == n - 1 && isnan(res[2]));
+    CHECK(strcmp(mrp_record_reason(rst[2]), "reading not finite") == 0);
+    readings[3 * 2 + 1] = 0.25;
+    /* a reading outside its stroke [0, 2] is excluded, never matched to a mirror solution */
+    readings[3 * 4 + 2] = 2.5;
+    CHECK(mrp_calibrate(md, work, nw, cols, n, scheme, k, readings, 0, toy_cal, 0, toy_nominal,
+                        20, params, sigma, res, rst, hist, &info, nv) == MRP_OK);
+    CHECK(rst[4] == MRP_RECORD_OUTSIDE_STROKE + 2);
+    CHECK(strcmp(mrp_record_reason(rst[4]), "outside stroke") == 0);
+    NEAR(params[1], truth[1], 1e-13);
+    readings[3 * 4 + 2] = -0.3; /* negative: outside the stroke too */
+    CHECK(mrp_calibrate(md, work, nw, cols, n, scheme, k, readings, 0, toy_cal, 0, toy_nominal,
+                        20, params, sigma, res, rst, hist, &info, nv) == MRP_OK);
+    CHECK(rst[4] == MRP_RECORD_OUTSIDE_STROKE + 2);
+    {
+        const double bad_w[N] = { 1, 1, 1, 1, 1, 1, 0, 1 };
+        n = records(truth, 1, scheme, k, readings);
+        CHECK(mrp_calibrate(md, work, nw, cols, n, scheme, k, readings, bad_w, toy_cal, 0,
+                            toy_nominal, 20, params, sigma, res, rst, hist, &info, nv) == MRP_OK);
+        CHECK(rst[6] == MRP_RECORD_BAD_WEIGHT);
+    }
+    {   /* weights are relative: denormal or huge weights give the unweighted estimate */
+        const double tiny[N] = { 5e-324, 5e-324, 5e-324, 5e-324, 5e-324, 5e-324, 5e-324, 5e-324 };
+        const double huge[N] = { 1e308, 1e308, 1e308, 1e308, 1e308, 1e308, 1e308, 1e308 };
+        CHECK(mrp_calibrate(md, work, nw, cols, n, scheme, k, readings, tiny, toy_cal, 0,
+                            toy_nominal, 20, params, sigma, res, rst, hist, &info, nv) == MRP_OK);
+        NEAR(params[0], truth[0], 1e-13);
+        CHECK(isfinite(sigma[0]) && isfinite(info.rms_last));
+        CHECK(mrp_calibrate(md, work, nw, cols, n, scheme, k, readings, huge, toy_cal, 0,
+                            toy_nominal, 20, params, sigma, res, rst, hist, &info, nv) == MRP_OK);
+        NEAR(params[1], truth[1], 1e-13);
+        CHECK(isfinite(sigma[1]) && isfinite(info.rms_last));
+    }
     NEAR(params[0], truth[0], 1e-13);
     /* only leg-1 records: b is not identified, the null vector is (0, +-1) */
     n = records(truth, 0, scheme, k, readings);
