@@ -5,7 +5,7 @@
 1. 32 MRP records (medians, in this process): the generated C driver (one ctypes call), the
    generated Python driver, and the same Gauss-Newton done on the Pinocchio reference (MRPs
    located on the reference, sensitivities by central differences on rebuilt models), with the
-   ratios. The records are exact MRPs of the simulated plant's geometry (METHOD.md §8:
+   ratios. The records are exact MRPs of the simulated plant's geometry (docs/method.md §8:
    pi0 + (dL, -dL, -dL, -dL, dL)), 16 per scheme of the paper (lock theta1+theta4; 3->2, 2->3).
 2. Scaling in the record count: the 32 records measured on the Pinocchio plant
    (`mrpgen simulate --points grid --dx 1e-4 --seed 0`) replicated to 1e3, 1e4, 1e5 records;

@@ -154,7 +154,7 @@ def cmd_simulate(args) -> int:
     pkg = _generated(robot, args.generated)
     true = _assignments(args.true, "--true", robot.parameter_names)
     if robot.name == "fourrpr" and not true:
-        params = paper_plant_params(robot)  # METHOD.md §8
+        params = paper_plant_params(robot)  # docs/method.md §8
     else:
         params = np.array([true.get(n, p) for n, p in zip(robot.parameter_names, pkg.NOMINAL)])
     schemes = args.scheme or (list(PAPER_SCHEMES.values()) if robot.name == "fourrpr" else [])
@@ -204,7 +204,7 @@ def cmd_fig4(args) -> int:
     pkg = _generated(robot, args.generated)
     if robot.name != "fourrpr":
         raise MrpgenError(f"{args.robot}: fig4 reproduces the paper's 4RPR experiment "
-                          "(METHOD.md §8); this robot is not the 4RPR")
+                          "(docs/method.md §8); this robot is not the 4RPR")
     out = Path(args.output)
     res = fig4.run(robot, pkg, out, args.iterations)
     print("Fig. 4 (mean |pi_v - pi_true| per iteration v), plant pi0 + (dL, -dL, -dL, -dL, dL)")

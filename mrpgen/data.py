@@ -1,6 +1,6 @@
 """Measurement data: the MRP records that ``mrpgen calibrate`` reads (``docs/data-format.md``).
 
-One CSV row per measured motion reversal point (METHOD.md §5): the actuation scheme it was
+One CSV row per measured motion reversal point (docs/method.md §5): the actuation scheme it was
 measured in (``locked``, ``driver``, ``passive`` by actuator name) and every actuator's reading at
 the MRP. This module validates the *form* of the file only; whether a record's readings lie near
 an MRP of the model is the calibration's business.

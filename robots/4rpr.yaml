@@ -1,4 +1,4 @@
-# Planar 4RPR redundantly actuated PKM (Mueller & Ruggiu), conventions of METHOD.md section 7.
+# Planar 4RPR redundantly actuated PKM (Mueller & Ruggiu), conventions of docs/method.md section 7.
 mrpgen: 1
 name: fourrpr
 title: Planar 4RPR RA-PKM (3 DOF, 4 prismatic actuators)

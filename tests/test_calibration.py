@@ -1,5 +1,5 @@
 """Generated calibration driver (Python and C): convergence, agreement, rank deficiency, and the
-paper's Eq. (3) as printed (which does not move: METHOD.md §6)."""
+paper's Eq. (3) as printed (which does not move: docs/method.md §6)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from mrpgen.package import load_package
 
 PKG = load_package(ROOT / "generated" / "fourrpr")
 CAL = __import__(PKG.__name__ + ".calibration", fromlist=["calibrate"])
-TRUE = PKG.NOMINAL + 1e-3 * np.array([1, -1, -1, -1, 1])  # METHOD.md §8
+TRUE = PKG.NOMINAL + 1e-3 * np.array([1, -1, -1, -1, 1])  # docs/method.md §8
 SCHEME_32 = next(i for i, s in enumerate(PKG.SCHEMES) if s.locked == (0, 3) and s.driver == 2)
 SCHEME_23 = next(i for i, s in enumerate(PKG.SCHEMES) if s.locked == (0, 3) and s.driver == 1)
 
@@ -98,7 +98,7 @@ def test_paper_eq3_as_printed_does_not_move():
 
 
 def test_hexapod_gauge_freedoms_are_named():
-    """Self-calibration cannot fix the base or the platform frame (METHOD.md §6): for hexapod7
+    """Self-calibration cannot fix the base or the platform frame (docs/method.md §6): for hexapod7
     all 49 parameters give rank 49 - 12 = 37 and the driver names the null space. (Recovering
     the geometry of hexapod7 needs an experiment design for spatial machines: a later issue.)
     One MRP per scheme with every reading inside the strokes (the drivers exclude the others);

@@ -1,4 +1,4 @@
-"""Experiment design (METHOD.md §8): design points of the 4RPR paper experiment, point sets, and
+"""Experiment design (method §8): design points of the 4RPR paper experiment, point sets, and
 the simulated data set, whose readings check the plant (Pinocchio) against the generated code."""
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ def pkg():
 
 
 def vertices(pose):
-    """C, B, D of the 4RPR platform at pose (METHOD.md §7)."""
+    """C, B, D of the 4RPR platform at pose (docs/method.md §7)."""
     c, phi = np.asarray(pose[:2]), pose[2]
     e = lambda a: np.array([math.cos(a), math.sin(a)])  # noqa: E731
     return c, c + K * e(phi), c + K * e(phi + math.pi / 3)
@@ -69,7 +69,7 @@ def test_default_sets_fully_accepted(designs, passive, kind):
 @pytest.mark.parametrize("passive", list(SCHEMES))
 def test_design_points_are_the_mrps(pkg, designs, passive):
     """Passive point at P, F = 0, pkg.mrp confirms from a perturbed guess, and the geometry of
-    METHOD.md §7: the passive point lies on the segment from C to its base point."""
+    docs/method.md §7: the passive point lies on the segment from C to its base point."""
     for r in designs[passive]["grid"] + designs[passive]["circle"]:
         sc = pkg.SCHEMES[r.scheme]
         C, B, Dv = vertices(r.pose)

@@ -10,7 +10,7 @@ from mrpgen.verify import is_regular
 
 
 def closed_form_4rpr(params, t1, t4):
-    """METHOD.md §7: legs 1, 4 locked fix C; the MRP of actuator 2 is where B is closest to A2."""
+    """method §7: legs 1, 4 locked fix C; the MRP of actuator 2 is where B is closest to A2."""
     L1, L4, LH, LV, k = params
     r1, r4 = L1 + t1, L4 + t4
     cy = (r1**2 - r4**2 + LV**2) / (2 * LV)

@@ -1,4 +1,4 @@
-"""The simulated plant (METHOD.md §5, §8) against the 4RPR closed form, legs 1 and 4 locked.
+"""The simulated plant (docs/method.md §5, §8) against the 4RPR closed form, legs 1 and 4 locked.
 
 With theta1, theta4 locked, C is fixed (intersection of the circles about A1 and A4) and the
 platform turns about C by phi. Then theta2(phi) = |C + k e(phi) - A2| is smallest, theta2* =

@@ -2,7 +2,7 @@
 
 Nothing here touches generated code: the reference is the independent check of that code, so it is
 validated on its own (closed-form leg geometry, finite differences, fk/ik round trips, the scheme
-rate determinant identity, and the 4RPR motion reversal point of METHOD.md section 7).
+rate determinant identity, and the 4RPR motion reversal point of docs/method.md section 7).
 """
 
 from __future__ import annotations

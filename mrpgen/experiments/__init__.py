@@ -1,1 +1,1 @@
-"""Simulated experiments: a plant on the Pinocchio reference that measures MRPs (METHOD.md §5)."""
+"""Simulated experiments: a plant on the Pinocchio reference that measures MRPs (method §5)."""

@@ -1,4 +1,4 @@
-"""Experiment design for MRP self-calibration of planar RA-PKM (METHOD.md §4, §8).
+"""Experiment design for MRP self-calibration of planar RA-PKM (docs/method.md §4, §8).
 
 For a workspace point P and an actuation scheme (locked legs l, driver j, passive i),
 :func:`design_point` finds the pose x at which the platform point of the passive leg is at P and
@@ -18,7 +18,7 @@ Design of one point (P fixed; unknowns x, y, phi):
 2. Assembly branch: the root nearest ``guess`` (default HOME) in the distance
    |C - C_g|^2 + (L_c wrap(phi - phi_g))^2, L_c the platform size (largest |platform point|);
    it must have every platform point strictly inside the convex hull of the base points
-   (METHOD.md §7), else the point is rejected (no silent jump to a far-away MRP). C -> B -> D
+   (docs/method.md §7), else the point is rejected (no silent jump to a far-away MRP). C -> B -> D
    keeps the orientation of HOME for every pose (a pose is a rotation, never a mirror image).
    Roots where the locked legs alone are singular (F vanishes there for every phi of the lock)
    are discarded. For the default point sets of the 4RPR the choice is the "closest" MRP: the
@@ -47,7 +47,7 @@ Acceptance figures (fields of :class:`DesignPoint`):
   accepted when clearance >= span(dx) + margin for the ``dx`` it is designed for (default
   1e-3 m, the coarsest of the paper).
 
-Default point sets of the paper experiment (lock theta1 + theta4; METHOD.md §8;
+Default point sets of the paper experiment (lock theta1 + theta4; docs/method.md §8;
 docs/experiment-design.md). The MRPs of theta2 and theta3 coincide (the driver is at its own
 reversal) where the angle A2-C-A3 is 60 degrees, a band through the left half of the
 0.5 x 0.5 m base, and the driver travel between them grows towards the right edge, which itself

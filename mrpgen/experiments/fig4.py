@@ -1,4 +1,4 @@
-"""The paper's experiment (Fig. 3/4, METHOD.md §8) and the encoder-offset study.
+"""The paper's experiment (Fig. 3/4, docs/method.md §8) and the encoder-offset study.
 
 Lock theta1 + theta4; the MRP of theta2 driven by theta3 (points of B) and of theta3 driven by
 theta2 (points of D); point sets grid 4x4 and circle 20 (mrpgen.experiments.design); plant =

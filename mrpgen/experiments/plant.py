@@ -1,4 +1,4 @@
-"""Simulated plant for MRP self-calibration experiments (METHOD.md §5, §8).
+"""Simulated plant for MRP self-calibration experiments (docs/method.md §5, §8).
 
 The plant is the "real machine": its kinematics are those of
 :class:`~mrpgen.reference.pinocchio_ref.PinocchioReference` at the TRUE parameters, and all it
@@ -26,7 +26,7 @@ from mrpgen import description as d
 from mrpgen.errors import NumericalFailure
 from mrpgen.reference.pinocchio_ref import PinocchioReference
 
-#: Signs of the paper's plant deviation (L1, L4, LH, LV, k) = nominal + dL * signs (METHOD.md §8).
+#: Signs of the paper's plant deviation (L1, L4, LH, LV, k) = nominal + dL * signs (method §8).
 PAPER_SIGNS = (1.0, -1.0, -1.0, -1.0, 1.0)
 
 
@@ -158,7 +158,7 @@ def paper_plant_params(robot: d.RobotDescription, dL: float = 1e-3,
                        signs: Sequence[float] = PAPER_SIGNS) -> np.ndarray:
     """True parameters of the paper's plant: nominal + dL * signs, in parameter order.
 
-    For the 4RPR (L1, L4, LH, LV, k) this is nominal + (dL, -dL, -dL, -dL, +dL) (METHOD.md §8).
+    For the 4RPR (L1, L4, LH, LV, k) this is nominal + (dL, -dL, -dL, -dL, +dL) (docs/method.md §8).
     """
     nominal = robot.nominal_vector()
     if len(signs) != len(nominal):

@@ -3,7 +3,7 @@
 For a leg k with base point A_k, platform point b_k and actuated length offset_k + theta_k:
     g_k(x, theta; pi) = |p + R(x) b_k - A_k|^2 - (offset_k + theta_k)^2 = 0.
 Rows r_k = dg_k/dx form the pose Jacobian. The indicator of a delta-subset S of legs is
-F_S = det[r_k, k in S] (METHOD.md §3): theta_dot_i = (l_j / l_i) F_{l+i} / F_{l+j}.
+F_S = det[r_k, k in S] (docs/method.md §3): theta_dot_i = (l_j / l_i) F_{l+i} / F_{l+j}.
 Determinants are Laplace expansions on shared minors (every minor of the first columns computed
 once for all subsets), gradients are reverse-mode on that program.
 """

@@ -1,4 +1,4 @@
-"""Actuation schemes: lock delta-1 actuators, drive one, watch the other rho (METHOD.md §2-3)."""
+"""Actuation schemes: lock delta-1 actuators, drive one, watch the other rho (method §2-3)."""
 
 from __future__ import annotations
 

@@ -338,7 +338,8 @@ static void run(void)
             check(st, &info.rms_last, 1, "info.rms_last");
         }
         for (r = 0; r < n; ++r) {
-            if (st != CAT(PREFIX_UPPER, BAD_ARGUMENT) && (rst[r] < ST_OK || rst[r] > ST_LAST))
+            if (st != CAT(PREFIX_UPPER, BAD_ARGUMENT)
+                && strcmp(ROBOT(record_reason)(rst[r]), "unknown") == 0)
                 violation("unknown record status", rst[r]);
         }
         free(sch); free(kk); free(rst); free(rd); free(w); free(res); free(hist); free(work);
