@@ -5,7 +5,8 @@ closure residual and Jacobians, IK, FK (every delta-subset, from the home pose),
 determinants of the reference Jacobian, indicator gradients and parameter Jacobians against
 central differences of the reference (parameters: on rebuilt Pinocchio models), and the
 indicators against the passive actuators' rates along every scheme's 1-DOF motion, including at
-zeros of the indicator (the model's MRPs).
+zeros of the indicator (the model's MRPs). Every comparison is made for both the Python module
+and the compiled C library.
 """
 
 from __future__ import annotations
@@ -108,9 +109,9 @@ def compare(robot: RobotDescription, pkg, samples: int = 100, seed: int = 0,
                             np.abs(gx - dx[si]).max() / scale_f[si])
                     rep.add(name, "indicator dF/dp vs FD (relative)",
                             np.abs(gp - dp["indicator"][si]).max() / scale_f[si])
-        check_rates(rep, robot, pkg, ref, x, params)
+        check_rates(rep, robot, impls, ref, x, params)
     for k in range(min(samples, 10)):
-        check_rate_at_zero(rep, robot, pkg, nominal_ref, poses[k], k)
+        check_rate_at_zero(rep, robot, impls, nominal_ref, poses[k], k)
     return rep
 
 
@@ -120,43 +121,49 @@ def is_regular(rows: np.ndarray, threshold: float = 0.02) -> bool:
     return bool(np.linalg.svd(unit, compute_uv=False)[-1] >= threshold)
 
 
-def check_rates(rep: Report, robot, pkg, ref, x, params) -> None:
-    """theta_dot_i = (l_j / l_i) det[r_l; r_i] / det[r_l; r_j] with F from the generated code."""
+def check_rates(rep: Report, robot, impls, ref, x, params) -> None:
+    """theta_dot_i = (l_j / l_i) det[r_l; r_i] / det[r_l; r_j] with F from the generated code
+    (``impls``: name -> the Python module or the C library), rates from the reference."""
     lengths = np.array([robot.offset(leg, params) for leg in robot.legs]) + ref.ik(x)
-    f = pkg.indicators(x, params)
-    for sc in pkg.SCHEMES:
-        rates = ref.scheme_rates(x, list(sc.locked), sc.driver)
-        fj = _signed_det_sign(sc.locked, sc.driver) * f[sc.driver_subset]
-        for i, si in zip(sc.passive, sc.indicators):
-            fi = _signed_det_sign(sc.locked, i) * f[si]
-            predicted = lengths[sc.driver] / lengths[i] * fi / fj
-            rep.add("python", "scheme rates (relative)",
-                    abs(predicted - rates[i]) / max(1.0, abs(rates[i])))
+    schemes = impls["python"].SCHEMES
+    rates = [ref.scheme_rates(x, list(sc.locked), sc.driver) for sc in schemes]
+    for name, impl in impls.items():
+        f = impl.indicators(x, params)
+        for sc, rate in zip(schemes, rates):
+            fj = _signed_det_sign(sc.locked, sc.driver) * f[sc.driver_subset]
+            for i, si in zip(sc.passive, sc.indicators):
+                fi = _signed_det_sign(sc.locked, i) * f[si]
+                predicted = lengths[sc.driver] / lengths[i] * fi / fj
+                rep.add(name, "scheme rates (relative)",
+                        abs(predicted - rate[i]) / max(1.0, abs(rate[i])))
 
 
-def check_rate_at_zero(rep: Report, robot, pkg, ref, x0, k) -> None:
-    """Move onto a zero of each indicator (Newton along its gradient, generated code) and check
-    that the reference rate of the passive actuator vanishes there for every scheme using it."""
-    for si in range(len(pkg.SUBSETS)):
-        x = np.array(x0, dtype=float)
-        for _ in range(50):
-            F, gx, _ = pkg.indicators_gradient(si, x)
-            x = x - F[si] * gx / (gx @ gx)
-        F = pkg.indicators(x)
-        rows = pkg.jacobian_pose(x, pkg.ik(x)).reshape(robot.m, -1)[list(pkg.SUBSETS[si])]
-        if not abs(F[si]) <= 1e-14 * np.prod(np.linalg.norm(rows, axis=1)):
-            rep.notes.append(f"no indicator zero found from sample {k}, subset {si}")
-            continue
-        for sc in pkg.SCHEMES:
-            if si not in sc.indicators or sc.driver_subset == si:
+def check_rate_at_zero(rep: Report, robot, impls, ref, x0, k) -> None:
+    """Move onto a zero of each indicator (Newton along its gradient, with each implementation's
+    own indicators) and check that the reference rate of the passive actuator vanishes there
+    for every scheme using it."""
+    pkg = impls["python"]
+    for name, impl in impls.items():
+        for si in range(len(pkg.SUBSETS)):
+            x = np.array(x0, dtype=float)
+            for _ in range(50):
+                F, gx, _ = impl.indicators_gradient(si, x)
+                x = x - F[si] * gx / (gx @ gx)
+            F = impl.indicators(x)
+            rows = impl.jacobian_pose(x, impl.ik(x)).reshape(robot.m, -1)[list(pkg.SUBSETS[si])]
+            if not abs(F[si]) <= 1e-14 * np.prod(np.linalg.norm(rows, axis=1)):
+                rep.notes.append(f"no indicator zero found from sample {k}, subset {si} ({name})")
                 continue
-            i = sc.passive[sc.indicators.index(si)]
-            try:
-                rates = ref.scheme_rates(x, list(sc.locked), sc.driver)
-            except Exception:  # driver singular there too: not a regular MRP
-                continue
-            rep.add("python", "rate at indicator zero (relative)",
-                    abs(rates[i]) / max(1.0, np.abs(rates).max()))
+            for sc in pkg.SCHEMES:
+                if si not in sc.indicators or sc.driver_subset == si:
+                    continue
+                i = sc.passive[sc.indicators.index(si)]
+                try:
+                    rates = ref.scheme_rates(x, list(sc.locked), sc.driver)
+                except Exception:  # driver singular there too: not a regular MRP
+                    continue
+                rep.add(name, "rate at indicator zero (relative)",
+                        abs(rates[i]) / max(1.0, np.abs(rates).max()))
 
 
 def param_fd(robot, params, x, theta, subsets, h: float = 1e-6) -> dict[str, np.ndarray]:
