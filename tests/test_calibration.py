@@ -73,28 +73,121 @@ def test_records_without_mrp_are_reported():
     assert [r for r, _ in res.records_excluded] == [0]
 
 
+def closed_form_reading(params, t1, t4, passive):
+    """All four readings at the MRP of `passive` (1: theta2, 2: theta3) with legs 1 and 4
+    locked at t1, t4, from the geometry of docs/method.md section 7 alone (no generated code):
+    C is fixed by the locked legs and the platform turns about it; the MRP of theta2 is where B
+    is closest to A2 (B on the segment C -> A2), that of theta3 where D is closest to A3."""
+    L1, L4, LH, LV, k = params
+    r1, r4 = L1 + t1, L4 + t4
+    cy = (r1**2 - r4**2 + LV**2) / (2 * LV)
+    c = np.array([np.sqrt(r1**2 - cy**2), cy])
+    a2, a3 = np.array([LH, 0.0]), np.array([LH, LV])
+
+    def turn(v, angle):
+        ca, sa = np.cos(angle), np.sin(angle)
+        return np.array([ca * v[0] - sa * v[1], sa * v[0] + ca * v[1]])
+
+    if passive == 1:
+        b = c + k * (a2 - c) / np.linalg.norm(a2 - c)
+        d = c + turn(b - c, np.pi / 3)  # C, B, D counter-clockwise
+    else:
+        d = c + k * (a3 - c) / np.linalg.norm(a3 - c)
+        b = c + turn(d - c, -np.pi / 3)
+    return np.array([t1, np.linalg.norm(b - a2), np.linalg.norm(d - a3), t4])
+
+
+def closed_form_records(params, n=4):
+    """The records of exact_records, computed from the closed form instead of `mrp`."""
+    schemes, readings = [], []
+    for s, passive in ((SCHEME_32, 1), (SCHEME_23, 2)):
+        for t1 in np.linspace(0.27, 0.33, n):
+            for t4 in np.linspace(0.27, 0.33, n):
+                schemes.append(s)
+                readings.append(closed_form_reading(params, t1, t4, passive))
+    return schemes, np.array(readings)
+
+
+def test_closed_form_records_are_model_mrps():
+    """The closed-form readings are the generated model's MRP readings (C and Python): the
+    independent records the tests below rely on."""
+    schemes, readings = closed_form_records(TRUE)
+    model = exact_records(TRUE)[1]
+    assert np.abs(readings - model).max() < 1e-13
+
+
 def test_paper_eq3_as_printed_does_not_move():
     """Eq. (3) with F(theta_i, theta_l; pi) = theta_i - theta0_i(theta_l; pi) (an indicator that
-    vanishes exactly at the model MRP, dF/dtheta_i = 1): y = dF/dtheta_i * (theta_hat - theta0)
-    - F(theta_hat) is identically 0, so the step is 0; the consistent y = -F(theta_hat) with
-    M = dF/dpi converges (it is the Gauss-Newton on MRP values)."""
-    schemes, readings = exact_records(TRUE)
+    vanishes exactly at the model MRP, dF/dtheta_i = 1): y = dF/dtheta_i * Delta theta0
+    - F(theta_hat) vanishes, so the step is 0; the consistent y = -F(theta_hat) with
+    M = dF/dpi is the Gauss-Newton step on MRP values, and the driver takes exactly that step.
+
+    Independent of the generated code: the records come from the closed form at TRUE; F(theta_hat)
+    at pi0 and M = dF/dpi (central differences) from the closed form at pi0; only the measured
+    reading minus the model MRP (Delta theta0) comes from the generated `mrp`, so y_literal
+    vanishes only if the generated MRP equals the closed form."""
+    schemes, readings = closed_form_records(TRUE)
     p = PKG.NOMINAL.copy()
     y_lit, y_con, M = [], [], []
+    h = 1e-6
     for s, t in zip(schemes, readings, strict=True):
         sc = PKG.SCHEMES[s]
+        i = sc.passive[0]
         x, _ = CAL.fit_pose(t)
         out = PKG.mrp(s, t, x, p)
-        i = sc.passive[0]
-        F_hat = t[i] - out.theta[i]
-        y_lit.append(1.0 * (t[i] - out.theta[i]) - F_hat)
+        assert out.status == PKG.OK
+
+        def theta0(q, t=t, i=i):
+            return closed_form_reading(q, t[0], t[3], i)[i]
+
+        F_hat = t[i] - theta0(p)  # closed form
+        y_lit.append(1.0 * (t[i] - out.theta[i]) - F_hat)  # generated Delta theta0
         y_con.append(-F_hat)
-        M.append(-out.dtheta_dparams[i])
-    M = np.array(M)
-    step_lit = np.linalg.lstsq(M, np.array(y_lit), rcond=None)[0]
-    step_con = np.linalg.lstsq(M, np.array(y_con), rcond=None)[0]
-    assert np.abs(step_lit).max() == 0.0
+        M.append([-(theta0(p + h * e) - theta0(p - h * e)) / (2 * h) for e in np.eye(5)])
+    M, y_lit, y_con = np.array(M), np.array(y_lit), np.array(y_con)
+    assert np.abs(y_con).max() > 1e-4  # the records are 1 mm off the nominal model
+    assert np.abs(y_lit).max() < 1e-13
+    step_lit = np.linalg.lstsq(M, y_lit, rcond=None)[0]
+    step_con = np.linalg.lstsq(M, y_con, rcond=None)[0]
+    assert np.abs(step_lit).max() < 1e-10  # the literal update does not move (1e-3 error)
     assert mean_error(p + step_con) < 0.1 * mean_error(p)  # one Gauss-Newton step: 1e-3 -> 5e-5
+    # the driver's first iteration (Python and C) is this Gauss-Newton step
+    first = np.array(list(CAL.calibrate(schemes, readings).iterations[1]["parameters"].values()))
+    c_first = PKG.c_library().calibrate(schemes, readings)["history"][1][:5]
+    assert np.abs(first - (p + step_con)).max() < 1e-9
+    assert np.abs(c_first - (p + step_con)).max() < 1e-9
+
+
+def test_residuals_match_the_closed_form():
+    """The driver's per-record residuals t_i - theta0_i(t_l; pi) at its estimate, and its rms
+    history, against the closed form (records from the closed form, noise on the passive
+    readings so the residuals are not zero)."""
+    schemes, readings = closed_form_records(TRUE)
+    rng = np.random.default_rng(3)
+    noisy = readings.copy()
+    rows = np.arange(len(schemes))
+    passive = np.array([PKG.SCHEMES[s].passive[0] for s in schemes])
+    noisy[rows, passive] += 1e-5 * rng.standard_normal(len(schemes))
+
+    def closed_residuals(q):
+        return np.array([t[i] - closed_form_reading(q, t[0], t[3], i)[i]
+                         for t, i in zip(noisy, passive, strict=True)])
+
+    res = CAL.calibrate(schemes, noisy)
+    est = np.array(list(res.parameters.values()))
+    assert res.status == "converged"
+    assert np.abs(res.residuals[:, 0] - closed_residuals(est)).max() < 1e-13
+    for h in res.iterations:
+        q = np.array(list(h["parameters"].values()))
+        assert h["rms"] == pytest.approx(np.sqrt(np.mean(closed_residuals(q) ** 2)), rel=1e-9)
+    c = PKG.c_library().calibrate(schemes, noisy)
+    assert c["status"] == "ok"
+    assert np.abs(c["residuals"][:, 0] - closed_residuals(c["parameters"])).max() < 1e-13
+    # at the least-squares estimate the residuals are orthogonal to the closed-form Jacobian
+    h = 1e-6
+    J = np.array([(closed_residuals(est + h * e) - closed_residuals(est - h * e)) / (2 * h)
+                  for e in np.eye(5)]).T
+    assert np.abs(J.T @ res.residuals[:, 0]).max() < 1e-9 * np.abs(J).max() * 1e-5
 
 
 def test_hexapod_gauge_freedoms_are_named():
@@ -132,7 +225,7 @@ def CAL_HEXA(pkg):  # noqa: N802
 
 
 def test_batch_solvers_match_scalar(shipped):
-    """mrp_batch / fit_pose_batch (numpy-vectorised) give the scalar results and statuses."""
+    """mrp_batch (numpy-vectorised) gives the scalar results and statuses of mrp."""
     robot, pkg = shipped
     cal = CAL_HEXA(pkg)
     rng = np.random.default_rng(4)
@@ -155,6 +248,25 @@ def test_batch_solvers_match_scalar(shipped):
             if one.ok:
                 assert np.abs(b.x - one.x).max() < 1e-12
                 assert np.abs(b.dtheta_dparams - one.dtheta_dparams).max() < 1e-9
-        fits = cal.fit_pose_batch(thetas[:-1])
-        for t, f in zip(thetas[:-1], fits, strict=True):
-            assert np.abs(f - cal.fit_pose(t)[0]).max() < 1e-6
+
+
+def test_fit_pose_recovers_the_pose_of_exact_readings(shipped):
+    """fit_pose (Python, batch and C) on the readings the Pinocchio reference gives at a known
+    pose, at perturbed parameters: the pose itself (the m readings fix it on the branch)."""
+    from mrpgen.reference.pinocchio_ref import PinocchioReference
+
+    robot, pkg = shipped
+    cal = CAL_HEXA(pkg)
+    lib = pkg.c_library()
+    rng = np.random.default_rng(6)
+    poses = PinocchioReference(robot).random_configurations(8, rng)
+    params = PinocchioReference(robot).random_parameters(rng)
+    ref = PinocchioReference(robot, params)
+    thetas = np.array([ref.ik(x) for x in poses])
+    batch = cal.fit_pose_batch(thetas, params)
+    for x, t, b in zip(poses, thetas, batch, strict=True):
+        py, status = cal.fit_pose(t, params=params)
+        c, c_status = lib.fit_pose(t, params=params)
+        assert status == pkg.OK and c_status == pkg.OK
+        for found in (py, b, c):
+            assert np.abs(found - x).max() < 1e-10, (found, x)

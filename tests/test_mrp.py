@@ -107,29 +107,63 @@ def test_mrp_failures_are_reported(shipped):
 
 
 def test_sensitivities_match_the_pinocchio_reference(shipped):
-    """Generated d(theta0)/d(params) vs central differences of MRPs located on rebuilt Pinocchio
-    models (mrpgen.reference.calibration_ref: no generated code)."""
+    """Generated d(theta0)/d(params) (Python and C) vs central differences of MRPs located on
+    rebuilt Pinocchio models (mrpgen.reference.calibration_ref: no generated code), for every
+    scheme that has a simple, regular MRP near the sampled configurations: all 12 schemes of
+    the 4RPR; of hexapod7's 42, the dozen whose driver is regular at the MRPs near home (8
+    random parameter columns each, to keep the rebuilt-model differences cheap)."""
     from mrpgen.reference import calibration_ref
 
     robot, pkg = shipped
+    lib = pkg.c_library()
     rng = np.random.default_rng(5)
     ref = PinocchioReference(robot)
-    for x0 in ref.random_configurations(20, rng):
-        sc_index = int(rng.integers(len(pkg.SCHEMES)))
-        sc = pkg.SCHEMES[sc_index]
-        xz = on_indicator_zero(pkg, sc.indicators[0], x0)
-        theta = pkg.ik(xz)
-        res = pkg.mrp(sc_index, theta, xz)
-        rows = pkg.jacobian_pose(res.x, res.theta).reshape(robot.m, -1)
-        if res.status != pkg.OK or not is_regular(rows[list(sc.locked) + [sc.driver]]):
-            continue
-        x, th = calibration_ref.mrp(ref, sc.locked, sc.passive[0], theta, xz)
-        assert np.abs(x - res.x).max() < 1e-10 and np.abs(th - res.theta).max() < 1e-12
-        sens = calibration_ref.sensitivities(robot, pkg.NOMINAL, sc.locked, sc.passive[0],
-                                             theta, x)
-        assert np.abs(sens - res.dtheta_dparams).max() < 1e-7 * max(1.0, np.abs(sens).max())
-        return
-    pytest.skip("no regular MRP found near the samples")
+    nparams = len(pkg.NOMINAL)
+    pool = ref.random_configurations(30, rng)
+    checked = []
+    for sc_index, sc in enumerate(pkg.SCHEMES):
+        for x0 in np.roll(pool, -sc_index, axis=0):
+            xz = on_indicator_zero(lib, sc.indicators[0], x0)
+            if np.abs(xz - x0).max() > 1.0:
+                continue
+            theta = pkg.ik(xz)
+            if lib.mrp(sc_index, theta, xz).status != pkg.OK:
+                continue
+            res = pkg.mrp(sc_index, theta, xz)
+            rows = pkg.jacobian_pose(res.x, res.theta).reshape(robot.m, -1)
+            if not is_regular(rows[list(sc.locked) + [sc.driver]]):
+                continue
+            # a simple, well-conditioned MRP: near a degenerate one (two MRPs merging) the
+            # readings' third parameter derivatives blow up and central differences with
+            # h = 1e-6 are off by C h^2 (seen: 3e-3), whatever the generated code does
+            dFdx = pkg.indicators_gradient(sc.indicators[0], res.x)[1]
+            system = np.vstack([rows[list(sc.locked)], dFdx])
+            if np.linalg.cond(system / np.linalg.norm(system, axis=1)[:, None]) > 30:
+                continue
+            cres = lib.mrp(sc_index, theta, xz)
+            assert cres.status == pkg.OK
+            x, th = calibration_ref.mrp(ref, sc.locked, sc.passive[0], theta, xz)
+            assert np.abs(x - res.x).max() < 1e-10 and np.abs(th - res.theta).max() < 1e-12
+            cols = (np.arange(nparams) if nparams <= 20
+                    else np.sort(rng.choice(nparams, 8, replace=False)))
+            h = 1e-6
+            for j in cols:
+                e = np.zeros(nparams)
+                e[j] = h
+                tp = calibration_ref.mrp(PinocchioReference(robot, pkg.NOMINAL + e), sc.locked,
+                                         sc.passive[0], theta, x)[1]
+                tm = calibration_ref.mrp(PinocchioReference(robot, pkg.NOMINAL - e), sc.locked,
+                                         sc.passive[0], theta, x)[1]
+                fd = (tp - tm) / (2 * h)
+                tol = 1e-7 * max(1.0, np.abs(fd).max())
+                assert np.abs(fd - res.dtheta_dparams[:, j]).max() < tol, (sc.label, j)
+                assert np.abs(fd - cres.dtheta_dparams[:, j]).max() < tol, (sc.label, j)
+            checked.append(sc_index)
+            break
+    if robot.name == "fourrpr":
+        assert checked == list(range(len(pkg.SCHEMES)))
+    else:
+        assert len(checked) >= 8, checked
 
 
 def test_trace_c_and_python_agree_and_pass_reversals(shipped):
