@@ -135,32 +135,37 @@ def test_null_space_is_exactly_the_rigid_motions(pkg, design, engine):
 
 
 def _parse_combination(text, names):
-    """'+1.000*a1x -0.500*p2y ...' -> vector; and the bound on its distance from the driver's
-    null vector (scaled to max 1): terms printed to 3 decimals, terms below 0.05 dropped."""
+    """'+1.000*a1x -0.500*p2y ...' -> (coefficients, indices of the printed terms)."""
     v = np.zeros(len(names))
     terms = re.findall(r"([+-]\d+\.\d{3})\*(\w+)", text)
     assert terms and " ".join(f"{c}*{n}" for c, n in terms) == text.strip(), text
     for coef, name in terms:
         v[names.index(name)] = float(coef)
-    dropped = len(names) - len(terms)
-    return v, 0.05 * np.sqrt(dropped) + 5e-4 * np.sqrt(len(terms))
+    return v, [names.index(n) for _, n in terms]
 
 
 def test_python_driver_reports_rank_14_and_names_the_gauge(pkg, design):
+    """The driver names each null direction as text: the null vector scaled to max 1, terms
+    of at least 0.05 printed to 3 decimals. A vector of the gauge span must match every printed
+    coefficient to the rounding (least squares over the span: 2-norm misfit <= 5e-4 sqrt(terms))
+    and keep the dropped ones below 0.05 (+ the same slack)."""
     cal = __import__(pkg.__name__ + ".calibration", fromlist=["calibrate"])
     schemes, readings = design[0], design[1]
     res = cal.calibrate(schemes, readings)
     assert res.status == "rank_deficient" and res.rank == 14
     assert res.parameters == dict(zip(pkg.PARAMETERS, pkg.NOMINAL.tolist()))  # no estimate
     G = gauge_directions(list(pkg.PARAMETERS), pkg.NOMINAL)
-    qg = np.linalg.qr(G)[0]
     combos = res.unidentifiable.split("; ")
     assert len(combos) == 6
     vectors = []
     for text in combos:
-        v, bound = _parse_combination(text, list(pkg.PARAMETERS))
-        outside = np.linalg.norm(v - qg @ (qg.T @ v))
-        assert outside <= bound, (text, outside, bound)
+        v, printed = _parse_combination(text, list(pkg.PARAMETERS))
+        a = np.linalg.lstsq(G[printed], v[printed], rcond=None)[0]
+        misfit = np.linalg.norm(G[printed] @ a - v[printed])
+        slack = 5e-4 * np.sqrt(len(printed))
+        assert misfit <= slack, (text, misfit)
+        dropped = np.setdiff1d(np.arange(len(v)), printed)
+        assert np.abs(G[dropped] @ a).max(initial=0.0) < 0.05 + slack, text
         vectors.append(v)
     assert np.linalg.matrix_rank(np.array(vectors), tol=0.05) == 6  # six distinct directions
 
