@@ -114,6 +114,10 @@ def test_closed_form_records_are_model_mrps():
     schemes, readings = closed_form_records(TRUE)
     model = exact_records(TRUE)[1]
     assert np.abs(readings - model).max() < 1e-13
+    lib = PKG.c_library()
+    for s, t, m in zip(schemes, readings, model, strict=True):
+        out = lib.mrp(s, t, CAL.fit_pose(t)[0], TRUE)
+        assert out.status == PKG.OK and np.abs(out.theta - m).max() < 1e-13
 
 
 def test_paper_eq3_as_printed_does_not_move():
@@ -187,7 +191,8 @@ def test_residuals_match_the_closed_form():
     h = 1e-6
     J = np.array([(closed_residuals(est + h * e) - closed_residuals(est - h * e)) / (2 * h)
                   for e in np.eye(5)]).T
-    assert np.abs(J.T @ res.residuals[:, 0]).max() < 1e-9 * np.abs(J).max() * 1e-5
+    r = res.residuals[:, 0]
+    assert np.abs(J.T @ r).max() < 1e-9 * np.abs(J).max() * np.abs(r).max()
 
 
 def test_hexapod_gauge_freedoms_are_named():
