@@ -400,24 +400,29 @@ def test_mrp(clib):
 
 
 def test_mrp_many_batch_and_loop(clib):
-    """mrp_many (lockstep batch and loop) record by record against the C mrp."""
+    """mrp_many (lockstep batch and loop) record by record against the C mrp: every case of
+    test_mrp, in groups of one params vector and radius."""
     rng = np.random.default_rng(3)
-    diff = Diff()
-    cases = [c for c in _mrp_cases(rng) if c[5] == 0.25 and c[3] == [0.5, 0.4]]
-    cases += [(s, 0, th, [0.5, 0.4], g, 0.25) for (s, _k, th, _p, g, _r) in _mrp_cases(rng)]
-    S, K, T, G = ([c[0] for c in cases], [c[1] for c in cases], [c[2] for c in cases],
-                  [c[4] for c in cases])
-    for model in (BATCH, LOOP):
-        out = rt.mrp_many(model, S, K, T, [0.5, 0.4], G, 0.25)
-        for j, case in enumerate(cases):
-            diff.cases += 1
-            c = clib.mrp(case[0], case[1], case[2], [0.5, 0.4], case[4], 0.25)
-            diff.equal(f"mrp_many {j} status", c[3], out.status[j])
-            diff.equal(f"mrp_many {j} iterations", c[4], out.iterations[j])
-            for name, cv, pv in zip(("x", "theta", "sens"), c[:3], out[:3]):
-                diff.close(f"mrp_many {j} {name}", cv, pv[j])
+    diff, statuses = Diff(), []
+    groups = {}
+    for case in _mrp_cases(rng):
+        groups.setdefault((tuple(case[3]), case[5]), []).append(case)
+    for (p, radius), cases in groups.items():
+        S, K, T, G = ([c[0] for c in cases], [c[1] for c in cases], [c[2] for c in cases],
+                      [c[4] for c in cases])
+        ref = [clib.mrp(s, k, th, list(p), g, radius) for s, k, th, g in zip(S, K, T, G)]
+        for name, model in (("batch", BATCH), ("loop", LOOP)):
+            out = rt.mrp_many(model, S, K, T, list(p), G, radius)
+            statuses += out.status.tolist()
+            for j, c in enumerate(ref):
+                diff.cases += 1
+                what = f"mrp_many {name} {p} {radius} {j}"
+                diff.equal(f"{what} status", (c[3], c[4]), (out.status[j], out.iterations[j]))
+                for field, cv, pv in zip(("x", "theta", "sens"), c[:3], out[:3]):
+                    diff.close(f"{what} {field}", cv, pv[j])
     diff.check()
-    _status_mix(out.status.tolist(), rt.OK, rt.MRP_NOT_FOUND, rt.SINGULAR, rt.BAD_ARGUMENT)
+    _status_mix(statuses, rt.OK, rt.MRP_NOT_FOUND, rt.SINGULAR, rt.BAD_ARGUMENT,
+                rt.NO_CONVERGENCE)
 
 
 # ---------------------------------------------------------------- curves, pose fit
