@@ -263,11 +263,11 @@ static void mrp_mrp_system(const mrp_model *md, mrp_ws w, const int *locked, int
 {
     const int np = md->npose, nq = md->nparams, n = md->dof;
     double *g = mrp_take(&w, md->m), *J = mrp_take(&w, (long)md->m * np);
-    double *F = mrp_take(&w, md->nsubsets), *dFdx = mrp_take(&w, np);
+    double F, *dFdx = mrp_take(&w, np);
     double *dFdp = mrp_take(&w, nq), *Jp = mrp_take(&w, (long)md->m * nq);
     int i, j;
     md->closure_and_jacobian(x, theta, params, g, J);
-    md->indicators_gradient(subset, x, params, F, dFdx, dFdp);
+    md->indicator_gradient(subset, x, params, &F, dFdx, dFdp);
     if (gp) md->jacobian_params(x, theta, params, Jp);
     for (i = 0; i < n - 1; ++i) {
         b[i] = g[locked[i]];
@@ -278,7 +278,7 @@ static void mrp_mrp_system(const mrp_model *md, mrp_ws w, const int *locked, int
             for (j = 0; j < nq; ++j) gp[i * nq + j] = Jp[locked[i] * nq + j];
         }
     }
-    b[n - 1] = F[subset];
+    b[n - 1] = F;
     if (a) {
         for (j = 0; j < np; ++j) a[(n - 1) * np + j] = dFdx[j];
     }
@@ -300,7 +300,7 @@ static int mrp_mrp(const mrp_model *md, mrp_ws w, int scheme, int k, const doubl
     double *b = mrp_take(&w, n), *a = mrp_take(&w, (long)n * n);
     double *gp = mrp_take(&w, (long)n * nq), *th = mrp_take(&w, m);
     double *J = mrp_take(&w, (long)m * np), *Jp = mrp_take(&w, (long)m * nq);
-    double *g = mrp_take(&w, m), *F = mrp_take(&w, md->nsubsets);
+    double *g = mrp_take(&w, m), F = 0.0;
     double *dFdx = mrp_take(&w, np), *dFdp = mrp_take(&w, nq), *jt = mrp_take(&w, (long)m * m);
     *iterations = 0;
     if (mrp_scheme(md, scheme, &locked, &driver, &passive, &inds, &dsub) != MRP_OK
@@ -319,10 +319,10 @@ static int mrp_mrp(const mrp_model *md, mrp_ws w, int scheme, int k, const doubl
         status = mrp_solve(n, a, b);
         *iterations = it;
         if (status != MRP_OK) return MRP_SINGULAR;
+        if (!mrp_all_finite(b, np)) return MRP_NO_CONVERGENCE; /* a NaN step is no convergence */
         for (j = 0; j < np; ++j) {
             if (fabs(b[j]) > step) step = fabs(b[j]);
         }
-        if (!isfinite(step)) return MRP_NO_CONVERGENCE;
         for (j = 0; j < np; ++j) {
             x[j] += step > 0.25 * radius ? b[j] * (0.25 * radius / step) : b[j];
             if (fabs(x[j]) > size) size = fabs(x[j]);
@@ -335,7 +335,7 @@ static int mrp_mrp(const mrp_model *md, mrp_ws w, int scheme, int k, const doubl
     /* readings at the MRP, and the driver must be regular there */
     md->ik(x, params, th);
     md->closure_and_jacobian(x, th, params, g, J);
-    md->indicators_gradient(dsub, x, params, F, dFdx, dFdp);
+    md->indicator_gradient(dsub, x, params, &F, dFdx, dFdp);
     {
         double norms = 1.0;
         for (i = 0; i < n; ++i) {
@@ -344,7 +344,7 @@ static int mrp_mrp(const mrp_model *md, mrp_ws w, int scheme, int k, const doubl
             for (j = 0; j < np; ++j) r += J[leg * np + j] * J[leg * np + j];
             norms *= sqrt(r);
         }
-        if (!(fabs(F[dsub]) > 1e-9 * norms)) return MRP_SINGULAR;
+        if (!(fabs(F) > 1e-9 * norms)) return MRP_SINGULAR;
     }
     /* implicit differentiation: dx/dparams = -a^-1 gp and
      * dtheta_k/dparams = -(r_k dx/dparams + dg_k/dparams) / (dg_k/dtheta_k) */

@@ -40,6 +40,7 @@ typedef int (*mrp_closure_jacobian_fn)(const double *x, const double *theta,
     const double *params, double *g, double *J);
 typedef int (*mrp_jacobian_fn)(const double *x, const double *theta, const double *params,
     double *J);
+/* one subset's indicator F (a single value) with dF/dx and dF/dparams */
 typedef int (*mrp_indicator_gradient_fn)(int subset, const double *x, const double *params,
     double *F, double *dFdx, double *dFdp);
 typedef int (*mrp_ik_fn)(const double *x, const double *params, double *theta);
@@ -56,7 +57,7 @@ typedef struct {
     const int *calibrated;
     mrp_closure_jacobian_fn closure_and_jacobian;
     mrp_jacobian_fn jacobian_theta, jacobian_params;
-    mrp_indicator_gradient_fn indicators_gradient;
+    mrp_indicator_gradient_fn indicator_gradient;
     mrp_ik_fn ik;
 } mrp_model;
 

@@ -29,9 +29,10 @@ def function_specs(model: SymbolicModel) -> list[FunctionSpec]:
                      (Output("F", tuple(model.indicators), "one per delta-subset S"),)),
     ]
     for s, (dfdx, dfdp) in enumerate(model.indicator_gradients):
+        # one subset only: the solvers need F_s and its gradient, never the other indicators
         specs.append(FunctionSpec(
-            f"indicators_gradient_{s}", f"All indicators and the full gradient of subset {s}.",
-            pose_in, (Output("F", tuple(model.indicators), "all indicators"),
+            f"indicator_gradient_{s}", f"Indicator of subset {s} and its full gradient.",
+            pose_in, (Output("F", (model.indicators[s],), f"F_{s}"),
                       Output("dFdx", tuple(dfdx), f"dF_{s}/dx"),
                       Output("dFdp", tuple(dfdp), f"dF_{s}/dparams")), static=True))
     return specs

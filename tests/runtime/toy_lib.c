@@ -189,3 +189,8 @@ int toy_nan_fit_pose(const double *theta, const double *params, const double *gu
     const mrp_model md = toy_nan_model();
     return mrp_fit_pose(&md, toy_ws(work), theta, params, guess, x);
 }
+
+const char *toy_record_reason(int code)
+{
+    return mrp_record_reason(code);
+}

@@ -50,18 +50,22 @@ static int toy_ik(const double *x, const double *p, double *theta)
     return MRP_OK;
 }
 
-/* subsets {0,1}, {0,2}, {1,2} */
+/* subsets {0,1}, {0,2}, {1,2}: F[0] = F_s and its gradient */
 static int toy_indicators_gradient(int s, const double *x, const double *p, double *F,
     double *dFdx, double *dFdp)
 {
     const double a = p[0], b = p[1], X = x[0], Y = x[1];
-    F[0] = 4.0 * a * Y;
-    F[1] = -4.0 * b * X;
-    F[2] = 4.0 * (X - a) * (Y - b) - 4.0 * X * Y;
     switch (s) {
-    case 0: dFdx[0] = 0.0; dFdx[1] = 4.0 * a; dFdp[0] = 4.0 * Y; dFdp[1] = 0.0; break;
-    case 1: dFdx[0] = -4.0 * b; dFdx[1] = 0.0; dFdp[0] = 0.0; dFdp[1] = -4.0 * X; break;
+    case 0:
+        F[0] = 4.0 * a * Y;
+        dFdx[0] = 0.0; dFdx[1] = 4.0 * a; dFdp[0] = 4.0 * Y; dFdp[1] = 0.0;
+        break;
+    case 1:
+        F[0] = -4.0 * b * X;
+        dFdx[0] = -4.0 * b; dFdx[1] = 0.0; dFdp[0] = 0.0; dFdp[1] = -4.0 * X;
+        break;
     case 2:
+        F[0] = 4.0 * (X - a) * (Y - b) - 4.0 * X * Y;
         dFdx[0] = 4.0 * (Y - b) - 4.0 * Y; dFdx[1] = 4.0 * (X - a) - 4.0 * X;
         dFdp[0] = -4.0 * (Y - b); dFdp[1] = -4.0 * (X - a);
         break;
