@@ -188,7 +188,7 @@ class CRuntime:
         residuals = np.full((n, 1 + ud), NAN)
         rstat = _i([rt.BAD_ARGUMENT] * n)
         hist = np.full((hist_rows, 3), NAN)
-        iinfo, dinfo = _i([0, 0, 0]), np.zeros(3)
+        iinfo, dinfo = _i([0, 0, 0, -1, 0]), np.zeros(3)
         w = None if weights is None else _f(weights)
         status = self.lib.toy_calibrate(
             1 if self.variant == "angle" else 0, n, _ip(_i(scheme)), _ip(_i(k)), _dp(R),
@@ -200,7 +200,8 @@ class CRuntime:
         iterations = int(iinfo[0])
         return {"status": status, "params": params, "sigma": sigma, "residuals": residuals,
                 "record_status": rstat.astype(int), "iterations": iterations,
-                "rank": int(iinfo[1]), "records_used": int(iinfo[2]), "condition": dinfo[0],
+                "rank": int(iinfo[1]), "records_used": int(iinfo[2]),
+                "lost_record": int(iinfo[3]), "lost_status": int(iinfo[4]), "condition": dinfo[0],
                 "rms_first": dinfo[1], "rms_last": dinfo[2], "null_vector": null,
                 "history": hist[:iterations + 1] if not math.isnan(dinfo[1]) else hist[:0]}
 
@@ -563,6 +564,10 @@ def _calibration_cases(rng):
     far[3] = [0.8, 5.0, 0.1]  # no model MRP near these readings
     bad_s = S[:]
     bad_s[1] = 9
+    outside = [r[:] for r in R]
+    outside[4][2] = 2.5  # toy strokes [0, 2]
+    mirror = [r[:] for r in R]
+    mirror[5][0] = -0.0  # inside the stroke, but dg_0/dtheta_0 = -2 theta_0 is not < 0
     cases += [
         (S, K, R, None, [True, True], False, p0, 20),
         (S, K, nan_r, None, [True, True], False, p0, 20),  # one NaN record excluded
@@ -584,6 +589,10 @@ def _calibration_cases(rng):
         (S, K, R, None, [True, True], False, p0, 0),  # no iteration: estimate = params0
         (S, K, R, None, [True, True], True, [0.3, 0.6], 1),  # stops before convergence
         (S[:1], K[:1], R[:1], None, [True, True], False, p0, 20),  # fewer residuals than params
+        (S, K, outside, None, [True, True], False, p0, 20),  # a reading outside its stroke
+        (S, K, mirror, None, [True, True], True, p0, 20),  # a negative reading (mirror branch)
+        (S, K, R, [5e-324] * 8, [True, True], False, p0, 20),  # relative weights: the
+        (S, K, R, [1e308] * 8, [True, True], True, p0, 20),  # unweighted estimate
     ]
     # the rank threshold 1e-9: three scheme-3 records (sensitivities along (a, b)) and one of
     # scheme 0 (along a) whose weight w makes the scaled columns nearly parallel (~sqrt(w))
@@ -603,7 +612,8 @@ def _calibration_cases(rng):
 
 FIELDS = ("params", "sigma", "residuals", "history", "condition", "rms_first", "rms_last",
           "null_vector")
-INT_FIELDS = ("status", "record_status", "iterations", "rank", "records_used")
+INT_FIELDS = ("status", "record_status", "iterations", "rank", "records_used", "lost_record",
+              "lost_status")
 
 
 def test_calibrate(clib):
@@ -622,6 +632,44 @@ def test_calibrate(clib):
     diff.check()
     _status_mix(statuses, rt.OK, rt.RANK_DEFICIENT, rt.NO_CONVERGENCE, rt.NO_RECORDS,
                 rt.BAD_ARGUMENT)
+
+
+def test_record_codes(clib):
+    """The screening codes of both runtimes (NaN reading -> 1001, outside stroke -> 2000 + i,
+    bad weight, bad scheme), their texts, and relative weights: all-equal weights of 5e-324 or
+    1e308 give the unweighted estimate bit for bit, in C and in Python."""
+    truth, p0 = [0.52, 0.37], [0.5, 0.4]
+    S, K, R = _records(np.random.default_rng(8), truth, 8, [0, 1], 0.0)
+    R[2][1], R[4][2], R[6][0] = NAN, 2.5, -0.0
+    w = [1.0] * 8
+    w[3] = 0.0
+    S[7] = 9
+    want = [rt.OK, rt.OK, rt.RECORD_NOT_FINITE + 1, rt.RECORD_BAD_WEIGHT,
+            rt.RECORD_OUTSIDE_STROKE + 2, rt.OK, rt.RECORD_NEGATIVE_LENGTH + 0,
+            rt.RECORD_BAD_SCHEME]
+    c = clib.calibrate(S, K, R, w, [True, True], False, p0, 20)
+    assert c["record_status"].tolist() == want
+    for model in (BATCH, LOOP):
+        py = rt.calibrate(model, S, K, R, w, [True, True], False, p0, 20)
+        assert py.record_status.tolist() == want
+        assert rt.screen_records(model, S, K, R, w, p0).tolist() == want
+    S, K, R = _records(np.random.default_rng(9), truth, 8, [0, 1, 2, 3], 1e-4)
+    ref = rt.calibrate(BATCH, S, K, R, None, [True, True], True, p0, 20)
+    assert clib.calibrate(S, K, R, None, [True, True], True, p0, 20)["params"].tolist() \
+        == ref.params.tolist()
+    for weight in (5e-324, 1e308):
+        c = clib.calibrate(S, K, R, [weight] * 8, [True, True], True, p0, 20)
+        assert c["params"].tolist() == ref.params.tolist()
+        assert np.array_equal(c["residuals"], ref.residuals)
+        for model in (BATCH, LOOP):
+            py = rt.calibrate(model, S, K, R, [weight] * 8, [True, True], True, p0, 20)
+            assert py.status == c["status"] == ref.status
+            assert py.params.tolist() == ref.params.tolist()
+            assert np.array_equal(py.residuals, ref.residuals)
+    clib.lib.toy_record_reason.restype = ctypes.c_char_p
+    clib.lib.toy_record_reason.argtypes = [ctypes.c_int]
+    for code in (-1, 0, 1, 2, 4, 7, 15, 16, 17, 999, 1000, 1002, 2001, 3000, 4002, 5000, 99999):
+        assert clib.lib.toy_record_reason(code).decode() == rt.record_reason(code), code
 
 
 def test_statuses_and_names(clib):

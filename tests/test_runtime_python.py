@@ -354,18 +354,18 @@ def test_calibrate_excludes_bad_records():
     R[2][1] = NAN
     res = rt.calibrate(TOY, S, K, R, None, None, False, toy.NOMINAL, 20)
     assert res.status == rt.OK and near(res.params, TRUTH, 1e-13)
-    assert res.record_status[2] == rt.BAD_ARGUMENT and res.records_used == len(S) - 1
+    assert res.record_status[2] == rt.RECORD_NOT_FINITE + 1 and res.records_used == len(S) - 1
     assert np.isnan(res.residuals[2]).all() and np.isfinite(np.delete(res.residuals, 2)).all()
     R[2][1] = TRUTH[0]
     for w in (0.0, -1.0, INF, NAN):
         weights = [1.0] * len(S)
         weights[5] = w
         res = rt.calibrate(TOY, S, K, R, weights, None, False, toy.NOMINAL, 20)
-        assert res.status == rt.OK and res.record_status[5] == rt.BAD_ARGUMENT, w
+        assert res.status == rt.OK and res.record_status[5] == rt.RECORD_BAD_WEIGHT, w
     S2, K2 = S[:], K[:]
     S2[1], K2[3] = 9, 1  # a bad scheme, a bad passive index
     res = rt.calibrate(TOY, S2, K2, R, None, None, False, toy.NOMINAL, 20)
-    assert res.record_status[1] == res.record_status[3] == rt.BAD_ARGUMENT
+    assert res.record_status[1] == res.record_status[3] == rt.RECORD_BAD_SCHEME
     assert res.status == rt.OK and res.records_used == len(S) - 2
 
 

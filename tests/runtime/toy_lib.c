@@ -103,7 +103,8 @@ int toy_angle_fit_pose(const double *theta, const double *params, const double *
 }
 
 /* mrp_calibrate (angle: on toy_angle_model) with its workspace allocated here; the summary
- * unpacked into iinfo (iterations, rank, records_used) and dinfo (condition, rms_first,
+ * unpacked into iinfo (iterations, rank, records_used, lost_record, lost_status) and dinfo
+ * (condition, rms_first,
  * rms_last). Outputs the runtime leaves unwritten on an early return keep what the caller put
  * there. */
 int toy_calibrate(int angle, int n, const int *scheme, const int *k, const double *readings,
@@ -122,6 +123,8 @@ int toy_calibrate(int angle, int n, const int *scheme, const int *k, const doubl
     info.iterations = info.rank = info.records_used = 0;
     info.condition = HUGE_VAL;
     info.rms_first = info.rms_last = NAN;
+    info.lost_record = -1;
+    info.lost_status = MRP_OK;
     status = mrp_calibrate(md, work, nwork, cols, n, scheme, k, readings, weights, cal,
                            use_driver, params0, max_iter, params, sigma, residuals,
                            record_status, history, &info, null_vector);
@@ -129,6 +132,8 @@ int toy_calibrate(int angle, int n, const int *scheme, const int *k, const doubl
     iinfo[0] = info.iterations;
     iinfo[1] = info.rank;
     iinfo[2] = info.records_used;
+    iinfo[3] = info.lost_record;
+    iinfo[4] = info.lost_status;
     dinfo[0] = info.condition;
     dinfo[1] = info.rms_first;
     dinfo[2] = info.rms_last;

@@ -79,15 +79,16 @@ def ik(x, p):
             math.sqrt(x[0] * x[0] + (x[1] - p[1]) * (x[1] - p[1]))]
 
 
-def indicators_gradient(s, x, p):
+def indicator_gradient(s, x, p):
+    """F_s of subset s (a 1-element list) with its gradient, as toy_indicators_gradient."""
     a, b, X, Y = p[0], p[1], x[0], x[1]
-    F = [4.0 * a * Y, -4.0 * b * X, 4.0 * (X - a) * (Y - b) - 4.0 * X * Y]
     if s == 0:
-        return F, [0.0, 4.0 * a], [4.0 * Y, 0.0]
+        return [4.0 * a * Y], [0.0, 4.0 * a], [4.0 * Y, 0.0]
     if s == 1:
-        return F, [-4.0 * b, 0.0], [0.0, -4.0 * X]
+        return [-4.0 * b * X], [-4.0 * b, 0.0], [0.0, -4.0 * X]
     if s == 2:
-        return (F, [4.0 * (Y - b) - 4.0 * Y, 4.0 * (X - a) - 4.0 * X],
+        return ([4.0 * (X - a) * (Y - b) - 4.0 * X * Y],
+                [4.0 * (Y - b) - 4.0 * Y, 4.0 * (X - a) - 4.0 * X],
                 [-4.0 * (Y - b), -4.0 * (X - a)])
     raise ValueError(f"subset {s}")
 
@@ -126,26 +127,26 @@ def ik_batch(x, p):
                  np.sqrt(X * X + (Y - p[:, 1]) * (Y - p[:, 1])))
 
 
-def indicators_gradient_batch(s, x, p):
+def indicator_gradient_batch(s, x, p):
     a, b, X, Y = p[:, 0], p[:, 1], x[:, 0], x[:, 1]
     z = np.zeros_like(X)
-    F = _cols(4.0 * a * Y, -4.0 * b * X, 4.0 * (X - a) * (Y - b) - 4.0 * X * Y)
     if s == 0:
-        return F, _cols(z, 4.0 * a), _cols(4.0 * Y, z)
+        return _cols(4.0 * a * Y), _cols(z, 4.0 * a), _cols(4.0 * Y, z)
     if s == 1:
-        return F, _cols(-4.0 * b, z), _cols(z, -4.0 * X)
+        return _cols(-4.0 * b * X), _cols(-4.0 * b, z), _cols(z, -4.0 * X)
     if s == 2:
-        return (F, _cols(4.0 * (Y - b) - 4.0 * Y, 4.0 * (X - a) - 4.0 * X),
+        return (_cols(4.0 * (X - a) * (Y - b) - 4.0 * X * Y),
+                _cols(4.0 * (Y - b) - 4.0 * Y, 4.0 * (X - a) - 4.0 * X),
                 _cols(-4.0 * (Y - b), -4.0 * (X - a)))
     raise ValueError(f"subset {s}")
 
 
 _FIELDS = ("M", "DOF", "NPOSE", "NPARAMS", "NSUBSETS", "MAX_PASSIVE", "ORIENTATION", "SCHEMES",
            "SUBSETS", "NOMINAL", "HOME", "STROKE_MIN", "STROKE_MAX", "CALIBRATE",
-           "closure_and_jacobian", "jacobian_theta", "jacobian_params", "indicators_gradient",
+           "closure_and_jacobian", "jacobian_theta", "jacobian_params", "indicator_gradient",
            "ik")
 _BATCH = ("closure_and_jacobian_batch", "jacobian_theta_batch", "jacobian_params_batch",
-          "indicators_gradient_batch", "ik_batch")
+          "indicator_gradient_batch", "ik_batch")
 
 
 def model(batch=True, **overrides):

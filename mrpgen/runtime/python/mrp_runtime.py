@@ -20,8 +20,8 @@ and the generated kernels, plain functions on lists of floats returning sequence
     closure_and_jacobian(x, theta, params) -> (g[M], J[M * NPOSE] row-major)
     jacobian_theta(x, theta, params) -> dg/dtheta [M * M]
     jacobian_params(x, theta, params) -> dg/dparams [M * NPARAMS]
-    indicators_gradient(subset, x, params) -> (F[NSUBSETS], dF_subset/dx[NPOSE],
-                                               dF_subset/dparams[NPARAMS])
+    indicator_gradient(subset, x, params) -> (F_subset as a 1-element sequence,
+                                              dF_subset/dx[NPOSE], dF_subset/dparams[NPARAMS])
     ik(x, params) -> theta[M]
 
 Optionally the same kernels vectorised, named with a `_batch` suffix: every input a 2-D float
@@ -134,6 +134,8 @@ class Calibration(NamedTuple):
     rms_first: float  # weighted rms residual at params0
     rms_last: float  # at the estimate
     null_vector: np.ndarray  # unidentifiable direction (RANK_DEFICIENT), else zeros
+    lost_record: int = -1  # first record that lost its model MRP at the last rejected step
+    lost_status: int = OK  # why: a status of mrp or RECORD_MODEL_OUTSIDE_STROKE + actuator
 
 
 # ---------------------------------------------------------------- helpers
@@ -430,10 +432,10 @@ def _mrp_system(model, d, locked, subset, theta, params, x, with_gp):
     n, np_, nq = d.dof, d.npose, d.nparams
     g, J = model.closure_and_jacobian(x, theta, params)
     g, J = _fl(g), _fl(J)
-    F, dFdx, dFdp = model.indicators_gradient(subset, x, params)
+    F, dFdx, dFdp = model.indicator_gradient(subset, x, params)
     F, dFdx, dFdp = _fl(F), _fl(dFdx), _fl(dFdp)
     Jp = _fl(model.jacobian_params(x, theta, params)) if with_gp else None
-    b = [g[locked[i]] for i in range(n - 1)] + [F[subset]]
+    b = [g[locked[i]] for i in range(n - 1)] + [F[0]]
     a = [J[locked[i] * np_ + j] for i in range(n - 1) for j in range(np_)] + dFdx
     gp = None
     if with_gp:
@@ -485,11 +487,11 @@ def _mrp(model, d, sc, k, theta, params, guess, radius):
         b = [-v for v in b]
         if _solve(n, a, b, 1) != OK:
             return SINGULAR, it, None, None, None
+        if not _all_finite(b[:np_]):
+            return NO_CONVERGENCE, it, None, None, None  # a NaN step is no convergence
         for j in range(np_):
             if abs(b[j]) > step:
                 step = abs(b[j])
-        if not math.isfinite(step):
-            return NO_CONVERGENCE, it, None, None, None
         for j in range(np_):
             x[j] += b[j] * (0.25 * radius / step) if step > 0.25 * radius else b[j]
             if abs(x[j]) > size:
@@ -507,7 +509,7 @@ def _mrp(model, d, sc, k, theta, params, guess, radius):
     th = _fl(model.ik(x, params))
     g, J = model.closure_and_jacobian(x, th, params)
     J = _fl(J)
-    F = _fl(model.indicators_gradient(dsub, x, params)[0])
+    F = _fl(model.indicator_gradient(dsub, x, params)[0])[0]
     norms = 1.0
     for i in range(n):
         leg = locked[i] if i < n - 1 else sc.driver
@@ -515,7 +517,7 @@ def _mrp(model, d, sc, k, theta, params, guess, radius):
         for j in range(np_):
             r += J[leg * np_ + j] * J[leg * np_ + j]
         norms *= math.sqrt(r)
-    if not abs(F[dsub]) > 1e-9 * norms:
+    if not abs(F) > 1e-9 * norms:
         return SINGULAR, it, None, None, None
     # implicit differentiation: dx/dparams = -a^-1 gp and
     # dtheta_k/dparams = -(r_k dx/dparams + dg_k/dparams) / (dg_k/dtheta_k)
@@ -744,8 +746,8 @@ def _start(d, guess, k, spatial):
     y = list(guess)
     y[d.npose - 1] += _TWO_PI * (k % 6) / 6.0
     if spatial:
-        y[d.npose - 3] += _TILT[(k // 6) % 3]
-        y[d.npose - 2] += _TILT[(k // 18) % 3]
+        y[d.npose - 3] += _TILT[(k // 18) % 3]  # roll, then pitch (as the C)
+        y[d.npose - 2] += _TILT[(k // 6) % 3]
     return y
 
 
@@ -790,7 +792,7 @@ def fit_pose(model, theta, params=None, guess=None):
 
 
 _BATCH_KERNELS = ("closure_and_jacobian_batch", "jacobian_theta_batch",
-                  "jacobian_params_batch", "indicators_gradient_batch", "ik_batch")
+                  "jacobian_params_batch", "indicator_gradient_batch", "ik_batch")
 
 
 def has_batch(model) -> bool:
@@ -824,16 +826,17 @@ def _cj_b(model, d, X, T, P):
 
 
 def _ind_b(model, d, subsets, X, P):
-    """indicators_gradient_batch per distinct subset: F (B, NSUBSETS), dFdx, dFdp."""
+    """indicator_gradient_batch per distinct subset: F (B,) (each row's own subset), dFdx,
+    dFdp."""
     B = len(X)
-    F = np.empty((B, d.nsubsets))
+    F = np.empty(B)
     dFdx = np.empty((B, d.npose))
     dFdp = np.empty((B, d.nparams))
     for s in np.unique(subsets):
         sel = subsets == s
-        f, fx, fp = model.indicators_gradient_batch(int(s), X[sel], P)
+        f, fx, fp = model.indicator_gradient_batch(int(s), X[sel], P)
         n = int(sel.sum())
-        F[sel] = _out(f, n, d.nsubsets)
+        F[sel] = _out(f, n, 1)[:, 0]
         dFdx[sel] = _out(fx, n, d.npose)
         dFdp[sel] = _out(fp, n, d.nparams)
     return F, dFdx, dFdp
@@ -928,8 +931,8 @@ def _fit_pose_b(model, d, T, P, G):
         Y = G.copy()
         Y[:, np_ - 1] += _TWO_PI * (k % 6) / 6.0
         if spatial:
-            Y[:, np_ - 3] += _TILT[(k // 6) % 3]
-            Y[:, np_ - 2] += _TILT[(k // 18) % 3]
+            Y[:, np_ - 3] += _TILT[(k // 18) % 3]
+            Y[:, np_ - 2] += _TILT[(k // 6) % 3]
         st = _fit_from_b(model, d, T, P, Y, 4)
         usable = (st != SINGULAR) & np.isfinite(Y).all(axis=1)
         g = _cj_b(model, d, Y, T, P)[0]
@@ -960,7 +963,7 @@ def _system_b(model, d, locked, subsets, T, P, X, with_gp):
     g, J = _cj_b(model, d, X, T, P)
     F, dFdx, dFdp = _ind_b(model, d, subsets, X, P)
     rows = np.arange(B)[:, None]
-    b = np.concatenate((g[rows, locked], F[np.arange(B), subsets][:, None]), axis=1)
+    b = np.concatenate((g[rows, locked], F[:, None]), axis=1)
     a = np.concatenate((J[rows, locked], dFdx[:, None, :]), axis=1)
     gp = None
     if with_gp:
@@ -998,7 +1001,7 @@ def _mrp_b(model, d, schemes, ks, T, P, G, radius):
         status[act[~ok]] = SINGULAR
         act, xa, b = act[ok], xa[ok], b[ok]
         step = _max_abs(b, 0.0)
-        bad = ~np.isfinite(step)
+        bad = ~np.isfinite(b).all(axis=1)  # a NaN step is no convergence
         status[act[bad]] = NO_CONVERGENCE
         act, xa, b, step = act[~bad], xa[~bad], b[~bad], step[~bad]
         short = step > q
@@ -1030,7 +1033,7 @@ def _mrp_b(model, d, schemes, ks, T, P, G, radius):
         for j in range(np_):
             r = r + Jl[:, i, j] * Jl[:, i, j]
         norms = norms * np.sqrt(r)
-    ok = np.abs(F[np.arange(len(c)), dsub[c]]) > 1e-9 * norms
+    ok = np.abs(F) > 1e-9 * norms
     _b, a, gp = _system_b(model, d, locked[c], subset[c], Tc, P, xc, True)
     gp = -gp
     ok &= _solve_b(a, gp)
@@ -1152,22 +1155,110 @@ def _fit_pose_many(model, d, T, P, guess, batch):
 
 # ---------------------------------------------------------------- calibration
 
+#: record_status codes (mrp_runtime.h): OK (used), a status of mrp at params0 (no model MRP near
+#: the readings), or one of these; the last four plus the index of the actuator at fault
+RECORD_BAD_SCHEME = 16  # scheme or passive index out of range
+RECORD_BAD_WEIGHT = 17  # weight not a finite number > 0
+RECORD_NOT_FINITE = 1000  # + i: reading of actuator i is NaN or infinite
+RECORD_OUTSIDE_STROKE = 2000  # + i: reading of actuator i outside its stroke
+RECORD_NEGATIVE_LENGTH = 3000  # + i: dg_i/dtheta_i >= 0 at HOME (the mirror of the closure)
+RECORD_MODEL_OUTSIDE_STROKE = 4000  # + i: the model MRP's reading of actuator i outside
+
+
+def record_reason(code) -> str:
+    """The kind of a record_status code, as mrp_record_reason ("ok", "outside stroke", ...;
+    the actuator is code % 1000)."""
+    code = int(code)
+    if code == OK:
+        return "ok"
+    if code == RECORD_BAD_SCHEME:
+        return "bad scheme or passive index"
+    if code == RECORD_BAD_WEIGHT:
+        return "weight is not a finite number > 0"
+    if 0 < code < 1000:
+        return "no model MRP near the readings"
+    return {RECORD_NOT_FINITE: "reading not finite", RECORD_OUTSIDE_STROKE: "outside stroke",
+            RECORD_NEGATIVE_LENGTH: "negative leg length",
+            RECORD_MODEL_OUTSIDE_STROKE: "model MRP outside stroke"}.get(
+                code // 1000 * 1000 if code > 0 else -1, "unknown")
+
+
+def _first(bad, base):
+    """Per row of the boolean (n, M) `bad`: base + the first actuator flagged, -1 if none."""
+    return np.where(bad.any(axis=1), base + np.argmax(bad, axis=1), -1)
+
+
+def _outside_stroke(model, TH):
+    """Per row of TH (n, M): the first reading outside its stroke (or not finite), -1 if none
+    (mrp_outside_stroke)."""
+    lo = np.asarray(model.STROKE_MIN, dtype=float)
+    hi = np.asarray(model.STROKE_MAX, dtype=float)
+    return _first(~((TH >= lo) & (TH <= hi)), 0)
+
+
+def _screen(model, d, scheme, k, T, W, P, batch):
+    """mrp_screen_record of every record (T (n, M), W (n,) or None, P params list): codes."""
+    n, m = len(T), d.m
+    code = np.full(n, OK)
+    for r in range(n):
+        if not _passive_ok(model, _scheme(model, scheme[r]), k[r]):
+            code[r] = RECORD_BAD_SCHEME
+    if W is not None:
+        code[(code == OK) & ~(np.isfinite(W) & (W > 0.0))] = RECORD_BAD_WEIGHT
+    for c in (_first(~np.isfinite(T), RECORD_NOT_FINITE),
+              np.where(_outside_stroke(model, T) >= 0,
+                       RECORD_OUTSIDE_STROKE + _outside_stroke(model, T), -1)):
+        code = np.where((code == OK) & (c >= 0), c, code)
+    rest = np.flatnonzero(code == OK)
+    if rest.size:
+        # dg_i/dtheta_i = -2 (offset_i + theta_i) < 0: a positive leg length, not the mirror
+        home = _vector(model.HOME, d.npose, "HOME")
+        if batch:
+            with np.errstate(all="ignore"):
+                jt = _out(model.jacobian_theta_batch(np.asarray(home)[None, :], T[rest],
+                                                     np.asarray(P)[None, :]), rest.size, m * m)
+        else:
+            jt = np.array([_fl(model.jacobian_theta(home, T[r].tolist(), P)) for r in rest])
+        diag = jt.reshape(rest.size, m, m)[:, np.arange(m), np.arange(m)]
+        c = _first(~(diag < 0.0), RECORD_NEGATIVE_LENGTH)
+        code[rest] = np.where(c >= 0, c, OK)
+    return code
+
+
+def screen_records(model, scheme, k, readings, weights=None, params=None, *, batch=None):
+    """record_status of each record from its data alone (mrp_screen_record): in this order
+    RECORD_BAD_SCHEME, RECORD_BAD_WEIGHT, RECORD_NOT_FINITE, RECORD_OUTSIDE_STROKE,
+    RECORD_NEGATIVE_LENGTH (+ the first actuator at fault), else OK."""
+    d = _dims(model)
+    T = np.asarray(readings, dtype=float)
+    n = len(T)
+    T = _rows(T, n, d.m, "readings")
+    W = None if weights is None else np.asarray(weights, dtype=float).reshape(n)
+    return _screen(model, d, list(scheme), list(k), T, W,
+                   _params_or_nominal(model, params, d.nparams), _use_batch(model, batch))
+
 
 def _calib_eval(model, d, used, cols, p, poses, batch):
     """Residuals e[nres] and scaled Jacobian A[nres, ncal] of the used records at p
     (mrp_calib_eval): rows passive (and driver) of each record in order. poses (the Newton
-    starts, one row per used record) are updated. Returns (status, e, A): OK, or the status of
-    the first failing record."""
+    starts, one row per used record) are updated. Returns (status, e, A, failed): OK, or the
+    status of the first failing record (its mrp, or RECORD_MODEL_OUTSIDE_STROKE + actuator)
+    and its position among the used records."""
     scheme, k, T, w, legs = used
     out = _mrp_many(model, d, scheme, k, T, p, poses, 0.25, batch)
-    bad = np.flatnonzero(out.status != OK)
+    st = np.where(out.status != OK, out.status, OK)
+    ok = st == OK
+    if ok.any():
+        c = _outside_stroke(model, out.theta[ok])
+        st[ok] = np.where(c >= 0, RECORD_MODEL_OUTSIDE_STROKE + c, OK)
+    bad = np.flatnonzero(st != OK)
     if bad.size:
-        return int(out.status[bad[0]]), None, None
+        return int(st[bad[0]]), None, None, int(bad[0])
     poses[:] = out.x
     rr = np.arange(len(T))[:, None]
     e = (w * (T[rr, legs] - out.theta[rr, legs])).reshape(-1)
     A = (-w[:, :, None] * out.dtheta_dparams[rr, legs][:, :, cols]).reshape(-1, len(cols))
-    return OK, e, A
+    return OK, e, A, -1
 
 
 def _scaled(A):
@@ -1181,13 +1272,16 @@ def calibrate(model, scheme, k, readings, weights=None, cal=None, use_driver=Fal
               params0=None, max_iter=20, *, batch=None) -> Calibration:
     """Calibrate the parameters flagged in cal[NPARAMS] (default CALIBRATE) from n MRP records,
     as mrp_calibrate: record r is the MRP of passive actuator SCHEMES[scheme[r]].passive[k[r]]
-    with all M readings[r] (weight weights[r], default 1). Gauss-Newton with Levenberg-Marquardt
-    fallback from params0 (default NOMINAL), at most max_iter (0..1000) iterations. Records with
-    a non-finite reading or a weight not in (0, inf) are excluded (BAD_ARGUMENT), so are those
-    with no model MRP near their readings at params0. Statuses: OK, NO_CONVERGENCE,
-    RANK_DEFICIENT (null_vector: the unidentified direction), NO_RECORDS, BAD_ARGUMENT, or the
-    status of a record that loses its MRP at params0. batch: lockstep evaluation of the records
-    with the model's `_batch` kernels (None: when it has them); the same results either way."""
+    with all M readings[r] (weight weights[r], default 1; weights are relative, normalised by
+    the largest used one). Gauss-Newton with Levenberg-Marquardt fallback from params0 (default
+    NOMINAL), at most max_iter (0..1000) iterations, converged when the undamped step is
+    negligible. Records are screened (record_status: screen_records, then the model MRP at
+    params0 from the pose that best fits the readings, its readings inside the strokes).
+    Statuses: OK, NO_CONVERGENCE, RANK_DEFICIENT (null_vector: the unidentified direction),
+    NO_RECORDS, BAD_ARGUMENT. lost_record / lost_status: the first record that lost its model
+    MRP at the last rejected trial step (-1 / OK if none). batch: lockstep evaluation of the
+    records with the model's `_batch` kernels (None: when it has them); the same results
+    either way."""
     d = _dims(model)
     m, np_, nq = d.m, d.npose, d.nparams
     T = np.asarray(readings, dtype=float)
@@ -1218,14 +1312,14 @@ def calibrate(model, scheme, k, readings, weights=None, cal=None, use_driver=Fal
     record_status = np.full(n, BAD_ARGUMENT)
     history = []
     info = {"iterations": 0, "rank": 0, "records_used": 0, "condition": _INF,
-            "rms_first": _NAN, "rms_last": _NAN}
+            "rms_first": _NAN, "rms_last": _NAN, "lost_record": -1, "lost_status": OK}
 
     def result(status):
         hist = np.array(history, dtype=float).reshape(-1, nq + 1)
         return Calibration(status, params.copy(), sigma, residuals, record_status, hist,
                            info["iterations"], info["rank"], info["condition"],
                            info["records_used"], info["rms_first"], info["rms_last"],
-                           null_vector)
+                           null_vector, info["lost_record"], info["lost_status"])
 
     if max_iter_i is None or max_iter_i < 0 or max_iter_i > MAX_ITER_LIMIT:
         return result(BAD_ARGUMENT)
@@ -1237,24 +1331,34 @@ def calibrate(model, scheme, k, readings, weights=None, cal=None, use_driver=Fal
     if ncal == 0:
         return result(BAD_ARGUMENT)
 
-    # starting poses from the readings alone; records with no MRP near them are excluded
+    # screening: the data alone, then the model MRP at params0 from the pose that best fits
+    # the readings; excluded records keep the reason in record_status
     poses = np.zeros((n, np_))
-    cand = [r for r in range(n)
-            if np.isfinite(T[r]).all() and (W is None or (W[r] > 0.0 and W[r] < _INF))]
-    if cand:
-        cand_a = np.array(cand)
-        fits, _ = _fit_pose_many(model, d, T[cand_a], p0.tolist(),
+    record_status = _screen(model, d, scheme, k, T, W, p0.tolist(), batch)
+    cand = np.flatnonzero(record_status == OK)
+    if cand.size:
+        fits, _ = _fit_pose_many(model, d, T[cand], p0.tolist(),
                                  _vector(model.HOME, np_, "HOME"), batch)
         scr = _mrp_many(model, d, [scheme[r] for r in cand], [k[r] for r in cand],
-                        T[cand_a], p0.tolist(), fits, 0.25, batch)
-        record_status[cand_a] = scr.status
-        poses[cand_a] = np.where((scr.status == OK)[:, None], scr.x, fits)
+                        T[cand], p0.tolist(), fits, 0.25, batch)
+        st = scr.status.copy()
+        ok = st == OK
+        if ok.any():
+            c = _outside_stroke(model, scr.theta[ok])
+            st[ok] = np.where(c >= 0, RECORD_MODEL_OUTSIDE_STROKE + c, OK)
+        record_status[cand] = st
+        poses[cand] = np.where((st == OK)[:, None], scr.x, fits)
     recs = np.flatnonzero(record_status == OK)
     info["records_used"] = len(recs)
     if len(recs) == 0:
         return result(NO_RECORDS)
-    # the used records: schemes, passive indices, readings, sqrt(weight), legs read
-    wr = np.ones(len(recs)) if W is None else np.sqrt(W[recs])
+    # the used records: schemes, passive indices, readings, sqrt(weight / largest), legs read
+    wmax = 0.0
+    if W is not None:
+        for r in recs.tolist():
+            if W[r] > wmax:
+                wmax = float(W[r])
+    wr = np.ones(len(recs)) if W is None else np.sqrt(W[recs] / wmax)
     legs = np.array([[model.SCHEMES[_index(scheme[r])].passive[_index(k[r])]]
                      + ([model.SCHEMES[_index(scheme[r])].driver] if ud else []) for r in recs],
                     dtype=int).reshape(len(recs), 1 + ud)
@@ -1264,9 +1368,9 @@ def calibrate(model, scheme, k, readings, weights=None, cal=None, use_driver=Fal
     def evaluate(p, poses_):
         return _calib_eval(model, d, used, cols, p.tolist(), poses_, batch)
 
-    status, e, A = evaluate(params, poses)
+    status, e, A, _failed = evaluate(params, poses)
     if status != OK:
-        return result(status)
+        return result(NO_CONVERGENCE)  # lost what the screening found
     nres = len(e)
     cost = _seqsum(e * e)
     info["rms_first"] = info["rms_last"] = math.sqrt(cost / nres)
@@ -1298,6 +1402,14 @@ def calibrate(model, scheme, k, readings, weights=None, cal=None, use_driver=Fal
             break
         # proj_c = (A2 column c) . e ... step = -V diag(1 / (sv^2 + lam)) proj
         proj = _seqsum_rows(A2 * e[:, None]).tolist()
+        # converged when the undamped (Gauss-Newton) step is negligible, not a damped one
+        gauss_newton = 0.0
+        for j in range(ncal):
+            s = 0.0
+            for c in range(ncal):
+                s += _div(V_l[j][c] * proj[c], sv_l[c] * sv_l[c] + 0.0)
+            if abs(-s / scale_l[j]) > gauss_newton:
+                gauss_newton = abs(-s / scale_l[j])
         pl = params.tolist()
         for _tries in range(30):
             step = [0.0] * nq
@@ -1316,8 +1428,10 @@ def calibrate(model, scheme, k, readings, weights=None, cal=None, use_driver=Fal
                     size = abs(pl[j])
             trial = np.array(trial)
             poses2 = poses.copy()
-            status, e2, A2n = evaluate(trial, poses2)
-            if status == OK:
+            status, e2, A2n, failed = evaluate(trial, poses2)
+            if status != OK:  # damp: a record lost its model MRP at the trial
+                info["lost_record"], info["lost_status"] = int(recs[failed]), status
+            else:
                 cost2 = _seqsum(e2 * e2)
                 if biggest <= 1e-13 * size or cost2 <= cost * (1.0 + 1e-9):
                     accepted = True
@@ -1330,7 +1444,7 @@ def calibrate(model, scheme, k, readings, weights=None, cal=None, use_driver=Fal
         info["iterations"] = it
         info["rms_last"] = math.sqrt(cost / nres)
         history.append(params.tolist() + [info["rms_last"]])
-        if biggest <= 1e-13 * size or cost == 0.0:
+        if gauss_newton <= 1e-13 * size or cost == 0.0:
             outcome = OK
             break
     if outcome != RANK_DEFICIENT and nres > ncal:
