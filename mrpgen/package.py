@@ -10,6 +10,10 @@ from pathlib import Path
 from types import ModuleType
 
 
+def _ident(name: str) -> str:
+    return re.sub(r"\W", "_", name)
+
+
 def load_package(folder: str | Path) -> ModuleType:
     """Import ``folder/__init__.py`` as a package named after the folder's robot."""
     folder = Path(folder).resolve()
@@ -23,7 +27,9 @@ def load_package(folder: str | Path) -> ModuleType:
     found = re.search(rb'^MODEL_HASH = "([0-9a-f]{16})"', head, re.M)
     tag = found.group(1).decode() if found else hashlib.sha256(head).hexdigest()[:16]
     key = hashlib.sha256(str(folder).encode()).hexdigest()[:12]
-    name = f"_mrpgen_generated_{folder.name}_{key}_{tag}"
+    # an identifier: the package imports its submodules relatively (from . import mrp_runtime),
+    # which a dot in the name (a staging folder ".pkg.new-...") would break
+    name = f"_mrpgen_generated_{_ident(folder.name)}_{key}_{tag}"
     if name in sys.modules:
         return sys.modules[name]
     spec = importlib.util.spec_from_file_location(name, init,
@@ -72,6 +78,6 @@ def c_library(pkg: ModuleType):
 
 def unload(folder: str | Path) -> None:
     """Forget the in-process import of the package in ``folder`` (and its submodules)."""
-    prefix = f"_mrpgen_generated_{Path(folder).resolve().name}_"
+    prefix = f"_mrpgen_generated_{_ident(Path(folder).resolve().name)}_"
     for name in [n for n in sys.modules if n.startswith(prefix)]:
         del sys.modules[name]

@@ -37,9 +37,10 @@ def py_lines(f: Lowered, printer: PyPrinter) -> list[str]:
     return lines
 
 
-def _numpy(line: str) -> str:
-    """Scalar math.* calls -> numpy ufuncs (the printer emits no other 'math.' token)."""
-    return line.replace("math.", "np.")
+def _module(line: str) -> str:
+    """Scalar math.* calls -> m.* (the kernel's math module argument: math for floats, numpy
+    for batches; the printer emits no other 'math.' token)."""
+    return line.replace("math.", "m.")
 
 
 def py_outputs(f: Lowered, printer: PyPrinter) -> list[tuple[str, list[str]]]:
@@ -61,10 +62,10 @@ def context(model: SymbolicModel, lowered: list[Lowered], model_hash: str) -> di
             "outputs": [{"name": o.name, "size": len(o.exprs), "doc": o.doc}
                         for o in f.spec.outputs],
             "unused": [a for a, _ in f.spec.inputs if a not in {r[0] for r in f.reads}],
-            "c_body": c_lines(f, c), "py_body": py_lines(f, py), "py_out": py_outputs(f, py),
-            # numpy-vectorised variant: the same straight-line code on arrays (batch of inputs)
-            "np_body": [_numpy(line) for line in py_lines(f, py)],
-            "np_out": [(n, [_numpy(v) for v in vals]) for n, vals in py_outputs(f, py)],
+            "c_body": c_lines(f, c),
+            # one Python body for floats (m=math) and for numpy batches (m=np)
+            "py_body": [_module(line) for line in py_lines(f, py)],
+            "py_out": [(n, [_module(v) for v in vals]) for n, vals in py_outputs(f, py)],
         })
     ctx = {
         # no file name or folder: the output depends on the robot's content only

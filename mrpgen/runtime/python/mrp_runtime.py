@@ -809,6 +809,29 @@ def _use_batch(model, batch):
     return bool(batch)
 
 
+def _columns(values, rows):
+    """A list of per-entry arrays (B,) or floats -> a (rows, len(values)) array."""
+    out = np.empty((rows, len(values)))
+    for i, v in enumerate(values):
+        out[:, i] = v  # floats broadcast
+    return out
+
+
+def rows_kernel(kernel):
+    """A `_batch` kernel (inputs 2-D (B or 1, n) arrays, outputs (B, size)) from a straight-line
+    kernel written entry by entry: kernel(*inputs, m=np) with each input a list of its columns,
+    returning a list of entries (arrays (B,) or floats), or a tuple of such lists. The generated
+    kernels are of that kind: one body for floats (m=math) and for batches (m=np)."""
+    def batch(*inputs):
+        arrays = [np.asarray(a, dtype=float) for a in inputs]
+        rows = max(a.shape[0] for a in arrays)
+        out = kernel(*[list(a.T) for a in arrays], m=np)
+        if isinstance(out, tuple):
+            return tuple(_columns(o, rows) for o in out)
+        return _columns(out, rows)
+    return batch
+
+
 def _out(v, rows, size):
     """A batch kernel's output as a (rows, size) array (a (1, size) or (size,) one broadcast)."""
     a = np.asarray(v, dtype=float)
