@@ -63,6 +63,7 @@ def lower(spec: FunctionSpec, program: Program) -> Lowered:
     body_defs.update(zip(stmts, reduced[: len(stmts)]))
     outs = reduced[len(stmts):]
     body = _topological([(s, e) for s, e in repl] + list(zip(stmts, reduced[: len(stmts)])))
+    body, outs = _drop_aliases(body, outs)
 
     inputs = {sym: (arr, i) for arr, syms in spec.inputs for i, sym in enumerate(syms)}
     used = set().union(*(e.free_symbols for _, e in body), *(e.free_symbols for e in outs))
@@ -79,6 +80,21 @@ def lower(spec: FunctionSpec, program: Program) -> Lowered:
             k += 1
     ops = sum(sp.count_ops(e) for _, e in body) + sum(sp.count_ops(e) for e in outs)
     return Lowered(spec, reads, tuple(body), tuple(writes), int(ops))
+
+
+def _drop_aliases(body, outs):
+    """Statements that only rename another symbol (``s2 = c0``) are substituted away."""
+    alias: dict[sp.Symbol, sp.Expr] = {}
+    kept = []
+    for s, e in body:
+        e = e.xreplace(alias) if alias else e
+        if e.is_Symbol:
+            alias[s] = e
+        else:
+            kept.append((s, e))
+    if alias:
+        outs = [e.xreplace(alias) for e in outs]
+    return kept, outs
 
 
 def _topological(stmts: list[tuple[sp.Symbol, sp.Expr]]) -> list[tuple[sp.Symbol, sp.Expr]]:

@@ -60,9 +60,11 @@ def derive(robot: RobotDescription, check_samples: int = 20) -> SymbolicModel:
     """Derive the symbolic model of ``robot``; raises MrpgenError on architectural singularity."""
     t0 = time.perf_counter()
     n, m, delta = len(robot.pose_names), robot.m, robot.dof
-    x = [sp.Symbol(f"x{i}", real=True) for i in range(n)]
-    theta = [sp.Symbol(f"th{i}", real=True) for i in range(m)]
-    params = [sp.Symbol(f"p{i}", real=True) for i in range(len(robot.parameters))]
+    # generated code reads in the robot's vocabulary: x_phi, th_theta2, p_LH (validated
+    # identifiers; the prefixes keep them apart from the program's own names)
+    x = [sp.Symbol(f"x_{name}", real=True) for name in robot.pose_names]
+    theta = [sp.Symbol(f"th_{name}", real=True) for name in robot.actuator_names]
+    params = [sp.Symbol(f"p_{name}", real=True) for name in robot.parameter_names]
     by_name = dict(zip(robot.parameter_names, params))
     d = robot.dim
     rot = rotation(robot.space, x)
