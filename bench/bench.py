@@ -1,12 +1,15 @@
 """Benchmark: build time per stage, generated C / Python call times, Pinocchio baseline.
 
-    python bench/bench.py [robots/4rpr.yaml robots/hexapod7.yaml]
+    python bench/bench.py [--baseline REV] [robots/4rpr.yaml robots/hexapod7.yaml]
 
 Prints, per robot: build time by stage (fresh output folder and compiler cache); C ns/call
 (native loop, median of 15 runs of 200k calls, bench/harness_bench.c at -O2), Python us/call
 (median of timeit repeats) for residual+Jacobian, all indicators, one indicator with its full
 gradient, all indicators plus one full gradient; and the same quantities from the Pinocchio
-reference in the same process, with the ratio Pinocchio / generated C.
+reference in the same process, with the ratio Pinocchio / generated C; the lines of generated
+C and Python; and with --baseline REV (a git revision of this repository, e.g. the commit before
+a change), the same C timings and sizes of the code that revision generates, built and timed in
+this run, with the ratio new / baseline.
 """
 
 from __future__ import annotations
@@ -47,7 +50,35 @@ def c_times(folder: Path, name: str) -> dict[str, float]:
     return {k: float(v) for k, v in (line.split() for line in out.splitlines())}
 
 
-def bench(robot_file: str) -> None:
+RUNTIME = {"mrp_runtime.c", "mrp_runtime.h", "mrp_csv.c", "mrp_runtime.py"}
+
+
+def generated_lines(folder: Path) -> tuple[int, int]:
+    """Lines of robot-specific generated C (.c, .h) and Python in a package folder (the
+    runtime files copied verbatim into every package are not counted)."""
+    count = lambda pattern: sum(len(p.read_text().splitlines())  # noqa: E731
+                                for p in folder.glob(pattern) if p.name not in RUNTIME)
+    return count("*.[ch]"), count("*.py")
+
+
+def baseline_package(rev: str, robot_file: str, name: str) -> Path:
+    """Generate (no compile) ``robot_file`` with the mrpgen of git revision ``rev``."""
+    tmp = Path(tempfile.mkdtemp())
+    src = tmp / "src"
+    src.mkdir()
+    archive = subprocess.run(["git", "-C", str(ROOT), "archive", rev], capture_output=True,
+                             check=True).stdout
+    subprocess.run(["tar", "-x", "-C", str(src)], input=archive, check=True)
+    out = tmp / name
+    code = ("import sys; from mrpgen.codegen.build import build; "
+            "build(sys.argv[1], sys.argv[2], compile=False)")
+    subprocess.run([sys.executable, "-c", code, str(Path(robot_file).resolve()), str(out)],
+                   cwd=src, env={**os.environ, "PYTHONPATH": str(src)}, check=True,
+                   capture_output=True)
+    return out
+
+
+def bench(robot_file: str, baseline: str | None = None) -> None:
     tmp = Path(tempfile.mkdtemp())
     os.environ["MRPGEN_CACHE"] = str(tmp / "cache")  # compile from scratch
     res = build(robot_file, tmp / "gen")
@@ -108,13 +139,29 @@ def bench(robot_file: str) -> None:
               f"{t_pin * 1e3 / c[q]:9.0f} {t_pin / t_py:7.1f}")
     print("  (indicator_gradient on Pinocchio = indicator + central differences, parameters on "
           "rebuilt models)")
+    lines_c, lines_py = generated_lines(pkg_dir)
+    runtime = sum(len(q.read_text().splitlines()) for q in pkg_dir.iterdir() if q.name in RUNTIME)
+    print(f"  generated lines: C {lines_c}, Python {lines_py} (plus {runtime} lines of runtime "
+          "copied verbatim)")
+    if baseline:
+        old = baseline_package(baseline, robot_file, robot.name)
+        old_c = c_times(old, robot.name)
+        old_lc, old_lpy = generated_lines(old)
+        print(f"  baseline {baseline}: generated lines C {old_lc}, Python {old_lpy} "
+              f"(new / baseline: C {lines_c / old_lc:.2f}, Python {lines_py / old_lpy:.2f})")
+        for q in QUANTITIES:
+            print(f"  {q:26s} C ns: new {c[q]:8.1f}, baseline {old_c[q]:8.1f}, "
+                  f"new / baseline {c[q] / old_c[q]:.2f}")
 
 
 def main(argv: list[str]) -> None:
+    baseline = None
+    if argv[:1] == ["--baseline"]:
+        baseline, argv = argv[1], argv[2:]
     files = argv or [str(ROOT / "robots" / "4rpr.yaml"), str(ROOT / "robots" / "hexapod7.yaml")]
     print("mrpgen benchmark (medians; ratios measured in this process/machine)")
     for f in files:
-        bench(f)
+        bench(f, baseline)
 
 
 if __name__ == "__main__":
