@@ -49,13 +49,14 @@ static const char *mrp_status_name(int status)
     }
 }
 
+/* 1 if every v[i] is finite: v - v is 0 for finite v, NaN for infinity and NaN. Branch-free
+ * (an integer AND reduction the compiler may vectorise): the kernels check every output. */
 static int mrp_all_finite(const double *v, long n)
 {
     long i;
-    for (i = 0; i < n; ++i) {
-        if (!isfinite(v[i])) return 0;
-    }
-    return 1;
+    int ok = 1;
+    for (i = 0; i < n; ++i) ok &= v[i] - v[i] == 0.0;
+    return ok;
 }
 
 /* ---------------------------------------------------------------- linear algebra */
