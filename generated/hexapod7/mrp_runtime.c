@@ -189,6 +189,24 @@ static void mrp_jacobi_svd(double *A, long rows, int n, double *V, double *sv)
     }
 }
 
+/* Column norms of A (rows x n; 1 for a zero column) in scale, A2 = A / scale, and the Jacobi SVD
+ * of A2 (overwritten by U diag(sv)): V, sv. A is not changed. */
+static void mrp_scaled_svd(const double *A, long rows, int n, double *scale, double *A2,
+    double *V, double *sv)
+{
+    long q;
+    int c;
+    for (c = 0; c < n; ++c) {
+        double s2 = 0.0;
+        for (q = 0; q < rows; ++q) s2 += A[q * n + c] * A[q * n + c];
+        scale[c] = s2 > 0.0 ? sqrt(s2) : 1.0;
+    }
+    for (q = 0; q < rows; ++q) {
+        for (c = 0; c < n; ++c) A2[q * n + c] = A[q * n + c] / scale[c];
+    }
+    mrp_jacobi_svd(A2, rows, n, V, sv);
+}
+
 /* ---------------------------------------------------------------- tables */
 
 static const int *mrp_scheme_row(const mrp_model *md, int s)
@@ -766,15 +784,7 @@ static int mrp_calibrate(const mrp_model *md, double *work, long nwork, int *col
         int accepted = 0, tries, rank = 0;
         double biggest = 0.0, size = 1.0, cost2 = 0.0;
         /* column scaling, SVD of the scaled Jacobian (A is kept: the SVD works on a copy in A2) */
-        for (c = 0; c < ncal; ++c) {
-            double s2 = 0.0;
-            for (q = 0; q < nres; ++q) s2 += A[q * ncal + c] * A[q * ncal + c];
-            scale[c] = s2 > 0.0 ? sqrt(s2) : 1.0;
-        }
-        for (q = 0; q < nres; ++q) {
-            for (c = 0; c < ncal; ++c) A2[q * ncal + c] = A[q * ncal + c] / scale[c];
-        }
-        mrp_jacobi_svd(A2, nres, ncal, V, sv);
+        mrp_scaled_svd(A, nres, ncal, scale, A2, V, sv);
         smax = 0.0;
         for (c = 0; c < ncal; ++c) {
             if (sv[c] > smax) smax = sv[c];
@@ -862,15 +872,7 @@ static int mrp_calibrate(const mrp_model *md, double *work, long nwork, int *col
     if (result != MRP_RANK_DEFICIENT && nres > ncal) {
         /* sigma_a^2 = s^2 sum_c V_ac^2 / sv_c^2 / scale_a^2, from the SVD at the estimate */
         const double s2 = cost / (double)(nres - ncal);
-        for (c = 0; c < ncal; ++c) {
-            double s = 0.0;
-            for (q = 0; q < nres; ++q) s += A[q * ncal + c] * A[q * ncal + c];
-            scale[c] = s > 0.0 ? sqrt(s) : 1.0;
-        }
-        for (q = 0; q < nres; ++q) {
-            for (c = 0; c < ncal; ++c) A2[q * ncal + c] = A[q * ncal + c] / scale[c];
-        }
-        mrp_jacobi_svd(A2, nres, ncal, V, sv);
+        mrp_scaled_svd(A, nres, ncal, scale, A2, V, sv);
         for (j = 0; j < ncal; ++j) {
             double s = 0.0;
             for (c = 0; c < ncal; ++c) s += V[j * ncal + c] * V[j * ncal + c] / (sv[c] * sv[c]);
