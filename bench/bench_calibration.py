@@ -13,7 +13,8 @@
    reports the time of the calibrate call and its peak resident memory (VmHWM of that
    process, and its growth during the call). Ratios against the
    smallest size of the same engine in this run: linear cost gives time ratio = size ratio.
-   With --cli, also `mrpgen calibrate` end to end on the 1e5-record CSV (reading included).
+   With --cli, also the command `mrpgen calibrate` end to end: on the 32 records (process start
+   included, median of 5) and on the 1e5-record CSV (reading included).
 """
 
 from __future__ import annotations
@@ -172,6 +173,17 @@ def scaling(sizes: list[int], cli: bool) -> None:
             print(f"  {n:8d} records: Python / C time {ratio:5.0f}x, max |estimate difference| "
                   f"{dp:.1e}")
         if cli:
+            # the whole command on the 32 plant records: process start, imports, CSV, driver
+            for engine in ("c", "python"):
+                walls = []
+                for _ in range(5):
+                    t = time.perf_counter()
+                    subprocess.run([sys.executable, "-m", "mrpgen.cli", "calibrate",
+                                    "robots/4rpr.yaml", str(csv), "--engine", engine],
+                                   capture_output=True, cwd=ROOT, check=True)
+                    walls.append(time.perf_counter() - t)
+                print(f"  mrpgen calibrate --engine {engine:6s} {len(meas.schemes)} records "
+                      f"(process start included): median {statistics.median(walls):.2f} s of 5")
             big = Path(tmp) / "big.csv"
             lines = csv.read_text().splitlines()
             n = max(sizes)
