@@ -137,21 +137,27 @@ static void csv_put_quoted(FILE *o, const char *s)
 }
 
 /* A column name in "column NAME:": as is when it is short and needs no escape, else quoted. */
-static void csv_put_column(FILE *o, const char *name)
+/* 1 if s[0..n) is UTF-8 text with no character to escape and at most `limit` characters
+ * (limit < 0: any number). */
+static int csv_plain(const char *s, size_t n, long limit)
 {
-    const unsigned char *b = (const unsigned char *)name;
-    const size_t n = strlen(name);
+    const unsigned char *b = (const unsigned char *)s;
     size_t i = 0;
     long count = 0;
-    int plain = 1;
-    while (i < n && plain) {
+    while (i < n) {
         unsigned long cp = 0;
         char tmp[16];
         const int len = csv_utf8(b, n, i, &cp);
-        plain = len > 0 && !csv_escape(cp, tmp) && ++count <= CSV_SHOW;
-        i += len > 0 ? (size_t)len : 1;
+        if (len <= 0 || csv_escape(cp, tmp) || (limit >= 0 && ++count > limit)) return 0;
+        i += (size_t)len;
     }
-    if (plain) fputs(name, o);
+    return 1;
+}
+
+static void csv_put_column(FILE *o, const char *name)
+{
+    const size_t n = strlen(name);
+    if (csv_plain(name, n, CSV_SHOW)) fputs(name, o);
     else csv_put_text(o, name, n, 1);
 }
 
@@ -159,17 +165,8 @@ static void csv_put_column(FILE *o, const char *name)
  * cut), so that a message is one line whatever the name (mrpgen/data.py _path_label). */
 static void csv_put_path(FILE *o, const char *path)
 {
-    const unsigned char *b = (const unsigned char *)path;
     const size_t n = strlen(path);
-    size_t i = 0;
-    int plain = 1;
-    while (i < n && plain) {
-        unsigned long cp = 0;
-        char tmp[16];
-        const int len = csv_utf8(b, n, i, &cp);
-        plain = len > 0 && !csv_escape(cp, tmp);
-        i += len > 0 ? (size_t)len : 1;
-    }
+    const int plain = csv_plain(path, n, -1);
     if (plain) fputs(path, o);
     else csv_put_text_n(o, path, n, 1, (size_t)-1);
 }
