@@ -13,7 +13,7 @@ import math
 import re
 import unicodedata
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -30,12 +30,25 @@ MAX_LEGS = 16
 MAX_PARAMETERS = 256
 MAX_SUBSETS = {"planar": 256, "spatial": 84}
 SPACES = {"planar": 2, "spatial": 3}
-POSE_NAMES = {"planar": ("x", "y", "phi"),
-              "spatial": ("x", "y", "z", "roll", "pitch", "yaw")}
+POSE_NAMES = {("planar", "frame"): ("x", "y", "phi"),
+              ("spatial", "frame"): ("x", "y", "z", "roll", "pitch", "yaw"),
+              ("planar", "point"): ("x", "y"), ("spatial", "point"): ("x", "y", "z")}
 #: Leg chains whose passive joints are eliminated into one distance equation
-#: |B - A|^2 - (offset + theta)^2 = 0, with the prismatic joint (position 2) actuated.
-DISTANCE_CHAINS = {"planar": {("R", "P", "R")},
-                   "spatial": {("U", "P", "S"), ("S", "P", "S"), ("S", "P", "U")}}
+#: g = |B - E(theta)|^2 - d(theta)^2 (docs/robot-format.md §5), by chain: (actuated position,
+#: leg kind). "prismatic": the actuated P joint sets the distance, d = offset + theta, E = A.
+#: "crank": an actuated base revolute turns a crank A -> E, a rigid link of length d reaches B.
+#: "slider": an actuated base prismatic moves E along a line, a rigid link of length d reaches B.
+DISTANCE_CHAINS = {
+    "planar": {("R", "P", "R"): (2, "prismatic"), ("R", "R", "R"): (1, "crank"),
+               ("P", "R", "R"): (1, "slider")},
+    "spatial": {("U", "P", "S"): (2, "prismatic"), ("S", "P", "S"): (2, "prismatic"),
+                ("S", "P", "U"): (2, "prismatic"), ("R", "U", "S"): (1, "crank"),
+                ("R", "S", "S"): (1, "crank"), ("P", "U", "S"): (1, "slider"),
+                ("P", "S", "S"): (1, "slider")},
+}
+#: Leg keys each kind needs (beyond the common ones) and may not have otherwise.
+KIND_KEYS = {"prismatic": (), "crank": ("crank", "length"), "slider": ("direction", "length")}
+PLATFORM_TYPES = ("frame", "point")
 JOINT_TYPES = {"planar": {"R", "P"}, "spatial": {"R", "P", "U", "S"}}
 IDENT = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,63}")  # used with fullmatch: no trailing \n
 RESERVED = set(keyword.kwlist) | set(ex.FUNCTIONS) | set(ex.CONSTANTS) | {
@@ -65,6 +78,15 @@ class Leg:
     actuator: str
     offset: ex.Expr  # actuated joint coordinate = offset + actuator reading
     stroke: tuple[float, float] | None
+    kind: str = "prismatic"  # DISTANCE_CHAINS: prismatic, crank or slider
+    crank: tuple[ex.Expr, ...] | None = None  # crank vector A -> E at joint coordinate 0
+    axis: tuple[ex.Expr, ...] | None = None  # spatial crank: revolute axis (normalised)
+    direction: tuple[ex.Expr, ...] | None = None  # slider: direction of the line (normalised)
+    length: ex.Expr | None = None  # crank, slider: distal link length E -> B
+    #: sign of dg/dtheta on the home assembly branch of the distance equation (prismatic: -1)
+    branch: int = -1
+    #: centre of the reading range the inverse kinematics reports angles in (crank legs)
+    centre: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -80,6 +102,8 @@ class RobotDescription:
     legs: tuple[Leg, ...]
     home_pose: tuple[float, ...]
     source_hash: str
+    platform_type: str = "frame"  # "frame" (position and orientation) or "point"
+    home_theta: tuple[float, ...] = ()  # actuator readings at the home pose
 
     @property
     def m(self) -> int:
@@ -99,7 +123,7 @@ class RobotDescription:
 
     @property
     def pose_names(self) -> tuple[str, ...]:
-        return POSE_NAMES[self.space]
+        return POSE_NAMES[self.space, self.platform_type]
 
     @property
     def parameter_names(self) -> tuple[str, ...]:
@@ -149,26 +173,78 @@ def rotation(space: str, pose: np.ndarray) -> np.ndarray:
     return rz @ ry @ rx
 
 
-def leg_vectors(robot: RobotDescription, pose, params=None) -> np.ndarray:
-    """B_k(pose) - A_k for every leg (rows), numerically."""
+def platform_rotation(robot: RobotDescription, pose) -> np.ndarray:
+    """Orientation of the platform frame (the identity for a point platform)."""
+    if robot.platform_type == "point":
+        return np.eye(robot.dim)
+    return rotation(robot.space, np.asarray(pose, dtype=float))
+
+
+def leg_ends(robot: RobotDescription, pose, params=None) -> np.ndarray:
+    """B_k(pose): every leg's platform point in the base frame (rows)."""
     pose = np.asarray(pose, dtype=float)
     d = robot.dim
-    rot = rotation(robot.space, pose)
+    rot = platform_rotation(robot, pose)
     return np.array([pose[:d] + rot @ robot.platform_point(leg.platform, params)
-                     - robot.base_point(leg.base, params) for leg in robot.legs])
+                     for leg in robot.legs])
 
 
-def mobility_rank(robot: RobotDescription, pose, params=None) -> tuple[int, np.ndarray]:
-    """Rank of d(leg lengths)/d(pose) at ``pose`` (central differences) and its singular values."""
+def leg_vectors(robot: RobotDescription, pose, params=None) -> np.ndarray:
+    """B_k(pose) - A_k for every leg (rows), numerically."""
+    return leg_ends(robot, pose, params) - np.array(
+        [robot.base_point(leg.base, params) for leg in robot.legs])
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.linalg.norm(v)
+
+
+def anchor(robot: RobotDescription, leg: Leg, theta: float,
+           params=None) -> tuple[np.ndarray, float]:
+    """The moving end E of the leg's distance equation and the distance d, at reading theta."""
+    env = robot.values(params)
+    a = robot.base_point(leg.base, params)
+    q = ex.evaluate(leg.offset, env) + theta  # actuated joint coordinate
+    if leg.kind == "prismatic":
+        return a, q
+    length = ex.evaluate(leg.length, env)
+    if leg.kind == "slider":
+        u = _unit(np.array([ex.evaluate(c, env) for c in leg.direction]))
+        return a + q * u, length
+    c = np.array([ex.evaluate(v, env) for v in leg.crank])
+    if robot.space == "planar":
+        cq, sq = math.cos(q), math.sin(q)
+        return a + np.array([cq * c[0] - sq * c[1], sq * c[0] + cq * c[1]]), length
+    n = _unit(np.array([ex.evaluate(v, env) for v in leg.axis]))
+    turned = c * math.cos(q) + np.cross(n, c) * math.sin(q) + n * (n @ c) * (1 - math.cos(q))
+    return a + turned, length
+
+
+def distance_residuals(robot: RobotDescription, pose, theta, params=None) -> np.ndarray:
+    """|B_k - E_k|^2 - d_k^2 for every leg (not yet oriented by the branch sign)."""
+    ends = leg_ends(robot, pose, params)
+    out = []
+    for k, leg in enumerate(robot.legs):
+        e, dist = anchor(robot, leg, float(theta[k]), params)
+        out.append(float((ends[k] - e) @ (ends[k] - e)) - dist * dist)
+    return np.array(out)
+
+
+def mobility_rank(robot: RobotDescription, pose, theta, params=None) -> tuple[int, np.ndarray]:
+    """Rank of the closure rows dg/dx at (pose, theta) (central differences, each row scaled by
+    its leg's distance) and their singular values."""
     pose = np.asarray(pose, dtype=float)
     h = 1e-6
+    ends = leg_ends(robot, pose, params)
+    scale = np.array([max(np.linalg.norm(ends[k] - anchor(robot, leg, float(theta[k]), params)[0]),
+                          1e-300) for k, leg in enumerate(robot.legs)])
     cols = []
     for j in range(len(pose)):
         e = np.zeros_like(pose)
         e[j] = h
-        lp = np.linalg.norm(leg_vectors(robot, pose + e, params), axis=1)
-        lm = np.linalg.norm(leg_vectors(robot, pose - e, params), axis=1)
-        cols.append((lp - lm) / (2 * h))
+        gp = distance_residuals(robot, pose + e, theta, params)
+        gm = distance_residuals(robot, pose - e, theta, params)
+        cols.append((gp - gm) / (2 * h) / (2 * scale))
     sv = np.linalg.svd(np.array(cols).T, compute_uv=False)
     return int(np.sum(sv > 1e-7 * max(sv[0], 1e-300))), sv
 
@@ -176,10 +252,12 @@ def mobility_rank(robot: RobotDescription, pose, params=None) -> tuple[int, np.n
 # ----------------------------------------------------------------------------- loading
 
 TOP_KEYS = {"mrpgen": True, "name": True, "title": False, "space": True, "dof": True,
-            "parameters": True, "base": True, "platform": True, "legs": True, "home": True}
+            "parameters": True, "base": True, "platform": True, "legs": True, "home": True,
+            "platform_type": False}
 PARAM_KEYS = {"nominal": True, "calibrate": False, "unit": False, "doc": False}
 LEG_KEYS = {"name": True, "base": True, "platform": True, "joints": True, "actuated": True,
-            "actuator": True, "offset": True, "stroke": False}
+            "actuator": True, "offset": True, "stroke": False, "crank": False, "axis": False,
+            "direction": False, "length": False}
 HOME_KEYS = {"pose": True, "theta": False}
 
 
@@ -292,6 +370,9 @@ class _Loader:
         if not isinstance(space, str) or space not in SPACES:
             raise self.err("space", f"expected 'planar' or 'spatial', got {space!r}")
         dim = SPACES[space]
+        ptype = doc.get("platform_type", "frame")
+        if not isinstance(ptype, str) or ptype not in PLATFORM_TYPES:
+            raise self.err("platform_type", f"expected 'frame' or 'point', got {_kind(ptype)}")
         dof = self.integer(doc["dof"], "dof")
         taken: dict[str, str] = {}
 
@@ -303,7 +384,7 @@ class _Loader:
         self.check_size(space, dof, legs, params)
 
         home = self.mapping(doc["home"], "home", HOME_KEYS)
-        pose_names = POSE_NAMES[space]
+        pose_names = POSE_NAMES[space, ptype]
         pose = home["pose"]
         if not isinstance(pose, list) or len(pose) != len(pose_names):
             got = f"{len(pose)} values" if isinstance(pose, list) else _kind(pose)
@@ -313,8 +394,8 @@ class _Loader:
 
         digest = self.src.digest[:16]
         robot = RobotDescription(self.src.path, name, title, space, dof, params, base,
-                                 platform, legs, pose_v, digest)
-        self.check_home(robot, home)
+                                 platform, legs, pose_v, digest, ptype)
+        robot = self.check_home(robot, home)
         self.check_mobility(robot)
         return robot
 
@@ -384,11 +465,14 @@ class _Loader:
                 raise self.err(f"{place}.actuated", f"joint position {act} outside 1.."
                                f"{len(joints)}")
             chain = tuple(joints)
-            if chain not in DISTANCE_CHAINS[space] or act != 2:
-                supported = " / ".join("-".join(c) for c in sorted(DISTANCE_CHAINS[space]))
+            act_pos, kind = DISTANCE_CHAINS[space].get(chain, (None, None))
+            if act != act_pos:
+                supported = ", ".join(f"{'-'.join(c)} (joint {p} actuated)" for c, (p, _)
+                                      in sorted(DISTANCE_CHAINS[space].items()))
                 raise self.err(place, f"unsupported {space} chain {'-'.join(chain)} with joint "
-                               f"{act} actuated (this version supports {supported} with the P "
-                               "joint, position 2, actuated)")
+                               f"{act} actuated (this version supports {supported}: legs "
+                               "whose passive joints reduce to one distance equation)")
+            extra = self.kind_fields(spec, place, space, kind, env)
             actuator = self.ident(spec["actuator"], f"{place}.actuator", "actuator name")
             self.unique([actuator], [f"{place}.actuator"], "an actuator", taken)
             offset = self.expression(spec["offset"], f"{place}.offset", frozenset(env))
@@ -402,8 +486,52 @@ class _Loader:
                 if not lo < hi:
                     raise self.err(f"{place}.stroke", f"min {lo} is not below max {hi}")
                 stroke = (lo, hi)
-            out.append(Leg(name, b, p, chain, act - 1, actuator, offset, stroke))
+            out.append(Leg(name, b, p, chain, act - 1, actuator, offset, stroke, kind, **extra))
         return tuple(out)
+
+    def kind_fields(self, spec: dict, place: str, space: str, kind: str, env) -> dict:
+        """crank / axis / direction / length: required by the leg's kind, refused otherwise."""
+        needed = set(KIND_KEYS[kind]) | ({"axis"} if kind == "crank" and space == "spatial"
+                                         else set())
+        chain = "-".join(spec["joints"])
+        for key in ("crank", "axis", "direction", "length"):
+            if key in spec and key not in needed:
+                why = ("a planar crank turns about the z axis" if key == "axis"
+                       and kind == "crank" else f"{kind} legs do not have one")
+                raise self.err(f"{place}.{key}", f"not used by a {space} {chain} leg ({why})")
+            if key not in spec and key in needed:
+                raise self.err(place, f"missing required field {key!r} (a {space} {chain} "
+                               f"leg needs {', '.join(sorted(needed))})")
+        out: dict = {}
+        names = frozenset(env)
+        dim = SPACES[space]
+        for key in ("crank", "axis", "direction"):
+            if key not in needed:
+                continue
+            value = spec[key]
+            if not isinstance(value, list) or len(value) != dim:
+                got = f"{len(value)} values" if isinstance(value, list) else _kind(value)
+                raise self.err(f"{place}.{key}", f"expected a list of {dim} coordinates, got "
+                               f"{got}")
+            parsed = tuple(self.expression(c, f"{place}.{key}[{i + 1}]", names)
+                           for i, c in enumerate(value))
+            nums = [self.value(e, env, f"{place}.{key}[{i + 1}]", c)
+                    for i, (e, c) in enumerate(zip(parsed, value))]
+            if math.hypot(*nums) < 1e-12:
+                raise self.err(f"{place}.{key}", "is the zero vector at the nominal parameters")
+            out[key] = parsed
+        if "length" in needed:
+            out["length"] = self.expression(spec["length"], f"{place}.length", names)
+            if not self.value(out["length"], env, f"{place}.length", spec["length"]) > 0:
+                raise self.err(f"{place}.length", "the link length must be positive at the "
+                               "nominal parameters")
+        if kind == "crank" and space == "spatial":
+            c = np.array([ex.evaluate(e, env) for e in out["crank"]])
+            n = np.array([ex.evaluate(e, env) for e in out["axis"]])
+            if np.linalg.norm(np.cross(n, c)) < 1e-9 * np.linalg.norm(c):
+                raise self.err(f"{place}.crank", "is parallel to the axis: the crank would "
+                               "not move its end")
+        return out
 
     def check_size(self, space: str, dof: int, legs: tuple[Leg, ...],
                    params: tuple[Parameter, ...]) -> None:
@@ -422,9 +550,10 @@ class _Loader:
                                f"most {MAX_SUBSETS[space]} for a {space} robot")
 
     # consistency at the home pose -------------------------------------------------------
-    def check_home(self, robot: RobotDescription, home: dict) -> None:
-        with np.errstate(over="ignore", invalid="ignore"):
-            lengths = np.linalg.norm(leg_vectors(robot, robot.home_pose), axis=1)
+    def check_home(self, robot: RobotDescription, home: dict) -> RobotDescription:
+        """Every leg closes at the home pose; fixes each leg's branch sign and the home
+        readings (prismatic legs: implied by the pose; crank and slider legs: given, since
+        their inverse kinematics has two solutions)."""
         readings = home.get("theta")
         if readings is not None:
             if not isinstance(readings, dict):
@@ -432,29 +561,68 @@ class _Loader:
             for key in readings:
                 if key not in robot.actuator_names:
                     raise self.err(f"home.theta.{key}", f"no actuator named {key!r}")
+        readings = readings or {}
+        with np.errstate(over="ignore", invalid="ignore"):
+            ends = leg_ends(robot, robot.home_pose)
+        legs, thetas = [], []
         for k, leg in enumerate(robot.legs):
             place = f"legs[{k + 1}]"
-            off = robot.offset(leg)
-            if not (math.isfinite(lengths[k]) and lengths[k] < 1e100):
-                raise self.err(place, f"leg {leg.name} has a non-finite or absurd length "
-                               "at the home pose (check the coordinates)")
-            if lengths[k] < 1e-9:
-                raise self.err(place, f"leg {leg.name} has zero length at the home pose")
-            theta = lengths[k] - off
-            if readings is not None and leg.actuator in readings:
-                given = self.number(readings[leg.actuator], f"home.theta.{leg.actuator}")
-                if abs(given - theta) > 1e-9 * max(1.0, lengths[k]):
-                    raise self.err(f"home.theta.{leg.actuator}", f"leg {leg.name} does not "
-                                   f"close at the home pose: |B - A| = {lengths[k]:.9g} but "
-                                   f"offset + {leg.actuator} = {off + given:.9g}")
+            given = (self.number(readings[leg.actuator], f"home.theta.{leg.actuator}")
+                     if leg.actuator in readings else None)
+            if leg.kind == "prismatic":
+                theta, branch = self.home_prismatic(robot, leg, ends[k], given, place)
+            else:
+                theta, branch = self.home_moving(robot, leg, ends[k], given, place)
             if leg.stroke and not leg.stroke[0] <= theta <= leg.stroke[1]:
                 raise self.err(f"{place}.stroke", f"leg {leg.name} does not close at the home "
                                f"pose: it needs {leg.actuator} = {theta:.6g}, outside the "
                                f"stroke [{leg.stroke[0]:g}, {leg.stroke[1]:g}]")
+            centre = 0.5 * (leg.stroke[0] + leg.stroke[1]) if leg.stroke else theta
+            legs.append(replace(leg, branch=branch, centre=centre))
+            thetas.append(theta)
+        return replace(robot, legs=tuple(legs), home_theta=tuple(thetas))
+
+    def home_prismatic(self, robot, leg, end, given, place) -> tuple[float, int]:
+        length = float(np.linalg.norm(end - robot.base_point(leg.base)))
+        off = robot.offset(leg)
+        if not (math.isfinite(length) and length < 1e100):
+            raise self.err(place, f"leg {leg.name} has a non-finite or absurd length "
+                           "at the home pose (check the coordinates)")
+        if length < 1e-9:
+            raise self.err(place, f"leg {leg.name} has zero length at the home pose")
+        theta = length - off
+        if given is not None and abs(given - theta) > 1e-9 * max(1.0, length):
+            raise self.err(f"home.theta.{leg.actuator}", f"leg {leg.name} does not "
+                           f"close at the home pose: |B - A| = {length:.9g} but "
+                           f"offset + {leg.actuator} = {off + given:.9g}")
+        return theta, -1
+
+    def home_moving(self, robot, leg, end, given, place) -> tuple[float, int]:
+        if given is None:
+            raise self.err("home.theta", f"missing the reading of {leg.actuator}: a "
+                           f"{'-'.join(leg.joints)} leg has two inverse-kinematics solutions "
+                           "at a pose, the home reading picks the assembly branch")
+        e, dist = anchor(robot, leg, given)
+        reach = float(np.linalg.norm(end - e))
+        if not (math.isfinite(reach) and reach < 1e100):
+            raise self.err(place, f"leg {leg.name} has a non-finite or absurd length "
+                           "at the home pose (check the coordinates)")
+        if abs(reach - dist) > 1e-9 * max(1.0, dist):
+            raise self.err(f"home.theta.{leg.actuator}", f"leg {leg.name} does not close "
+                           f"at the home pose: |B - E| = {reach:.9g} but length = {dist:.9g}")
+        h = 1e-6
+        gp = float(np.sum((end - anchor(robot, leg, given + h)[0]) ** 2))
+        gm = float(np.sum((end - anchor(robot, leg, given - h)[0]) ** 2))
+        slope = (gp - gm) / (2 * h)
+        if abs(slope) < 1e-6 * max(dist, 1e-12) ** 2:
+            raise self.err(f"home.theta.{leg.actuator}", f"leg {leg.name} is singular at the "
+                           "home pose (its link is aligned with the actuator's motion): the "
+                           "reading does not fix the leg")
+        return given, 1 if slope > 0 else -1
 
     def check_mobility(self, robot: RobotDescription) -> None:
         npose = len(robot.pose_names)
-        rank, sv = mobility_rank(robot, robot.home_pose)
+        rank, sv = mobility_rank(robot, robot.home_pose, robot.home_theta)
         if rank != robot.dof:
             raise self.err("dof", f"declared dof {robot.dof} but the closure Jacobian has rank "
                            f"{rank} at the home pose (singular values "

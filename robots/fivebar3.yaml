@@ -1,0 +1,43 @@
+# Planar five-bar with a redundant third arm: a point platform (2 DOF) driven by three R-R-R
+# arms with actuated base revolutes. Illustrative geometry: base revolutes at (0, 0), (0.4, 0)
+# and (0.2, 0.5) m, cranks 0.2 m, distal links 0.25 m; home at (0.2, 0.22) m.
+# Source: illustrative.
+mrpgen: 1
+name: fivebar3
+title: Planar five-bar with a redundant third arm (2 DOF, 3 revolute actuators)
+space: planar
+dof: 2
+platform_type: point
+
+parameters:
+  LB: {nominal: 0.4, unit: m, doc: distance between the first two base revolutes}
+  cx: {nominal: 0.2, unit: m, doc: x of the third base revolute}
+  cy: {nominal: 0.5, unit: m, doc: y of the third base revolute}
+  a1: {nominal: 0.2, unit: m, doc: crank length of arm 1}
+  a2: {nominal: 0.2, unit: m, doc: crank length of arm 2}
+  a3: {nominal: 0.2, unit: m, doc: crank length of arm 3}
+  d1: {nominal: 0.25, unit: m, doc: distal link length of arm 1}
+  d2: {nominal: 0.25, unit: m, doc: distal link length of arm 2}
+  d3: {nominal: 0.25, unit: m, doc: distal link length of arm 3}
+  o2: {nominal: 0.0, unit: rad, doc: encoder zero offset of actuator 2}
+  o3: {nominal: 0.0, unit: rad, doc: encoder zero offset of actuator 3}
+
+base:
+  A1: [0, 0]
+  A2: [LB, 0]
+  A3: [cx, cy]
+
+platform:
+  P: [0, 0]            # the end point itself
+
+legs:
+  - {name: arm1, base: A1, platform: P, joints: [R, R, R], actuated: 1, actuator: theta1,
+     offset: 0, crank: [a1, 0], length: d1, stroke: [-1.4, 1.1]}
+  - {name: arm2, base: A2, platform: P, joints: [R, R, R], actuated: 1, actuator: theta2,
+     offset: o2, crank: [a2, 0], length: d2, stroke: [-4.2, -1.8]}
+  - {name: arm3, base: A3, platform: P, joints: [R, R, R], actuated: 1, actuator: theta3,
+     offset: o3, crank: [a3, 0], length: d3, stroke: [-1.7, 0.7]}
+
+home:
+  pose: [0.2, 0.22]
+  theta: {theta1: -0.15051655430094613, theta2: -2.9910760992888474, theta3: -0.5225680994499069}
