@@ -11,6 +11,8 @@ import numpy as np
 import pytest
 from conftest import ROOT
 
+from mrpgen import description as D
+
 HARNESS = ROOT / "tests" / "c" / "check_generated.c"
 STRICT = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O1"]
 SANITIZE = ["-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-g"]
@@ -30,21 +32,34 @@ def build(robot, tmp: Path, flags: list[str]) -> Path:
 
 
 def singular_cases(robot, pkg) -> list[np.ndarray]:
-    """Configurations where indicators vanish exactly: a leg of zero length (B = A), and, for
-    planar robots, the platform turned until a leg line passes through another leg's point."""
+    """Configurations where the first leg is singular: a prismatic leg of zero length (B = A:
+    its row of the Jacobian is zero, every indicator holding it vanishes); a crank or slider
+    leg stretched to the edge of its reach (the square root of its inverse kinematics is 0)."""
     p = pkg.NOMINAL
     cases = []
     x = np.array(pkg.HOME, dtype=float)
-    # move the platform so that the first leg has zero length: its row of the Jacobian is zero
-    b = robot.platform_point(robot.legs[0].platform)
-    a = robot.base_point(robot.legs[0].base)
-    if robot.space == "planar":
+    leg = robot.legs[0]
+    b = robot.platform_point(leg.platform)
+    a = robot.base_point(leg.base)
+    if leg.kind == "crank":
+        e0 = D.anchor(robot, leg, -D.ex.evaluate(leg.offset, robot.nominal()))[0]
+        a = e0 + D.ex.evaluate(leg.length, robot.nominal()) * (e0 - a) / np.linalg.norm(e0 - a)
+    elif leg.kind == "slider":
+        u = np.array([D.ex.evaluate(c, robot.nominal()) for c in leg.direction])
+        n = (np.array([-u[1], u[0]]) if robot.dim == 2 else np.cross(u, [1.0, 0, 0])
+             if abs(u[0]) < 0.9 else np.cross(u, [0, 1.0, 0]))
+        a = a + D.ex.evaluate(leg.length, robot.nominal()) * n / np.linalg.norm(n)
+    if robot.platform_type == "point":
+        x[:] = a - b
+    elif robot.space == "planar":
         c, s = np.cos(x[2]), np.sin(x[2])
         x[:2] = a - np.array([[c, -s], [s, c]]) @ b
     else:
         x[:3] = a - b  # level platform: R = I
         x[3:] = 0.0
-    cases.append(np.concatenate([x, pkg.ik(x), p]))
+    theta = pkg.ik(x)  # other crank / slider legs may not reach there: home readings
+    theta = np.where(np.isfinite(theta), theta, robot.home_theta)
+    cases.append(np.concatenate([x, theta, p]))
     cases.append(np.concatenate([np.zeros(len(x)), np.zeros(robot.m), np.zeros(len(p))]))
     return cases
 
@@ -123,20 +138,32 @@ def test_singular_configurations_give_finite_values(shipped, tmp_path):
     exe = build(robot, tmp_path, STRICT)
     cases = singular_cases(robot, pkg)
     results = run(exe, cases)
+    prismatic = all(leg.kind == "prismatic" for leg in robot.legs)
     for res in results:
         for key, (status, values) in res.items():
-            assert np.all(np.isfinite(values)), key
+            # crank / slider legs may not reach a pose: then the kernel says so (a status)
+            call = key.replace(".dFdx", ".F").replace(".dFdp", ".F")  # whose status counts
+            assert np.all(np.isfinite(values)) or (not prismatic and res[call][0] != pkg.OK), key
             if key.startswith("fk#"):
-                assert status in (pkg.OK, pkg.SINGULAR, pkg.NO_CONVERGENCE), key
-    # the first case has a zero-length leg: every indicator containing it vanishes
+                # FK reads ik's readings: a leg that cannot reach the pose has none
+                unread = res["ik"][0] != pkg.OK and status == pkg.BAD_ARGUMENT
+                assert status in (pkg.OK, pkg.SINGULAR, pkg.NO_CONVERGENCE) or unread, key
+    # a zero-length prismatic leg: every indicator containing it vanishes
     F = results[0]["indicators"][1]
     for s, legs in enumerate(pkg.SUBSETS):
-        if 0 in legs:
+        if 0 in legs and robot.legs[0].kind == "prismatic":
             assert F[s] == 0.0
-    for impl in (pkg, pkg.c_library()):
-        n, m = len(pkg.HOME), robot.m
-        for case in cases:
-            x, p = case[:n], case[n + m:]
+    n, m = len(pkg.HOME), robot.m
+    for case in cases:
+        x, p = case[:n], case[n + m:]
+        reach = prismatic or np.all(np.isfinite(pkg.ik(x, p)))
+        for impl in (pkg, pkg.c_library()):
+            if not reach:  # the pose implies no reading for some leg: nan (Python), or raise
+                try:
+                    assert not np.all(np.isfinite(impl.indicators(x, p)))
+                except RuntimeError as exc:  # the C binding: the kernel's status
+                    assert "bad_argument" in str(exc)
+                continue
             assert np.all(np.isfinite(impl.indicators(x, p)))
             for s in range(len(pkg.SUBSETS)):
                 assert all(np.all(np.isfinite(v)) for v in impl.indicators_gradient(s, x, p))

@@ -42,7 +42,14 @@ class _Numeric:
 
 
 class CPrinter(_Numeric, C99CodePrinter):
-    """C99 for straight-line numeric code."""
+    """C99 for straight-line numeric code (no M_PI / M_SQRT2 macros: they are POSIX, not C99)."""
+
+    def __init__(self, settings=None):
+        super().__init__(settings)
+        self.math_macros = {}
+
+    def _print_Pi(self, expr):
+        return repr(float(expr))
 
 
 class PyPrinter(_Numeric, PythonCodePrinter):

@@ -1,9 +1,15 @@
 """Symbolic closure model of a distance-leg RA-PKM, derived on a straight-line program.
 
-For a leg k with base point A_k, platform point b_k and actuated length offset_k + theta_k:
-    g_k(x, theta; pi) = |p + R(x) b_k - A_k|^2 - (offset_k + theta_k)^2 = 0.
-Rows r_k = dg_k/dx form the pose Jacobian. The indicator of a delta-subset S of legs is
-F_S = det[r_k, k in S] (docs/method.md §3): theta_dot_i = (l_j / l_i) F_{l+i} / F_{l+j}.
+Every leg kind reduces to one distance equation between the platform point B_k(x) = p + R(x) b_k
+and a point E_k(theta_k) moved by the actuator (docs/robot-format.md §5):
+    prismatic: E = A, d = offset + theta;  crank: E = A + Rot(axis, offset + theta) c, d = length;
+    slider: E = A + (offset + theta) u, d = length;
+    g_k(x, theta; pi) = -branch_k (|B_k(x) - E_k(theta_k)|^2 - d_k(theta_k)^2) = 0,
+oriented so that dg_k/dtheta_k < 0 on the home assembly branch (prismatic: branch = -1, the
+plain |B - A|^2 - (offset + theta)^2). Rows r_k = dg_k/dx form the pose Jacobian. The indicator
+of a delta-subset S of legs is F_S = det[r_k, k in S] (docs/method.md §3), with each r_k taken at
+the reading the pose implies (E_k from the inverse kinematics of x), so F_S is a function of the
+pose alone: theta_dot_i = (g_j,theta / g_i,theta) F_{l+i} / F_{l+j}.
 Determinants are Laplace expansions on shared minors (every minor of the first columns computed
 once for all subsets), gradients are reverse-mode on that program.
 """
@@ -39,6 +45,7 @@ class SymbolicModel:
     subsets: list[tuple[int, ...]]
     schemes: list[Scheme]
     indicators: list[sp.Expr]  # program symbols, one per subset
+    indicator_rows: list[list[sp.Expr]]  # r_k at the reading the pose implies (F's rows)
     #: per subset: (dF/dx, dF/dp) as program expressions
     indicator_gradients: list[tuple[list[sp.Expr], list[sp.Expr]]]
     timings: dict[str, float] = field(default_factory=dict)
@@ -56,6 +63,83 @@ def rotation(space: str, x: list[sp.Symbol]) -> sp.Matrix:
     return rz * ry * rx
 
 
+class MovingLeg:
+    """The anchor E(q) and distance d of a crank or slider leg, and the closed-form inverse
+    kinematics: the anchor the platform point B implies on the leg's home branch, and its
+    reading. Crank: E = A + c_par + cos q c_perp + sin q (n x c_perp); B fixes cos q and sin q
+    by a circle intersection (no trigonometric inverse but one atan2 for the reading)."""
+
+    def __init__(self, prog: Program, space: str, leg, k: int, a, end, offset, by_name):
+        self.prog, self.leg, self.k, self.a, self.end, self.offset = prog, leg, k, a, end, offset
+        self.d = len(a)
+        self.length = ex.to_sympy(leg.length, by_name)
+        if leg.kind == "slider":
+            u = [ex.to_sympy(c, by_name) for c in leg.direction]
+            norm = sp.sqrt(sum(c * c for c in u))
+            self.u = [prog.assign(c / norm, f"u{k}_{i}") for i, c in enumerate(u)]
+            return
+        c = [ex.to_sympy(v, by_name) for v in leg.crank]
+        if space == "planar":
+            self.base = list(a)
+            self.c, self.nc = c, [-c[1], c[0]]
+            return
+        axis = [ex.to_sympy(v, by_name) for v in leg.axis]
+        norm = sp.sqrt(sum(v * v for v in axis))
+        n = [prog.assign(v / norm, f"n{k}_{i}") for i, v in enumerate(axis)]
+        along = prog.assign(sum(n[i] * c[i] for i in range(3)), f"cn{k}")
+        self.base = [a[i] + along * n[i] for i in range(3)]
+        self.c = [prog.assign(c[i] - along * n[i], f"cp{k}_{i}") for i in range(3)]
+        self.nc = [n[1] * self.c[2] - n[2] * self.c[1], n[2] * self.c[0] - n[0] * self.c[2],
+                   n[0] * self.c[1] - n[1] * self.c[0]]
+
+    def anchor(self, q) -> list:
+        if self.leg.kind == "slider":
+            return [self.a[i] + q * self.u[i] for i in range(self.d)]
+        cq, sq = sp.cos(q), sp.sin(q)
+        return [self.base[i] + cq * self.c[i] + sq * self.nc[i] for i in range(self.d)]
+
+    def _solve(self):
+        if not hasattr(self, "_solution"):
+            self._solution = self._intersect()
+        return self._solution
+
+    def _intersect(self):
+        p, k, d, sign = self.prog, self.k, self.d, self.leg.branch
+        if self.leg.kind == "slider":
+            w = [p.assign(self.end[i] - self.a[i], f"w{k}_{i}") for i in range(d)]
+            t = p.assign(sum(w[i] * self.u[i] for i in range(d)), f"t{k}")
+            ww = sum(v * v for v in w)
+            return p.assign(t + sign * sp.sqrt(self.length ** 2 - ww + t * t), f"s{k}")
+        w = [p.assign(self.end[i] - self.base[i], f"w{k}_{i}") for i in range(d)]
+        al = p.assign(sum(w[i] * self.c[i] for i in range(d)), f"al{k}")
+        be = p.assign(sum(w[i] * self.nc[i] for i in range(d)), f"be{k}")
+        kk = p.assign((sum(v * v for v in w) + sum(v * v for v in self.c)
+                       - self.length ** 2) / 2, f"K{k}")
+        rr = p.assign(al * al + be * be, f"rr{k}")
+        root = p.assign(sp.sqrt(rr - kk * kk), f"rt{k}")
+        # psi - atan2(be, al) = branch * acos(K / rho): sin(psi - phi) has the branch's sign
+        cos_q = p.assign((al * kk - sign * be * root) / rr, f"cs{k}")
+        sin_q = p.assign((be * kk + sign * al * root) / rr, f"sn{k}")
+        return cos_q, sin_q
+
+    def implied(self) -> list:
+        """The anchor E the platform point B implies on the home branch."""
+        if self.leg.kind == "slider":
+            s = self._solve()
+            return [self.a[i] + s * self.u[i] for i in range(self.d)]
+        cq, sq = self._solve()
+        return [self.base[i] + cq * self.c[i] + sq * self.nc[i] for i in range(self.d)]
+
+    def reading(self, centre: float) -> sp.Expr:
+        """The actuator reading at the implied anchor (crank: in (centre - pi, centre + pi])."""
+        if self.leg.kind == "slider":
+            return self._solve() - self.offset
+        cq, sq = self._solve()
+        ref = self.offset + sp.Float(centre)
+        cr, sr = sp.cos(ref), sp.sin(ref)
+        return sp.Float(centre) + sp.atan2(sq * cr - cq * sr, cq * cr + sq * sr)
+
+
 def derive(robot: RobotDescription, check_samples: int = 20) -> SymbolicModel:
     """Derive the symbolic model of ``robot``; raises MrpgenError on architectural singularity."""
     t0 = time.perf_counter()
@@ -67,27 +151,47 @@ def derive(robot: RobotDescription, check_samples: int = 20) -> SymbolicModel:
     params = [sp.Symbol(f"p_{name}", real=True) for name in robot.parameter_names]
     by_name = dict(zip(robot.parameter_names, params))
     d = robot.dim
-    rot = rotation(robot.space, x)
+    rot = (sp.eye(d) if robot.platform_type == "point" else rotation(robot.space, x))
 
     prog = Program()
     # rotation entries once, shared by every leg
     rot = rot.applyfunc(lambda e: prog.assign(e, None) if not e.is_Atom else e)
-    g, jac_x, jac_p, ik = [], [], [], []
+    g, jac_x, jac_p, jac_theta, ik, rows = [], [], [], [], [], []
+    cache: dict = {}
     for k, leg in enumerate(robot.legs):
         a = [ex.to_sympy(c, by_name) for c in robot.base_points[leg.base]]
         b = [ex.to_sympy(c, by_name) for c in robot.platform_points[leg.platform]]
-        vec = [x[i] + sum(rot[i, j] * b[j] for j in range(d)) - a[i] for i in range(d)]
-        vec = [prog.assign(v, f"d{k}_{i}") for i, v in enumerate(vec)]
-        length = ex.to_sympy(leg.offset, by_name) + theta[k]
-        g.append(sum(v * v for v in vec) - length**2)
-        ik.append(sp.sqrt(sum(v * v for v in vec)) - ex.to_sympy(leg.offset, by_name))
+        offset = ex.to_sympy(leg.offset, by_name)
+        end = [x[i] + sum(rot[i, j] * b[j] for j in range(d)) for i in range(d)]
+        if leg.kind == "prismatic":
+            vec = [prog.assign(end[i] - a[i], f"d{k}_{i}") for i in range(d)]
+            g.append(sum(v * v for v in vec) - (offset + theta[k]) ** 2)
+            ik.append(sp.sqrt(sum(v * v for v in vec)) - offset)
+            continue
+        moving = MovingLeg(prog, robot.space, leg, k, a, end, offset, by_name)
+        vec = [prog.assign(end[i] - e, f"d{k}_{i}")
+               for i, e in enumerate(moving.anchor(offset + theta[k]))]
+        g.append(-leg.branch * (sum(v * v for v in vec) - moving.length ** 2))
+        ik.append(moving.reading(leg.centre))
+        # the indicator row: dg/dx at the anchor the pose implies (E from the pose, held fixed)
+        held = [prog.assign(end[i] - e, f"h{k}_{i}") for i, e in enumerate(moving.implied())]
+        dend = [prog.gradient(end[i], x, cache, name=f"jb{k}{i}_") for i in range(d)]
+        rows.append((k, [prog.assign(-2 * leg.branch * sum(held[i] * dend[i][j]
+                                                             for i in range(d)), f"q{k}_{j}")
+                         for j in range(n)]))
     # Jacobians: differentiate the small per-leg expressions through the program
-    cache: dict = {}
     for k in range(m):
         row_x = prog.gradient(g[k], x, cache, name=f"jx{k}_")
         jac_x.append([prog.assign(e, f"r{k}_{j}") for j, e in enumerate(row_x)])
         jac_p.append(prog.gradient(g[k], params, cache, name=f"jp{k}_"))
-    jac_theta = [[sp.diff(g[k], theta[i]) for i in range(m)] for k in range(m)]
+        if robot.legs[k].kind == "prismatic":
+            jac_theta.append([sp.diff(g[k], theta[i]) for i in range(m)])
+        else:
+            jt = prog.gradient(g[k], [theta[k]], cache, name=f"jt{k}_")[0]
+            jac_theta.append([jt if i == k else sp.Integer(0) for i in range(m)])
+    ind_rows = [list(row) for row in jac_x]
+    for k, row in rows:
+        ind_rows[k] = row
     t1 = time.perf_counter()
 
     subs = subsets(m, delta)
@@ -97,9 +201,9 @@ def derive(robot: RobotDescription, check_samples: int = 20) -> SymbolicModel:
         for rows in sorted(needed):
             col = size - 1
             if size == 1:
-                minors[rows] = jac_x[rows[0]][0]
+                minors[rows] = ind_rows[rows[0]][0]
                 continue
-            terms = [(-1) ** (t + col) * jac_x[r][col] * minors[rows[:t] + rows[t + 1:]]
+            terms = [(-1) ** (t + col) * ind_rows[r][col] * minors[rows[:t] + rows[t + 1:]]
                      for t, r in enumerate(rows)]
             minors[rows] = prog.assign(sp.Add(*terms), "M" + "_".join(map(str, rows)))
     indicators = [minors[s] for s in subs]
@@ -109,8 +213,8 @@ def derive(robot: RobotDescription, check_samples: int = 20) -> SymbolicModel:
         grads.append((dfx[:n], dfx[n:]))
     t2 = time.perf_counter()
 
-    model = SymbolicModel(robot, x, theta, params, g, jac_x, jac_theta,
-                          jac_p, ik, prog, subs, enumerate_schemes(m, delta), indicators, grads)
+    model = SymbolicModel(robot, x, theta, params, g, jac_x, jac_theta, jac_p, ik, prog, subs,
+                          enumerate_schemes(m, delta), indicators, ind_rows, grads)
     model.timings = {"closure": t1 - t0, "indicators": t2 - t1}
     check_architecture(model, check_samples)
     model.timings["check"] = time.perf_counter() - t2
@@ -121,7 +225,7 @@ def check_architecture(model: SymbolicModel, samples: int, seed: int = 1) -> Non
     """An indicator identically zero on random valid samples is an architectural singularity."""
     robot = model.robot
     rng = np.random.default_rng(seed)
-    entries = inline(model.program, [e for row in model.jac_x for e in row])
+    entries = inline(model.program, [e for row in model.indicator_rows for e in row])
     f = sp.lambdify([model.x, model.params], entries, modules="math")
     home = np.array(robot.home_pose)
     p0 = robot.nominal_vector()
