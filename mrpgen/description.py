@@ -599,9 +599,9 @@ class _Loader:
 
     def home_moving(self, robot, leg, end, given, place) -> tuple[float, int]:
         if given is None:
-            raise self.err("home.theta", f"missing the reading of {leg.actuator}: a "
-                           f"{'-'.join(leg.joints)} leg has two inverse-kinematics solutions "
-                           "at a pose, the home reading picks the assembly branch")
+            raise self.err("home.theta", f"missing the reading of {leg.actuator}: the pose "
+                           f"fixes the reading of {leg.kind} leg {leg.name} only up to its "
+                           "branch (two inverse-kinematics solutions); the home reading picks it")
         e, dist = anchor(robot, leg, given)
         reach = float(np.linalg.norm(end - e))
         if not (math.isfinite(reach) and reach < 1e100):

@@ -21,6 +21,14 @@ ROBOTS = HERE.parent / "robots"
 MARKER = Path("/tmp/mrpgen_pwned")
 
 CASES = [
+    # crank legs (robots/4rrr.yaml with one defect)
+    ("crank_direction.yaml", "legs[1].direction", "not used by a planar R-R-R leg"),
+    ("crank_missing_length.yaml", "legs[2]", "missing required field 'length'"),
+    ("crank_no_home_theta.yaml", "home.theta", "missing the reading of theta2"),
+    ("crank_not_closing.yaml", "home.theta.theta2", "does not close at the home pose"),
+    ("crank_planar_axis.yaml", "legs[3].axis", "a planar crank turns about the z axis"),
+    ("crank_wrong_actuated.yaml", "legs[2]", "unsupported planar chain R-R-R with joint 2"),
+    ("crank_zero_vector.yaml", "legs[4].crank", "is the zero vector"),
     # unknown keys
     ("unknown_key_top.yaml", "titel", "unknown key 'titel'"),
     ("huge_coordinate.yaml", None, "outside the admissible range"),
