@@ -1486,3 +1486,188 @@ def calibrate(model, scheme, k, readings, weights=None, cal=None, use_driver=Fal
                               and np.isfinite(residuals[recs]).all()):
         outcome = NO_CONVERGENCE  # never OK with a non-finite estimate (overflow)
     return result(outcome)
+
+
+# --------------------------------------------------- indicator gradients from the legs' rows
+
+
+def adjugate(n, a):
+    """(det, adj) of the n x n matrix a (row-major list, not modified), as mrp_adjugate:
+    complete-pivoting LU, adj(U) by back substitution that never divides by the last pivot;
+    rank <= n - 2 gives (0.0, zeros)."""
+    a = list(a)
+    pr, pc = list(range(n)), list(range(n))
+    sign, det = 1, 1.0
+    for k in range(n):
+        bi = bj = k
+        best = -1.0
+        for i in range(k, n):
+            for j in range(k, n):
+                v = abs(a[i * n + j])
+                if v > best:
+                    best, bi, bj = v, i, j
+        if bi != k:
+            for j in range(n):
+                a[k * n + j], a[bi * n + j] = a[bi * n + j], a[k * n + j]
+            pr[k], pr[bi] = pr[bi], pr[k]
+            sign = -sign
+        if bj != k:
+            for i in range(n):
+                a[i * n + k], a[i * n + bj] = a[i * n + bj], a[i * n + k]
+            pc[k], pc[bj] = pc[bj], pc[k]
+            sign = -sign
+        det *= a[k * n + k]
+        if a[k * n + k] == 0.0:
+            if k < n - 1:
+                return 0.0, [0.0] * (n * n)
+            break
+        for i in range(k + 1, n):
+            f = a[i * n + k] / a[k * n + k]
+            a[i * n + k] = f
+            for j in range(k + 1, n):
+                a[i * n + j] -= f * a[k * n + j]
+    V = [0.0] * (n * n)
+    for j in range(n):
+        prod = 1.0
+        for k in range(n):
+            if k != j:
+                prod *= a[k * n + k]
+        V[j * n + j] = prod
+        for i in range(j - 1, -1, -1):
+            acc = 0.0
+            for k in range(i + 1, j + 1):
+                acc += a[i * n + k] * V[k * n + j]
+            V[i * n + j] = -acc / a[i * n + i]
+    W = [1.0 if i == j else 0.0 for i in range(n) for j in range(n)]
+    for j in range(n):
+        for i in range(j + 1, n):
+            acc = 0.0
+            for k in range(j, i):
+                acc += a[i * n + k] * W[k * n + j]
+            W[i * n + j] = -acc
+    adj = [0.0] * (n * n)
+    for i in range(n):
+        for j in range(n):
+            acc = 0.0
+            for k in range(n):
+                acc += V[i * n + k] * W[k * n + j]
+            adj[pc[i] * n + pr[j]] = sign * acc
+    return sign * det, adj
+
+
+def det_gradient(n, legs, nparams, R, dRdx, row_dp, dRdp):
+    """([F], dF/dx, dF/dparams) of F = det(rows legs of R), as mrp_det_gradient: R (m x n),
+    dRdx (m x n x n) and dRdp (values of the non-zero d r_kb / dp, row_dp their (k, b, p)
+    triplets, flat) from the robot's leg_rows kernel. nan outputs where a row is not finite."""
+    a = [float(R[legs[i] * n + b]) for i in range(n) for b in range(n)]
+    if not _all_finite(a):
+        return [_NAN], [_NAN] * n, [_NAN] * nparams
+    F, adj = adjugate(n, a)
+    dFdx = []
+    for t in range(n):
+        acc = 0.0
+        for i in range(n):
+            for b in range(n):
+                acc += adj[b * n + i] * dRdx[(legs[i] * n + b) * n + t]
+        dFdx.append(acc)
+    dFdp = [0.0] * nparams
+    for z in range(len(dRdp)):
+        k, col, p = row_dp[3 * z], row_dp[3 * z + 1], row_dp[3 * z + 2]
+        for i in range(n):
+            if legs[i] == k:
+                dFdp[p] += adj[col * n + i] * dRdp[z]
+    return [F], dFdx, dFdp
+
+
+def _adjugate_batch(n, a):
+    """adjugate() of every matrix of a (B, n, n) array, in lockstep: (det (B,), adj (B, n, n))."""
+    a = np.array(a, dtype=float)
+    B = a.shape[0]
+    rows = np.arange(B)
+    pr = np.tile(np.arange(n), (B, 1))
+    pc = pr.copy()
+    sign = np.ones(B)
+    det = np.ones(B)
+    dead = np.zeros(B, dtype=bool)  # a zero pivot before the last: rank <= n - 2
+    with np.errstate(all="ignore"):
+        for k in range(n):
+            sub = np.abs(a[:, k:, k:]).reshape(B, -1)
+            sub = np.where(np.isnan(sub), -1.0, sub)  # C: fabs(nan) > best is false
+            pick = np.argmax(sub, axis=1)  # the first maximum in row-major order, as C
+            bi, bj = k + pick // (n - k), k + pick % (n - k)
+            row_k, row_b = a[rows, k].copy(), a[rows, bi].copy()
+            a[rows, k], a[rows, bi] = row_b, row_k
+            pk, pb = pr[rows, k].copy(), pr[rows, bi].copy()
+            pr[rows, k], pr[rows, bi] = pb, pk
+            sign = np.where(bi != k, -sign, sign)
+            col_k, col_b = a[rows, :, k].copy(), a[rows, :, bj].copy()
+            a[rows, :, k], a[rows, :, bj] = col_b, col_k
+            qk, qb = pc[rows, k].copy(), pc[rows, bj].copy()
+            pc[rows, k], pc[rows, bj] = qb, qk
+            sign = np.where(bj != k, -sign, sign)
+            piv = a[:, k, k]
+            det = det * piv
+            if k < n - 1:
+                dead |= piv == 0.0
+            for i in range(k + 1, n):
+                f = a[:, i, k] / piv
+                a[:, i, k] = f
+                for j in range(k + 1, n):
+                    a[:, i, j] -= f * a[:, k, j]
+        V = np.zeros((B, n, n))
+        for j in range(n):
+            prod = np.ones(B)
+            for k in range(n):
+                if k != j:
+                    prod = prod * a[:, k, k]
+            V[:, j, j] = prod
+            for i in range(j - 1, -1, -1):
+                acc = np.zeros(B)
+                for k in range(i + 1, j + 1):
+                    acc = acc + a[:, i, k] * V[:, k, j]
+                V[:, i, j] = -acc / a[:, i, i]
+        W = np.tile(np.eye(n), (B, 1, 1))
+        for j in range(n):
+            for i in range(j + 1, n):
+                acc = np.zeros(B)
+                for k in range(j, i):
+                    acc = acc + a[:, i, k] * W[:, k, j]
+                W[:, i, j] = -acc
+        adj = np.zeros((B, n, n))
+        for i in range(n):
+            for j in range(n):
+                acc = np.zeros(B)
+                for k in range(n):
+                    acc = acc + V[:, i, k] * W[:, k, j]
+                adj[rows, pc[:, i], pr[:, j]] = sign * acc
+    adj[dead] = 0.0
+    return np.where(dead, 0.0, sign * det), adj
+
+
+def det_gradient_batch(n, legs, nparams, R, dRdx, row_dp, dRdp):
+    """det_gradient() of every row of the batch arrays R (B, m n), dRdx (B, m n n), dRdp
+    (B, nnz): F (B, 1), dFdx (B, n), dFdp (B, nparams)."""
+    R, dRdx, dRdp = (np.asarray(v, dtype=float) for v in (R, dRdx, dRdp))
+    B = max(R.shape[0], dRdx.shape[0], dRdp.shape[0])
+    R, dRdx, dRdp = (np.broadcast_to(v, (B, v.shape[1])) for v in (R, dRdx, dRdp))
+    a = np.stack([R[:, legs[i] * n: legs[i] * n + n] for i in range(n)], axis=1)
+    bad = ~np.isfinite(a).all(axis=(1, 2))
+    F, adj = _adjugate_batch(n, np.where(bad[:, None, None], 0.0, a))
+    dFdx = np.empty((B, n))
+    with np.errstate(all="ignore"):
+        for t in range(n):
+            acc = np.zeros(B)
+            for i in range(n):
+                for b in range(n):
+                    acc = acc + adj[:, b, i] * dRdx[:, (legs[i] * n + b) * n + t]
+            dFdx[:, t] = acc
+        dFdp = np.zeros((B, nparams))
+        for z in range(dRdp.shape[1]):
+            k, col, p = row_dp[3 * z], row_dp[3 * z + 1], row_dp[3 * z + 2]
+            for i in range(n):
+                if legs[i] == k:
+                    dFdp[:, p] = dFdp[:, p] + adj[:, col, i] * dRdp[:, z]
+    F = np.where(bad, _NAN, F)
+    dFdx[bad] = _NAN
+    dFdp[bad] = _NAN
+    return F[:, None], dFdx, dFdp

@@ -25,9 +25,14 @@ def environment() -> jinja2.Environment:
 
 
 def c_lines(f: Lowered, printer: CPrinter) -> list[str]:
+    """The C body: reads, statements, and the writes of non-zero entries (the outputs holding
+    zeros are cleared by a loop first: a sparse Jacobian is not a column of `= 0.0` lines)."""
     lines = [f"const double {s} = {arr}[{i}];" for arr, i, s in f.reads]
     lines += [f"const double {s} = {printer.doprint(e)};" for s, e in f.body]
-    lines += [f"{arr}[{i}] = {printer.doprint(e)};" for arr, i, e in f.writes]
+    for o in f.spec.outputs:
+        if any(e == 0 for arr, _, e in f.writes if arr == o.name):
+            lines.append(f"for (i = 0; i < {len(o.exprs)}; ++i) {o.name}[i] = 0.0;")
+    lines += [f"{arr}[{i}] = {printer.doprint(e)};" for arr, i, e in f.writes if e != 0]
     return lines
 
 
@@ -63,6 +68,7 @@ def context(model: SymbolicModel, lowered: list[Lowered], model_hash: str) -> di
                         for o in f.spec.outputs],
             "unused": [a for a, _ in f.spec.inputs if a not in {r[0] for r in f.reads}],
             "c_body": c_lines(f, c),
+            "c_loop": any(e == 0 for _, _, e in f.writes),
             # one Python body for floats (m=math) and for numpy batches (m=np)
             "py_body": [_module(line) for line in py_lines(f, py)],
             "py_out": [(n, [_module(v) for v in vals]) for n, vals in py_outputs(f, py)],
@@ -82,6 +88,7 @@ def context(model: SymbolicModel, lowered: list[Lowered], model_hash: str) -> di
         "strokes": [(repr(float(leg.stroke[0])), repr(float(leg.stroke[1])))
                     if leg.stroke else ("-HUGE_VAL", "HUGE_VAL") for leg in robot.legs],
         "max_passive": max(len(s.passive) for s in model.schemes),
+        "row_dp": [(k, b, p) for k, b, p, _ in model.row_dp],
         "orientation": robot.dim,  # the pose is (position[dim], orientation...)
     }
     ctx["banner"] = env_banner().render(ctx).strip().splitlines()

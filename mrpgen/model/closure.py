@@ -11,7 +11,9 @@ of a delta-subset S of legs is F_S = det[r_k, k in S] (docs/method.md §3), with
 the reading the pose implies (E_k from the inverse kinematics of x), so F_S is a function of the
 pose alone: theta_dot_i = (g_j,theta / g_i,theta) F_{l+i} / F_{l+j}.
 Determinants are Laplace expansions on shared minors (every minor of the first columns computed
-once for all subsets), gradients are reverse-mode on that program.
+once for all subsets). Their gradients are not generated per subset: the model exports the
+derivatives of every leg's row (d r_k / dx, d r_k / dparams, reverse mode on the program), and
+the runtime contracts them with the adjugate of the subset's rows, dF = tr(adj(R_S) dR_S).
 """
 
 from __future__ import annotations
@@ -46,8 +48,11 @@ class SymbolicModel:
     schemes: list[Scheme]
     indicators: list[sp.Expr]  # program symbols, one per subset
     indicator_rows: list[list[sp.Expr]]  # r_k at the reading the pose implies (F's rows)
-    #: per subset: (dF/dx, dF/dp) as program expressions
-    indicator_gradients: list[tuple[list[sp.Expr], list[sp.Expr]]]
+    #: d(indicator row entry r_kb)/dx_j, m x n x n (the runtime forms dF_S/dx from these and
+    #: the adjugate of the subset's rows: nothing per subset at build time)
+    row_dx: list[list[list[sp.Expr]]]
+    #: the non-zero d(r_kb)/dparams_p as (k, b, p, expression), sorted
+    row_dp: list[tuple[int, int, int, sp.Expr]]
     timings: dict[str, float] = field(default_factory=dict)
 
 
@@ -192,6 +197,16 @@ def derive(robot: RobotDescription, check_samples: int = 20) -> SymbolicModel:
     ind_rows = [list(row) for row in jac_x]
     for k, row in rows:
         ind_rows[k] = row
+    # derivatives of every row entry: m * n small reverse passes (one leg's program each)
+    row_dx, row_dp = [], []
+    for k in range(m):
+        row_dx.append([])
+        for b in range(n):
+            grad = prog.gradient(ind_rows[k][b], x + params, cache, name=f"dr{k}_{b}_")
+            row_dx[k].append(grad[:n])
+            row_dp += [(k, b, p, e) for p, e in enumerate(grad[n:]) if e != 0]
+    if not row_dp:  # rows that no parameter moves: one explicit zero keeps the arrays non-empty
+        row_dp.append((0, 0, 0, sp.Integer(0)))
     t1 = time.perf_counter()
 
     subs = subsets(m, delta)
@@ -207,14 +222,10 @@ def derive(robot: RobotDescription, check_samples: int = 20) -> SymbolicModel:
                      for t, r in enumerate(rows)]
             minors[rows] = prog.assign(sp.Add(*terms), "M" + "_".join(map(str, rows)))
     indicators = [minors[s] for s in subs]
-    grads = []
-    for si in range(len(subs)):
-        dfx = prog.gradient(indicators[si], x + params, cache, name=f"g{si}_")
-        grads.append((dfx[:n], dfx[n:]))
     t2 = time.perf_counter()
 
     model = SymbolicModel(robot, x, theta, params, g, jac_x, jac_theta, jac_p, ik, prog, subs,
-                          enumerate_schemes(m, delta), indicators, ind_rows, grads)
+                          enumerate_schemes(m, delta), indicators, ind_rows, row_dx, row_dp)
     model.timings = {"closure": t1 - t0, "indicators": t2 - t1}
     check_architecture(model, check_samples)
     model.timings["check"] = time.perf_counter() - t2
