@@ -160,11 +160,14 @@ def test_python_driver_reports_rank_14_and_names_the_gauge(pkg, design):
     vectors = []
     for text in combos:
         v, printed = _parse_combination(text, list(pkg.PARAMETERS))
-        a = np.linalg.lstsq(G[printed], v[printed], rcond=None)[0]
+        dropped = np.setdiff1d(np.arange(len(v)), printed)
+        # the printed rows of G may not fix the gauge vector (rank < 6): among those that fit
+        # them, the one with the smallest dropped terms (their rows weighted down)
+        a = np.linalg.lstsq(np.vstack([G[printed], 1e-2 * G[dropped]]),
+                            np.r_[v[printed], np.zeros(len(dropped))], rcond=None)[0]
         misfit = np.linalg.norm(G[printed] @ a - v[printed])
         slack = 5e-4 * np.sqrt(len(printed))
         assert misfit <= slack, (text, misfit)
-        dropped = np.setdiff1d(np.arange(len(v)), printed)
         assert np.abs(G[dropped] @ a).max(initial=0.0) < 0.05 + slack, text
         vectors.append(v)
     assert np.linalg.matrix_rank(np.array(vectors), tol=0.05) == 6  # six distinct directions

@@ -69,6 +69,10 @@ STATUS = {OK: "ok", NO_CONVERGENCE: "no_convergence", SINGULAR: "singular",
 
 FK_MAX_ITER = 50
 MAX_ITER_LIMIT = 1000
+#: rows per numpy batch (records, or records x fit_pose starts): the batch kernels keep every
+#: intermediate of a straight-line program alive, so memory grows with the rows of one batch;
+#: the results do not depend on it (every row is computed by the same elementwise operations)
+CHUNK = 4096
 
 _TWO_PI = 6.283185307179586
 _TILT = (0.0, 0.5, -0.5)
@@ -136,6 +140,11 @@ class Calibration(NamedTuple):
     null_vector: np.ndarray  # unidentifiable direction (RANK_DEFICIENT), else zeros
     lost_record: int = -1  # first record that lost its model MRP at the last rejected step
     lost_status: int = OK  # why: a status of mrp or RECORD_MODEL_OUTSIDE_STROKE + actuator
+    #: Python only (the C reports null_vector alone): every unidentified direction as a column
+    #: (NPARAMS, NCAL - rank; the first is null_vector), and per history row the largest |step|
+    #: of the accepted step and the Levenberg-Marquardt damping after it (0, 0 for params0)
+    null_space: np.ndarray = None
+    steps: np.ndarray = None
 
 
 # ---------------------------------------------------------------- helpers
@@ -835,11 +844,72 @@ def rows_kernel(kernel):
 def _out(v, rows, size):
     """A batch kernel's output as a (rows, size) array (a (1, size) or (size,) one broadcast)."""
     a = np.asarray(v, dtype=float)
+    if a.shape == (rows, size):
+        return a
     if a.ndim == 1 and a.shape[0] == size:
         a = a[None, :]
     if a.ndim != 2 or a.shape[1] != size or a.shape[0] not in (1, rows):
         raise ValueError(f"batch kernel output of shape {a.shape}, expected ({rows}, {size})")
     return np.broadcast_to(a, (rows, size))
+
+
+class _Tables(NamedTuple):
+    """The scheme table as arrays, for lookups over records: locked legs (S, DOF - 1), driver
+    (S,), passive actuators and their indicator subsets (S, width; -1 / 0 where absent), which
+    passive indices k are valid (S, width: k < MAX_PASSIVE and passive >= 0), driver subset."""
+    locked: np.ndarray
+    driver: np.ndarray
+    passive: np.ndarray
+    indicators: np.ndarray
+    k_ok: np.ndarray
+    dsub: np.ndarray
+
+
+def _tables(model, d):
+    schemes = model.SCHEMES
+    ns = len(schemes)
+    width = max([1] + [len(sc.passive) for sc in schemes])
+    passive = np.full((ns, width), -1, dtype=np.int64)
+    indicators = np.zeros((ns, width), dtype=np.int64)
+    for s, sc in enumerate(schemes):
+        passive[s, :len(sc.passive)] = sc.passive
+        indicators[s, :len(sc.indicators)] = sc.indicators
+    k_ok = (np.arange(width) < d.max_passive) & (passive >= 0)
+    locked = np.array([list(sc.locked) for sc in schemes], dtype=np.int64).reshape(ns, d.dof - 1)
+    return _Tables(locked, np.array([sc.driver for sc in schemes], dtype=np.int64), passive,
+                   indicators, k_ok, np.array([sc.driver_subset for sc in schemes], dtype=np.int64))
+
+
+def _indices(values, n):
+    """Scheme or passive indices as int64 (n,) and the mask of the entries that are integers
+    (operator.index; anything else is BAD_ARGUMENT / RECORD_BAD_SCHEME)."""
+    if isinstance(values, np.ndarray) and values.dtype.kind in "iu" and values.shape == (n,):
+        big = np.iinfo(np.int64).max
+        ok = values <= big if values.dtype.kind == "u" else np.ones(n, dtype=bool)
+        return np.where(ok, values, 0).astype(np.int64), ok
+    out, ok = np.zeros(n, dtype=np.int64), np.ones(n, dtype=bool)
+    for r, v in enumerate(values):
+        i = _index(v)
+        if i is None or not -2**62 < i < 2**62:
+            ok[r] = False
+        else:
+            out[r] = i
+    return out, ok
+
+
+def _scheme_ok(tab, s, k, ok):
+    """Records whose scheme index s and passive index k are valid (_passive_ok, vectorised)."""
+    ns, width = tab.k_ok.shape
+    ok = ok & (s >= 0) & (s < ns) & (k >= 0) & (k < width)
+    if not ok.any():
+        return ok
+    return ok & tab.k_ok[np.where(ok, s, 0), np.where(ok, k, 0)]
+
+
+def _chunks(n, size):
+    """Slices of at most `size` (>= 1) rows covering range(n)."""
+    size = max(1, int(size))
+    return [slice(a, min(n, a + size)) for a in range(0, n, size)]
 
 
 def _cj_b(model, d, X, T, P):
@@ -944,33 +1014,39 @@ def _fit_from_b(model, d, T, P, X, max_iter):
 
 
 def _fit_pose_b(model, d, T, P, G):
-    """_fit_pose for a batch: T (B, M) readings, G (B, NPOSE) guesses: (X, statuses)."""
+    """_fit_pose for a batch: T (B, M) readings, G (B, NPOSE) guesses: (X, statuses). The
+    starts of all records run as one batch (row r * n_starts + k: start k of record r); the
+    best start of each record is then chosen in the order of the C."""
     B, np_ = len(T), d.npose
     n_starts, spatial, angles = _n_starts(d)
+    ks = np.tile(np.arange(n_starts), B)
+    Y = np.repeat(G, n_starts, axis=0)
+    Y[:, np_ - 1] += np.array([_TWO_PI * (k % 6) / 6.0 for k in range(n_starts)])[ks]
+    if spatial:
+        Y[:, np_ - 3] += np.array([_TILT[(k // 18) % 3] for k in range(n_starts)])[ks]
+        Y[:, np_ - 2] += np.array([_TILT[(k // 6) % 3] for k in range(n_starts)])[ks]
+    TT = np.repeat(T, n_starts, axis=0)
+    st = _fit_from_b(model, d, TT, P, Y, 4)  # unconverged fits count too
+    usable = ((st != SINGULAR) & np.isfinite(Y).all(axis=1)).reshape(B, n_starts)
+    g = _cj_b(model, d, Y, TT, P)[0]
+    cost = np.zeros(B * n_starts)
+    for i in range(d.m):
+        cost = cost + g[:, i] * g[:, i]
+    cost = cost.reshape(B, n_starts)
+    Y = Y.reshape(B, n_starts, np_)
     best = np.full(B, _INF)
     found = np.zeros(B, dtype=bool)
     X = G.copy()
     for k in range(n_starts):
-        Y = G.copy()
-        Y[:, np_ - 1] += _TWO_PI * (k % 6) / 6.0
-        if spatial:
-            Y[:, np_ - 3] += _TILT[(k // 18) % 3]
-            Y[:, np_ - 2] += _TILT[(k // 6) % 3]
-        st = _fit_from_b(model, d, T, P, Y, 4)
-        usable = (st != SINGULAR) & np.isfinite(Y).all(axis=1)
-        g = _cj_b(model, d, Y, T, P)[0]
-        cost = np.zeros(B)
-        for i in range(d.m):
-            cost = cost + g[:, i] * g[:, i]
-        better = usable & (cost < best * (1.0 - 1e-9))
-        best = np.where(better, cost, best)
+        better = usable[:, k] & (cost[:, k] < best * (1.0 - 1e-9))
+        best = np.where(better, cost[:, k], best)
         found |= better
-        X[better] = Y[better]
+        X[better] = Y[better, k]
     status = np.full(B, NO_CONVERGENCE)
     f = np.flatnonzero(found)
     if f.size:
         Xf = X[f]
-        _fit_from_b(model, d, T[f], P, Xf, 8)
+        _fit_from_b(model, d, T[f], P, Xf, 8)  # refine the best start (a guess for mrp)
         if angles:
             dd = Xf[:, np_ - 1] - G[f, np_ - 1]
             Xf[:, np_ - 1] = G[f, np_ - 1] + (dd - _TWO_PI * np.floor(dd / _TWO_PI + 0.5))
@@ -996,15 +1072,15 @@ def _system_b(model, d, locked, subsets, T, P, X, with_gp):
     return b, a, gp
 
 
-def _mrp_b(model, d, schemes, ks, T, P, G, radius):
-    """_mrp for a batch of records that passed the argument checks (schemes (B,), ks (B,)):
-    (status, iterations, x, theta, sens) arrays; outputs nan unless OK."""
+def _mrp_b(model, d, tab, schemes, ks, T, P, G, radius):
+    """_mrp for a batch of records that passed the argument checks (schemes (B,), ks (B,)
+    int arrays, tab: _tables): (status, iterations, x, theta, sens) arrays; outputs nan unless
+    OK."""
     B, m, n, np_, nq = len(T), d.m, d.dof, d.npose, d.nparams
-    rows_sc = [model.SCHEMES[s] for s in schemes]
-    locked = np.array([sc.locked for sc in rows_sc], dtype=int).reshape(B, n - 1)
-    driver = np.array([sc.driver for sc in rows_sc], dtype=int)
-    subset = np.array([sc.indicators[k] for sc, k in zip(rows_sc, ks)], dtype=int)
-    dsub = np.array([sc.driver_subset for sc in rows_sc], dtype=int)
+    locked = tab.locked[schemes]
+    driver = tab.driver[schemes]
+    subset = tab.indicators[schemes, ks]
+    dsub = tab.dsub[schemes]
     status = np.full(B, NO_CONVERGENCE)
     iters = np.zeros(B, dtype=int)
     X = G.copy()
@@ -1080,26 +1156,21 @@ def _mrp_b(model, d, schemes, ks, T, P, G, radius):
     return status, iters, x_out, th_out, sens_out
 
 
-def _mrp_checked(model, d, scheme, k, T, P, G, radius):
-    """Argument checks of mrp per record: (valid mask, scheme ints, k ints)."""
+def _mrp_checked(d, tab, s, s_ok, k, k_ok, T, P, G, radius):
+    """Argument checks of mrp per record, vectorised: the mask of the valid records."""
     B = len(T)
-    valid = np.zeros(B, dtype=bool)
-    s_out, k_out = np.zeros(B, dtype=int), np.zeros(B, dtype=int)
     if not (radius > 0.0 and radius < _INF) or not np.isfinite(P).all():
-        return valid, s_out, k_out
-    for r in range(B):
-        sc = _scheme(model, scheme[r])
-        if not _passive_ok(model, sc, k[r]) or not np.isfinite(G[r]).all():
-            continue
-        if not all(math.isfinite(T[r, i]) for i in sc.locked):
-            continue
-        valid[r] = True
-        s_out[r], k_out[r] = _index(scheme[r]), _index(k[r])
-    return valid, s_out, k_out
+        return np.zeros(B, dtype=bool)
+    valid = _scheme_ok(tab, s, k, s_ok & k_ok) & np.isfinite(G).all(axis=1)
+    if valid.any() and d.dof > 1:
+        legs = tab.locked[np.where(valid, s, 0)]
+        valid &= np.isfinite(T[np.arange(B)[:, None], legs]).all(axis=1)
+    return valid
 
 
-def _mrp_many(model, d, scheme, k, T, P, G, radius, batch):
-    """mrp of every record (T (B, M) readings, G (B, NPOSE) guesses, P params list)."""
+def _mrp_many(model, d, scheme, k, T, P, G, radius, batch, chunk=None):
+    """mrp of every record (T (B, M) readings, G (B, NPOSE) guesses, P params list); with
+    batch, CHUNK (or `chunk`) records at a time through the batch kernels."""
     B, m, np_, nq = len(T), d.m, d.npose, d.nparams
     if not batch:
         out = [mrp(model, scheme[r], k[r], T[r], P, G[r], radius) for r in range(B)]
@@ -1113,13 +1184,16 @@ def _mrp_many(model, d, scheme, k, T, P, G, radius, batch):
     x = np.full((B, np_), _NAN)
     th = np.full((B, m), _NAN)
     sens = np.full((B, m, nq), _NAN)
-    valid, s_int, k_int = _mrp_checked(model, d, scheme, k, T, np.asarray(P), G, radius)
-    v = np.flatnonzero(valid)
-    if v.size:
+    tab = _tables(model, d)
+    s, s_ok = _indices(scheme, B)
+    kk, k_ok = _indices(k, B)
+    Parr = np.asarray(P, dtype=float)
+    v = np.flatnonzero(_mrp_checked(d, tab, s, s_ok, kk, k_ok, T, Parr, G, radius))
+    for c in _chunks(v.size, CHUNK if chunk is None else chunk):
+        r = v[c]
         with np.errstate(all="ignore"):
-            res = _mrp_b(model, d, s_int[v], k_int[v], T[v], np.asarray(P)[None, :], G[v],
-                         radius)
-        status[v], iters[v], x[v], th[v], sens[v] = res
+            res = _mrp_b(model, d, tab, s[r], kk[r], T[r], Parr[None, :], G[r], radius)
+        status[r], iters[r], x[r], th[r], sens[r] = res
     return MRPBatch(x, th, sens, status, iters)
 
 
@@ -1135,10 +1209,11 @@ def _rows(v, n, width, what):
 
 
 def mrp_many(model, scheme, k, thetas, params=None, guesses=None, radius=0.25, *,
-             batch=None) -> MRPBatch:
+             batch=None, chunk=None) -> MRPBatch:
     """mrp of many records at once: record r is mrp(model, scheme[r], k[r], thetas[r], params,
     guesses[r], radius). With the model's `_batch` kernels (batch None: when it has them) the
-    records run in lockstep, with the same results and statuses as the loop."""
+    records run in lockstep (CHUNK records at a time, or `chunk`: memory stays bounded), with
+    the same results and statuses as the loop."""
     d = _dims(model)
     thetas = np.asarray(thetas, dtype=float)
     B = len(thetas)
@@ -1149,10 +1224,11 @@ def mrp_many(model, scheme, k, thetas, params=None, guesses=None, radius=0.25, *
     scheme, k = list(scheme), list(k)
     if len(scheme) != B or len(k) != B:
         raise ValueError(f"scheme and k: expected {B} entries each")
-    return _mrp_many(model, d, scheme, k, T, P, G, float(radius), _use_batch(model, batch))
+    return _mrp_many(model, d, scheme, k, T, P, G, float(radius), _use_batch(model, batch),
+                     chunk)
 
 
-def fit_pose_many(model, thetas, params=None, guess=None, *, batch=None):
+def fit_pose_many(model, thetas, params=None, guess=None, *, batch=None, chunk=None):
     """fit_pose of many records (rows of thetas) from one guess (default HOME):
     (X (B, NPOSE), statuses (B,)), vectorised with the model's `_batch` kernels."""
     d = _dims(model)
@@ -1161,19 +1237,26 @@ def fit_pose_many(model, thetas, params=None, guess=None, *, batch=None):
     T = _rows(thetas, B, d.m, "thetas")
     P = _params_or_nominal(model, params, d.nparams)
     g = _vector(model.HOME if guess is None else guess, d.npose, "guess")
-    return _fit_pose_many(model, d, T, P, g, _use_batch(model, batch))
+    return _fit_pose_many(model, d, T, P, g, _use_batch(model, batch), chunk)
 
 
-def _fit_pose_many(model, d, T, P, guess, batch):
+def _fit_pose_many(model, d, T, P, guess, batch, chunk=None):
+    """_fit_pose of every row of T from one guess; with batch, in pieces of at most CHUNK (or
+    `chunk`) rows of records x starts."""
     B = len(T)
     if not batch:
         out = [_fit_pose(model.closure_and_jacobian, d, T[r].tolist(), P, guess)
                for r in range(B)]
         return (np.array([x for x, _ in out], dtype=float).reshape(B, d.npose),
                 np.array([s for _, s in out], dtype=int))
-    G = np.tile(np.asarray(guess, dtype=float), (B, 1))
-    with np.errstate(all="ignore"):
-        return _fit_pose_b(model, d, T, np.asarray(P)[None, :], G)
+    X, status = np.empty((B, d.npose)), np.empty(B, dtype=int)
+    Parr = np.asarray(P, dtype=float)[None, :]
+    per = (CHUNK if chunk is None else chunk) // _n_starts(d)[0]
+    for c in _chunks(B, per):
+        G = np.tile(np.asarray(guess, dtype=float), (c.stop - c.start, 1))
+        with np.errstate(all="ignore"):
+            X[c], status[c] = _fit_pose_b(model, d, T[c], Parr, G)
+    return X, status
 
 
 # ---------------------------------------------------------------- calibration
@@ -1219,13 +1302,12 @@ def _outside_stroke(model, TH):
     return _first(~((TH >= lo) & (TH <= hi)), 0)
 
 
-def _screen(model, d, scheme, k, T, W, P, batch):
-    """mrp_screen_record of every record (T (n, M), W (n,) or None, P params list): codes."""
-    n, m = len(T), d.m
-    code = np.full(n, OK)
-    for r in range(n):
-        if not _passive_ok(model, _scheme(model, scheme[r]), k[r]):
-            code[r] = RECORD_BAD_SCHEME
+def _screen(model, d, scheme, k, T, W, P, batch, chunk=None):
+    """mrp_screen_record of every record (scheme, k: _indices pairs (ints, is an int); T (n, M),
+    W (n,) or None, P params list): codes."""
+    m = d.m
+    (s, s_ok), (kk, k_ok) = scheme, k
+    code = np.where(_scheme_ok(_tables(model, d), s, kk, s_ok & k_ok), OK, RECORD_BAD_SCHEME)
     if W is not None:
         code[(code == OK) & ~(np.isfinite(W) & (W > 0.0))] = RECORD_BAD_WEIGHT
     for c in (_first(~np.isfinite(T), RECORD_NOT_FINITE),
@@ -1237,9 +1319,12 @@ def _screen(model, d, scheme, k, T, W, P, batch):
         # dg_i/dtheta_i = -2 (offset_i + theta_i) < 0: a positive leg length, not the mirror
         home = _vector(model.HOME, d.npose, "HOME")
         if batch:
-            with np.errstate(all="ignore"):
-                jt = _out(model.jacobian_theta_batch(np.asarray(home)[None, :], T[rest],
-                                                     np.asarray(P)[None, :]), rest.size, m * m)
+            jt = np.empty((rest.size, m * m))
+            for c in _chunks(rest.size, CHUNK if chunk is None else chunk):
+                with np.errstate(all="ignore"):
+                    jt[c] = _out(model.jacobian_theta_batch(
+                        np.asarray(home)[None, :], T[rest[c]], np.asarray(P)[None, :]),
+                        c.stop - c.start, m * m)
         else:
             jt = np.array([_fl(model.jacobian_theta(home, T[r].tolist(), P)) for r in rest])
         diag = jt.reshape(rest.size, m, m)[:, np.arange(m), np.arange(m)]
@@ -1257,18 +1342,18 @@ def screen_records(model, scheme, k, readings, weights=None, params=None, *, bat
     n = len(T)
     T = _rows(T, n, d.m, "readings")
     W = None if weights is None else np.asarray(weights, dtype=float).reshape(n)
-    return _screen(model, d, list(scheme), list(k), T, W,
+    return _screen(model, d, _indices(list(scheme), n), _indices(list(k), n), T, W,
                    _params_or_nominal(model, params, d.nparams), _use_batch(model, batch))
 
 
-def _calib_eval(model, d, used, cols, p, poses, batch):
+def _calib_eval(model, d, used, cols, p, poses, batch, chunk):
     """Residuals e[nres] and scaled Jacobian A[nres, ncal] of the used records at p
     (mrp_calib_eval): rows passive (and driver) of each record in order. poses (the Newton
     starts, one row per used record) are updated. Returns (status, e, A, failed): OK, or the
     status of the first failing record (its mrp, or RECORD_MODEL_OUTSIDE_STROKE + actuator)
     and its position among the used records."""
     scheme, k, T, w, legs = used
-    out = _mrp_many(model, d, scheme, k, T, p, poses, 0.25, batch)
+    out = _mrp_many(model, d, scheme, k, T, p, poses, 0.25, batch, chunk)
     st = np.where(out.status != OK, out.status, OK)
     ok = st == OK
     if ok.any():
@@ -1292,7 +1377,7 @@ def _scaled(A):
 
 
 def calibrate(model, scheme, k, readings, weights=None, cal=None, use_driver=False,
-              params0=None, max_iter=20, *, batch=None) -> Calibration:
+              params0=None, max_iter=20, *, batch=None, chunk=None) -> Calibration:
     """Calibrate the parameters flagged in cal[NPARAMS] (default CALIBRATE) from n MRP records,
     as mrp_calibrate: record r is the MRP of passive actuator SCHEMES[scheme[r]].passive[k[r]]
     with all M readings[r] (weight weights[r], default 1; weights are relative, normalised by
@@ -1303,16 +1388,18 @@ def calibrate(model, scheme, k, readings, weights=None, cal=None, use_driver=Fal
     Statuses: OK, NO_CONVERGENCE, RANK_DEFICIENT (null_vector: the unidentified direction),
     NO_RECORDS, BAD_ARGUMENT. lost_record / lost_status: the first record that lost its model
     MRP at the last rejected trial step (-1 / OK if none). batch: lockstep evaluation of the
-    records with the model's `_batch` kernels (None: when it has them); the same results
-    either way."""
+    records with the model's `_batch` kernels (None: when it has them), CHUNK records (or
+    `chunk`) at a time; the same results either way. Beyond the C's outputs: null_space (all
+    unidentified directions, the first is null_vector) and steps (per history row the largest
+    |step| taken and the damping after it)."""
     d = _dims(model)
     m, np_, nq = d.m, d.npose, d.nparams
     T = np.asarray(readings, dtype=float)
     n = len(T)
     T = _rows(T, n, m, "readings")
-    scheme, k = list(scheme), list(k)
     if len(scheme) != n or len(k) != n:
         raise ValueError(f"scheme and k: expected {n} entries each")
+    scheme, k = _indices(scheme, n), _indices(k, n)  # (ints, is an int) each
     W = None
     if weights is not None:
         W = np.asarray(weights, dtype=float)
@@ -1333,7 +1420,8 @@ def calibrate(model, scheme, k, readings, weights=None, cal=None, use_driver=Fal
     null_vector = np.zeros(nq)
     residuals = np.full((n, 1 + ud), _NAN)
     record_status = np.full(n, BAD_ARGUMENT)
-    history = []
+    history, steps = [], []
+    null_space = np.zeros((nq, 0))
     info = {"iterations": 0, "rank": 0, "records_used": 0, "condition": _INF,
             "rms_first": _NAN, "rms_last": _NAN, "lost_record": -1, "lost_status": OK}
 
@@ -1342,7 +1430,8 @@ def calibrate(model, scheme, k, readings, weights=None, cal=None, use_driver=Fal
         return Calibration(status, params.copy(), sigma, residuals, record_status, hist,
                            info["iterations"], info["rank"], info["condition"],
                            info["records_used"], info["rms_first"], info["rms_last"],
-                           null_vector, info["lost_record"], info["lost_status"])
+                           null_vector, info["lost_record"], info["lost_status"], null_space,
+                           np.array(steps, dtype=float).reshape(-1, 2))
 
     if max_iter_i is None or max_iter_i < 0 or max_iter_i > MAX_ITER_LIMIT:
         return result(BAD_ARGUMENT)
@@ -1357,13 +1446,14 @@ def calibrate(model, scheme, k, readings, weights=None, cal=None, use_driver=Fal
     # screening: the data alone, then the model MRP at params0 from the pose that best fits
     # the readings; excluded records keep the reason in record_status
     poses = np.zeros((n, np_))
-    record_status = _screen(model, d, scheme, k, T, W, p0.tolist(), batch)
+    record_status = _screen(model, d, scheme, k, T, W, p0.tolist(), batch, chunk)
+    scheme, k = scheme[0], k[0]  # the ints: every record that passed the screening has them
     cand = np.flatnonzero(record_status == OK)
     if cand.size:
         fits, _ = _fit_pose_many(model, d, T[cand], p0.tolist(),
-                                 _vector(model.HOME, np_, "HOME"), batch)
-        scr = _mrp_many(model, d, [scheme[r] for r in cand], [k[r] for r in cand],
-                        T[cand], p0.tolist(), fits, 0.25, batch)
+                                 _vector(model.HOME, np_, "HOME"), batch, chunk)
+        scr = _mrp_many(model, d, scheme[cand], k[cand], T[cand], p0.tolist(), fits, 0.25,
+                        batch, chunk)
         st = scr.status.copy()
         ok = st == OK
         if ok.any():
@@ -1382,14 +1472,15 @@ def calibrate(model, scheme, k, readings, weights=None, cal=None, use_driver=Fal
             if W[r] > wmax:
                 wmax = float(W[r])
     wr = np.ones(len(recs)) if W is None else np.sqrt(W[recs] / wmax)
-    legs = np.array([[model.SCHEMES[_index(scheme[r])].passive[_index(k[r])]]
-                     + ([model.SCHEMES[_index(scheme[r])].driver] if ud else []) for r in recs],
-                    dtype=int).reshape(len(recs), 1 + ud)
-    used = ([scheme[r] for r in recs], [k[r] for r in recs], T[recs], wr[:, None], legs)
+    tab = _tables(model, d)
+    legs = tab.passive[scheme[recs], k[recs]][:, None]
+    if ud:
+        legs = np.concatenate((legs, tab.driver[scheme[recs]][:, None]), axis=1)
+    used = (scheme[recs], k[recs], T[recs], wr[:, None], legs)
     poses = poses[recs]
 
     def evaluate(p, poses_):
-        return _calib_eval(model, d, used, cols, p.tolist(), poses_, batch)
+        return _calib_eval(model, d, used, cols, p.tolist(), poses_, batch, chunk)
 
     status, e, A, _failed = evaluate(params, poses)
     if status != OK:
@@ -1398,6 +1489,7 @@ def calibrate(model, scheme, k, readings, weights=None, cal=None, use_driver=Fal
     cost = _seqsum(e * e)
     info["rms_first"] = info["rms_last"] = math.sqrt(cost / nres)
     history.append(params.tolist() + [info["rms_first"]])
+    steps.append([0.0, 0.0])
     lam, outcome = 0.0, NO_CONVERGENCE
     for it in range(1, max_iter + 1):
         accepted, rank = False, 0
@@ -1421,6 +1513,13 @@ def calibrate(model, scheme, k, readings, weights=None, cal=None, use_driver=Fal
         if rank < ncal:
             for j in range(ncal):
                 null_vector[cols[j]] = V_l[j][cmin] / scale_l[j]
+            # every unidentified direction, the smallest singular value first (cmin)
+            null = sorted((c for c in range(ncal) if not sv_l[c] > 1e-9 * smax),
+                          key=lambda c: sv_l[c])
+            null_space = np.zeros((nq, len(null)))
+            for i, c in enumerate(null):
+                for j in range(ncal):
+                    null_space[cols[j], i] = V_l[j][c] / scale_l[j]
             outcome = RANK_DEFICIENT
             break
         # proj_c = (A2 column c) . e ... step = -V diag(1 / (sv^2 + lam)) proj
@@ -1467,6 +1566,7 @@ def calibrate(model, scheme, k, readings, weights=None, cal=None, use_driver=Fal
         info["iterations"] = it
         info["rms_last"] = math.sqrt(cost / nres)
         history.append(params.tolist() + [info["rms_last"]])
+        steps.append([biggest, lam])
         if gauss_newton <= 1e-13 * size or cost == 0.0:
             outcome = OK
             break
