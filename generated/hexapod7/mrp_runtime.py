@@ -1392,6 +1392,14 @@ def calibrate(model, scheme, k, readings, weights=None, cal=None, use_driver=Fal
     `chunk`) at a time; the same results either way. Beyond the C's outputs: null_space (all
     unidentified directions, the first is null_vector) and steps (per history row the largest
     |step| taken and the damping after it)."""
+    with np.errstate(all="ignore"):  # IEEE results, as the C's (nan / inf where it gets them)
+        return _calibrate(model, scheme, k, readings, weights, cal, use_driver, params0,
+                          max_iter, batch, chunk)
+
+
+def _calibrate(model, scheme, k, readings, weights, cal, use_driver, params0, max_iter, batch,
+               chunk):
+    """calibrate, under np.errstate(all="ignore")."""
     d = _dims(model)
     m, np_, nq = d.m, d.npose, d.nparams
     T = np.asarray(readings, dtype=float)
