@@ -59,12 +59,12 @@ def test_self_contained_numpy_and_stdlib_only():
 def test_statuses():
     header = (ROOT / "mrpgen" / "runtime" / "c" / "mrp_runtime.h").read_text()
     names = ["OK", "NO_CONVERGENCE", "SINGULAR", "BAD_ARGUMENT", "MRP_NOT_FOUND",
-             "RANK_DEFICIENT", "NO_RECORDS", "OUTSIDE_STROKE"]
+             "RANK_DEFICIENT", "NO_RECORDS", "OUTSIDE_STROKE", "UNREACHABLE"]
     for number, name in enumerate(names):
         assert getattr(rt, name) == number
         assert f"#define MRP_{name} {number}" in header
         assert rt.STATUS[number] == name.lower() == rt.status_name(number)
-    assert rt.status_name(8) == rt.status_name(-1) == "unknown"
+    assert rt.status_name(9) == rt.status_name(-1) == "unknown"
     assert rt.Scheme((0,), 2, (1,), (0,), 1).label == ""
 
 

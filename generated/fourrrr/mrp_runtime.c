@@ -45,6 +45,7 @@ static const char *mrp_status_name(int status)
     case MRP_RANK_DEFICIENT: return "rank_deficient";
     case MRP_NO_RECORDS: return "no_records";
     case MRP_OUTSIDE_STROKE: return "outside_stroke";
+    case MRP_UNREACHABLE: return "unreachable";
     default: return "unknown";
     }
 }
@@ -599,7 +600,7 @@ static int mrp_trace(const mrp_model *md, mrp_ws w, int scheme, const double *th
     const int *locked = 0, *passive = 0, *inds = 0;
     int driver = 0, dsub = 0, n, c;
     double *x = mrp_take(&w, np), *y = mrp_take(&w, np), *t = mrp_take(&w, np);
-    double *t2 = mrp_take(&w, np);
+    double *t2 = mrp_take(&w, np), *th = mrp_take(&w, md->m);
     *n_out = 0;
     if (mrp_scheme(md, scheme, &locked, &driver, &passive, &inds, &dsub) != MRP_OK
         || !(step > 0.0 && step < HUGE_VAL) || n_steps < 0 || (direction != 1 && direction != -1))
@@ -612,6 +613,8 @@ static int mrp_trace(const mrp_model *md, mrp_ws w, int scheme, const double *th
     for (c = 0; c < np; ++c) x[c] = start[c];
     if (mrp_project(md, w, locked, theta, params, x) != MRP_OK || !mrp_all_finite(x, np))
         return MRP_NO_CONVERGENCE;
+    /* the curve ends where a leg can no longer reach the platform (no reading there) */
+    if (md->ik(x, params, th) != MRP_OK || !mrp_all_finite(th, md->m)) return MRP_UNREACHABLE;
     for (c = 0; c < np; ++c) poses[c] = x[c];
     *n_out = 1;
     if (mrp_tangent(md, w, locked, theta, params, x, 0, t) != MRP_OK) return MRP_SINGULAR;
@@ -627,6 +630,8 @@ static int mrp_trace(const mrp_model *md, mrp_ws w, int scheme, const double *th
             if (fabs(y[c] - x[c]) > dist) dist = fabs(y[c] - x[c]);
         }
         if (!(dist <= 3.0 * step)) return MRP_NO_CONVERGENCE; /* NaN too */
+        if (md->ik(y, params, th) != MRP_OK || !mrp_all_finite(th, md->m))
+            return MRP_UNREACHABLE;
         for (c = 0; c < np; ++c) {
             x[c] = y[c];
             t[c] = t2[c];

@@ -20,6 +20,7 @@
 #define MRP_RANK_DEFICIENT 5
 #define MRP_NO_RECORDS 6
 #define MRP_OUTSIDE_STROKE 7
+#define MRP_UNREACHABLE 8 /* a leg cannot reach the pose: no reading exists (crank, slider) */
 
 /* Why calibration excluded a record (record_status): OK (used), a status of mrp at params0
  * (no model MRP near the readings), or one of these; the last four plus the index of the
@@ -65,7 +66,7 @@ typedef struct {
 #define MRP_WORK_SIZE(m, dof, npose, nparams, nsubsets) \
     (3L * (m) * (npose) + 3L * (m) * (nparams) + (long)(m) * (m) + 4L * (m) + 2L * (nsubsets) \
      + 4L * (npose) + 2L * (nparams) + 3L * (dof) * (dof) + 2L * (dof) * (nparams) \
-     + 2L * (dof) + 2L * (npose) * (npose) + 16L)
+     + 2L * (dof) + 2L * (npose) * (npose) + 2L * (m) + 16L)
 
 /* Calibration summary written by mrp_calibrate (null_vector: nparams doubles, caller's). */
 typedef struct {

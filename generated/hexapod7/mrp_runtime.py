@@ -61,11 +61,12 @@ MRP_NOT_FOUND = 4
 RANK_DEFICIENT = 5
 NO_RECORDS = 6
 OUTSIDE_STROKE = 7
+UNREACHABLE = 8  # a leg cannot reach the pose: no reading exists (crank, slider legs)
 
 STATUS = {OK: "ok", NO_CONVERGENCE: "no_convergence", SINGULAR: "singular",
           BAD_ARGUMENT: "bad_argument", MRP_NOT_FOUND: "mrp_not_found",
           RANK_DEFICIENT: "rank_deficient", NO_RECORDS: "no_records",
-          OUTSIDE_STROKE: "outside_stroke"}
+          OUTSIDE_STROKE: "outside_stroke", UNREACHABLE: "unreachable"}
 
 FK_MAX_ITER = 50
 MAX_ITER_LIMIT = 1000
@@ -673,6 +674,9 @@ def trace(model, scheme, theta, params, start, step, n_steps, direction=1) -> Tr
     x = list(start)
     if _project(cj, d, locked, theta, params, x) != OK or not _all_finite(x):
         return Trace(empty, NO_CONVERGENCE)
+    # the curve ends where a leg can no longer reach the platform (no reading there)
+    if not _all_finite(_fl(model.ik(x, params))):
+        return Trace(empty, UNREACHABLE)
     poses = [x[:]]
     t, status = _tangent(cj, d, locked, theta, params, x, None)
     if status != OK:
@@ -692,6 +696,8 @@ def trace(model, scheme, theta, params, start, step, n_steps, direction=1) -> Tr
                 dist = abs(y[c] - x[c])
         if not dist <= 3.0 * step:  # nan too
             return Trace(np.array(poses), NO_CONVERGENCE)
+        if not _all_finite(_fl(model.ik(y, params))):
+            return Trace(np.array(poses), UNREACHABLE)
         x, t = y, t2
         poses.append(x[:])
     return Trace(np.array(poses), OK)
