@@ -65,7 +65,10 @@ def test_mrp_is_a_reversal_of_the_pinocchio_model(shipped):
             guess = xz + 0.01 * rng.uniform(-1, 1, len(xz))
             res = pkg.mrp(sc_index, theta, guess)
             if res.status != pkg.OK:
-                assert res.status in (pkg.SINGULAR, pkg.MRP_NOT_FOUND), pkg.STATUS[res.status]
+                # an honest failure; NO_CONVERGENCE where the driver is nearly singular there
+                # (octapod8: sigma_min 1e-3 of the driver's system at some MRPs)
+                assert res.status in (pkg.SINGULAR, pkg.MRP_NOT_FOUND, pkg.NO_CONVERGENCE), \
+                    pkg.STATUS[res.status]
                 assert np.all(np.isnan(res.theta))
                 continue
             # well-conditioned MRPs only: the driver clear of its own reversal
