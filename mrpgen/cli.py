@@ -142,6 +142,33 @@ def cmd_calibrate(args) -> int:
     return 0 if out["status"] == "converged" else 1
 
 
+def cmd_identify(args) -> int:
+    from . import identify as ident
+    from .description import load
+
+    robot = load(args.robot)
+    pkg = _generated(robot, args.generated)
+    if args.data and args.design:
+        raise MrpgenError("identify: give a measurement CSV or --design, not both")
+    if args.data:
+        rec = ident.records_from_csv(robot, pkg, args.data)
+    elif args.design:
+        rec = ident.records_from_design(robot, pkg, args.design)
+    else:
+        rec = ident.candidate_records(robot, pkg, args.per_scheme, args.seed)
+    if args.save_design:
+        ident.write_design(pkg, rec, args.save_design)
+    names = args.parameters.split(",") if args.parameters else None
+    out = ident.analyse(robot, pkg, rec, names, args.noise, args.dx, args.rank_tol)
+    if args.plot:
+        ident.plot(out, args.plot)
+    if args.json:
+        print(ident.dump(out))
+    else:
+        ident.print_report(out)
+    return 0
+
+
 def cmd_simulate(args) -> int:
     import numpy as np
 
@@ -311,6 +338,32 @@ def parser() -> argparse.ArgumentParser:
     c.add_argument("-g", "--generated", help="generated folder (default generated/<robot>)")
     c.add_argument("--json", action="store_true")
     c.set_defaults(func=cmd_calibrate)
+    i = sub.add_parser("identify", help="identifiability of a set of MRPs: rank, base "
+                       "parameter set, named gauge freedoms, observability, predicted sigma")
+    i.add_argument("robot")
+    i.add_argument("data", nargs="?", help="measurement CSV (default: a dense candidate set "
+                   "of design points over all schemes)")
+    i.add_argument("--design", metavar="JSON", help="design file of MRPs to analyse "
+                   "(docs/identify.md)")
+    i.add_argument("--save-design", metavar="JSON", help="write the analysed MRPs as a "
+                   "design file")
+    i.add_argument("--parameters", metavar="NAME,NAME", help="parameters to identify "
+                   "(default: those the robot file marks)")
+    noise = i.add_mutually_exclusive_group()
+    noise.add_argument("--noise", type=_finite(0.0), help="standard deviation of every "
+                       "reading [m] (passive and locked)")
+    noise.add_argument("--dx", type=_finite(0.0), help="quantisation step of every encoder "
+                       "[m]: sigma = dx/sqrt(12)")
+    i.add_argument("--rank-tol", type=_finite(0.0), help="relative singular-value tolerance "
+                   "of the rank (default: the calibration driver's, 1e-9)")
+    i.add_argument("--per-scheme", type=_int_in(1, 1000), help="candidate MRPs per scheme "
+                   "at most (default: every accepted grid point; spatial robots 4)")
+    i.add_argument("--seed", type=_int_in(0, 2**32 - 1), default=0,
+                   help="seed of the spatial candidate sampler")
+    i.add_argument("--plot", metavar="PNG", help="plot of the singular values")
+    i.add_argument("-g", "--generated", help="generated folder (default generated/<robot>)")
+    i.add_argument("--json", action="store_true")
+    i.set_defaults(func=cmd_identify)
     sm = sub.add_parser("simulate", help="measure MRPs on the simulated plant (Pinocchio) "
                         "and write a measurement CSV")
     sm.add_argument("robot")

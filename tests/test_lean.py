@@ -1,5 +1,6 @@
-"""Run-time commands stay lean: calibrate, mrp and simulate never import sympy (calibrate and
-mrp not pinocchio either); they run the generated package, not the symbolic model."""
+"""Run-time commands stay lean: calibrate, mrp, identify and simulate never import sympy
+(calibrate, mrp and identify on a CSV or a spatial robot not pinocchio either); they run the
+generated package, not the symbolic model."""
 
 from __future__ import annotations
 
@@ -46,3 +47,14 @@ def test_mrp_is_lean():
 def test_simulate_needs_only_pinocchio(tmp_path):
     assert _modules("simulate", "robots/4rpr.yaml", "--points", "grid", "--method", "events",
                     "-o", str(tmp_path / "x.csv"))[1] == ["pinocchio"]
+
+
+def test_identify_is_lean(csv_file):
+    """On a CSV and on the spatial candidate sampler: neither sympy nor pinocchio."""
+    assert _modules("identify", "robots/4rpr.yaml", str(csv_file), "--dx", "1e-4")[1] == []
+    assert _modules("identify", "robots/hexapod7.yaml", "--per-scheme", "1")[1] == []
+
+
+def test_identify_candidates_of_a_planar_robot_need_only_pinocchio():
+    """The planar candidate set is mrpgen.experiments.design's, which imports the plant."""
+    assert _modules("identify", "robots/4rpr.yaml", "--per-scheme", "2")[1] == ["pinocchio"]
