@@ -12,14 +12,63 @@ from .package import c_library
 
 
 def run(robot, pkg, csv_path: str, use_driver: bool = False, names: list[str] | None = None,
-        engine: str = "python", max_iter: int = 20) -> dict:
-    """Calibrate from a measurement file; the result as a JSON-ready dict."""
+        engine: str = "python", max_iter: int = 20, dx: float | None = None,
+        gauge_fix: bool = True) -> dict:
+    """Calibrate from a measurement file; the result as a JSON-ready dict.
+
+    On a rank-deficient parameter set (``gauge_fix``) the identifiable part is estimated: the
+    parameters outside the base set that ``mrpgen identify`` chooses for these records (at the
+    start values) are held at their start values and the base set is calibrated; ``held``
+    says which and why (docs/calibration.md, "Gauge fixing"). Not when the records would fit
+    the base set exactly (no more residuals than base parameters): then it stays
+    ``rank_deficient``."""
     meas = read_measurements(csv_path, robot)
     if names:
         unknown = [n for n in names if n not in robot.parameter_names]
         if unknown:
             raise MrpgenError(f"--calibrate: unknown parameter(s) {', '.join(unknown)} "
                               f"(parameters: {', '.join(robot.parameter_names)})")
+    out = _drive(pkg, meas, use_driver, names, engine, max_iter)
+    out["held"] = None
+    if gauge_fix and out["status"] == "rank_deficient":
+        from . import identify
+
+        calibrated = names or [q for q, f in zip(pkg.PARAMETERS, pkg.CALIBRATE) if f]
+        rec = identify.records_from_measurements(robot, pkg, meas, source=str(csv_path))
+        ana = identify.analyse(robot, pkg, rec, calibrated, use_driver=use_driver)
+        rows = ana["records"] * (2 if use_driver else 1)
+        if ana["held"] and ana["base"] and rows <= len(ana["base"]):
+            out["message"] = ((out["message"] or out["unidentifiable"]) + f"; not gauge-fixed: "
+                              f"{rows} residuals for the {len(ana['base'])} parameters of the "
+                              f"base set leave no redundancy")
+        elif ana["held"] and ana["base"]:
+            first = out
+            out = _drive(pkg, meas, use_driver, ana["base"], engine, max_iter)
+            gauges = [g["name"] for g in ana["gauges"] if g["status"] == "gauge"]
+            why = (f"rank {ana['rank']} < {len(calibrated)}: these records cannot identify "
+                   f"them; held at their start values, the base set of `mrpgen identify` "
+                   f"calibrated")
+            if gauges:
+                why += f" (gauge freedoms: {', '.join(gauges)}"
+                why += (f"; {len(ana['unexplained'])} more unidentified combination(s))"
+                        if ana["unexplained"] else ")")
+            out["held"] = {"parameters": ana["held"], "reason": why,
+                           "rank": ana["rank"], "gauges": gauges,
+                           "unidentified": ana["unexplained"],
+                           "first_attempt": first["message"] or first["unidentifiable"]}
+    out["residual_unit"] = "dx" if dx else "m"
+    out["dx"] = dx
+    out["record_residuals"] = [
+        dict(r, residual=r["residual"] / dx if dx else r["residual"],
+             **({"driver_residual": r["driver_residual"] / dx if dx else r["driver_residual"]}
+                if "driver_residual" in r else {}))
+        for r in out.pop("_residuals")]
+    out["file"] = str(csv_path)
+    return out
+
+
+def _drive(pkg, meas, use_driver, names, engine, max_iter) -> dict:
+    """One run of the generated driver (``engine``) on the measurements."""
     cal = __import__(pkg.__name__ + ".calibration", fromlist=["calibrate"])
     if engine == "c":
         c = c_library(pkg).calibrate(meas.schemes, meas.readings, meas.passive, meas.weights,
@@ -45,6 +94,8 @@ def run(robot, pkg, csv_path: str, use_driver: bool = False, names: list[str] | 
                "records_used": c["records_used"],
                "unidentifiable": " ".join(f"{v:+.3g}*{q}" for q, v in
                                           zip(pkg.PARAMETERS, c["null_vector"]) if abs(v) > 1e-12)}
+        used = np.flatnonzero(np.asarray(c["record_status"]) == 0)
+        resid = np.asarray(c["residuals"])[used]
     else:
         res = cal.calibrate(meas.schemes, meas.readings, meas.passive, meas.weights,
                             calibrate=names, use_driver=use_driver, max_iter=max_iter)
@@ -53,12 +104,25 @@ def run(robot, pkg, csv_path: str, use_driver: bool = False, names: list[str] | 
                "iterations": res.iterations, "rank": res.rank, "condition": res.condition,
                "records_used": res.records_used, "unidentifiable": res.unidentifiable,
                "message": res.message}
+        used = np.flatnonzero(np.asarray(res.record_status) == 0)
+        resid = np.asarray(res.residuals).reshape(len(used), -1) if len(used) else \
+            np.zeros((0, 1))
+    # per used record: its CSV line, scheme, residual (reading - model MRP) at the estimate
+    out["_residuals"] = []
+    if len(resid) == len(used):
+        for r, e in zip(used, resid):
+            sc = pkg.SCHEMES[meas.schemes[r]]
+            item = {"line": meas.rows[r], "scheme": sc.label,
+                    "passive": pkg.ACTUATORS[sc.passive[meas.passive[r]]],
+                    "residual": float(e[0])}
+            if use_driver:
+                item["driver_residual"] = float(e[1])
+            out["_residuals"].append(item)
     out["records_excluded"] = [{"line": meas.rows[r], "reason": why} for r, why in excluded]
     # a used record whose model MRP was lost (or left a stroke) at the last rejected step
     out["record_lost"] = lost and {"line": meas.rows[lost[0]], "reason": lost[1]}
     out["records"] = len(meas.schemes)
     out["engine"] = engine
-    out["file"] = str(csv_path)
     return out
 
 
@@ -68,6 +132,8 @@ def summary(out: dict) -> str:
     rms1 = it[-1]["rms"] if it else float("nan")
     head = (f"{len(out['sigma'])} parameters" if out["status"] == "converged"
             else f"{out['status']}: {len(out['sigma'])} parameters NOT estimated")
+    if out.get("held"):
+        head += f" ({len(out['held']['parameters'])} held)"
     return (f"{head} from {out['records_used']} MRPs, rms residual before {rms0:.3g} after "
             f"{rms1:.3g}, condition {out['condition']:.3g}")
 
@@ -88,7 +154,33 @@ def print_report(out: dict) -> None:
               f"{out['record_lost']['reason']}")
     if out["status"] != "converged":
         print(f"  {out['status']}: {out.get('message') or out['unidentifiable']}")
+    if out.get("held"):
+        print(f"  held: {', '.join(out['held']['parameters'])}: {out['held']['reason']}")
+    _print_residuals(out)
     print(summary(out))
+
+
+RESIDUAL_ROWS = 100  # the table lists every record up to this many, else the largest 20
+
+
+def _print_residuals(out: dict) -> None:
+    rows = out.get("record_residuals") or []
+    if not rows:
+        return
+    unit = "dx" if out.get("residual_unit") == "dx" else "m"
+    fmt = "{:+10.3f}" if unit == "dx" else "{:+12.3e}"
+    shown = rows
+    if len(rows) > RESIDUAL_ROWS:
+        shown = sorted(rows, key=lambda r: -abs(r["residual"]))[:20]
+        print(f"  residuals at the estimate ({unit}): the 20 largest of {len(rows)} "
+              "(all in --json)")
+    else:
+        print(f"  residuals at the estimate, reading - model MRP ({unit}"
+              + (f", dx = {out['dx']:g} m" if unit == "dx" else "") + "):")
+    for r in shown:
+        drv = (f"  driver {fmt.format(r['driver_residual'])}" if "driver_residual" in r
+               else "")
+        print(f"    line {r['line']:>6}  {fmt.format(r['residual'])}{drv}  {r['scheme']}")
 
 
 def plot(out: dict, path: str) -> None:

@@ -132,7 +132,8 @@ def cmd_calibrate(args) -> int:
     robot = load(args.robot)
     pkg = _generated(robot, args.generated)
     names = args.calibrate.split(",") if args.calibrate else None
-    out = cal.run(robot, pkg, args.data, args.use_driver, names, args.engine, args.max_iter)
+    out = cal.run(robot, pkg, args.data, args.use_driver, names, args.engine, args.max_iter,
+                  args.dx, not args.no_gauge_fix)
     if args.plot:
         cal.plot(out, args.plot)
     if args.json:
@@ -334,6 +335,10 @@ def parser() -> argparse.ArgumentParser:
     c.add_argument("--engine", choices=("python", "c"), default="python")
     c.add_argument("--max-iter", type=_int_in(0, 1000), default=20,
                    help="Gauss-Newton iterations at most (0..1000)")
+    c.add_argument("--dx", type=_finite(0.0), help="encoder resolution [m]: per-record "
+                   "residuals in units of dx (default: metres)")
+    c.add_argument("--no-gauge-fix", action="store_true", help="on a rank-deficient set stop "
+                   "(no estimate) instead of holding the parameters outside the base set")
     c.add_argument("--plot", metavar="PNG")
     c.add_argument("-g", "--generated", help="generated folder (default generated/<robot>)")
     c.add_argument("--json", action="store_true")
