@@ -172,10 +172,10 @@ def _print_residuals(out: dict) -> None:
     shown = rows
     if len(rows) > RESIDUAL_ROWS:
         shown = sorted(rows, key=lambda r: -abs(r["residual"]))[:20]
-        print(f"  residuals at the estimate ({unit}): the 20 largest of {len(rows)} "
+        print(f"  residuals at the final parameters ({unit}): the 20 largest of {len(rows)} "
               "(all in --json)")
     else:
-        print(f"  residuals at the estimate, reading - model MRP ({unit}"
+        print(f"  residuals at the final parameters, reading - model MRP ({unit}"
               + (f", dx = {out['dx']:g} m" if unit == "dx" else "") + "):")
     for r in shown:
         drv = (f"  driver {fmt.format(r['driver_residual'])}" if "driver_residual" in r

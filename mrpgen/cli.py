@@ -151,10 +151,18 @@ def cmd_identify(args) -> int:
     pkg = _generated(robot, args.generated)
     if args.data and args.design:
         raise MrpgenError("identify: give a measurement CSV or --design, not both")
+    at = None
+    if args.param:
+        at = pkg.NOMINAL.copy()
+        for name, value in _assignments(args.param, "--param", robot.parameter_names).items():
+            at[robot.parameter_names.index(name)] = value
     if args.data:
-        rec = ident.records_from_csv(robot, pkg, args.data)
+        rec = ident.records_from_csv(robot, pkg, args.data, at)
     elif args.design:
-        rec = ident.records_from_design(robot, pkg, args.design)
+        rec = ident.records_from_design(robot, pkg, args.design, at)
+    elif at is not None:
+        raise MrpgenError("--param: the candidate set is designed at the nominal parameters; "
+                          "give a CSV or --design to analyse elsewhere")
     else:
         rec = ident.candidate_records(robot, pkg, args.per_scheme, args.seed)
     if args.save_design:
@@ -359,6 +367,8 @@ def parser() -> argparse.ArgumentParser:
                        "reading [m] (passive and locked)")
     noise.add_argument("--dx", type=_finite(0.0), help="quantisation step of every encoder "
                        "[m]: sigma = dx/sqrt(12)")
+    i.add_argument("--param", action="append", metavar="NAME=VALUE", help="a parameter "
+                   "value other than nominal where J is taken (e.g. the calibrated estimate)")
     i.add_argument("--rank-tol", type=_finite(0.0), help="relative singular-value tolerance "
                    "of the rank (default: the calibration driver's, 1e-9)")
     i.add_argument("--per-scheme", type=_int_in(1, 1000), help="candidate MRPs per scheme "

@@ -34,6 +34,7 @@ import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -44,6 +45,7 @@ GAUGE_FIT_TOL = 1e-8  # relative residual of a rigid motion fitted by the parame
 TRADE_TOL = 1e-10  # relative singular value of the geometry Jacobian counted as zero
 FD_STEP = 1e-6
 SPATIAL_MIN_DRIVER = 0.05  # normalised driver indicator of a spatial candidate (6 rows)
+PLANAR_MIN_DRIVER = 0.1  # the same for a planar one (design.py's default)
 
 
 def natural_key(name: str):
@@ -70,6 +72,7 @@ class Records:
     lines: list  # CSV line of each record, or the design point's index
     source: str
     excluded: list = field(default_factory=list)  # (line, reason)
+    params: np.ndarray | None = None  # where the model MRPs were located (None: nominal)
 
 
 def records_from_csv(robot, pkg, path, params=None) -> Records:
@@ -113,7 +116,7 @@ def records_from_measurements(robot, pkg, meas, params=None, source="") -> Recor
     excluded = [(meas.rows[r], cal.record_reason(code[r], T[r]))
                 for r in np.flatnonzero(code != pkg.OK)]
     return Records(sch[keep], ks[keep], T[keep], X[keep], S[keep], w[keep],
-                   [meas.rows[r] for r in keep], source, excluded)
+                   [meas.rows[r] for r in keep], source, excluded, p)
 
 
 def _from_points(pkg, points, params, source) -> Records:
@@ -133,7 +136,7 @@ def _from_points(pkg, points, params, source) -> Records:
                        np.zeros(0), [], source, excluded)
     s, k, th, x, sens, labels = zip(*rows)
     return Records(np.array(s), np.array(k), np.array(th), np.array(x), np.array(sens),
-                   np.ones(len(rows)), list(labels), source, excluded)
+                   np.ones(len(rows)), list(labels), source, excluded, p)
 
 
 def subset(rec: Records, idx) -> Records:
@@ -141,7 +144,7 @@ def subset(rec: Records, idx) -> Records:
     idx = np.asarray(idx, dtype=int)
     return Records(rec.schemes[idx], rec.passive[idx], rec.readings[idx], rec.poses[idx],
                    rec.sens[idx], rec.weights[idx], [rec.lines[j] for j in idx], rec.source,
-                   list(rec.excluded))
+                   list(rec.excluded), rec.params)
 
 
 def read_design(robot, pkg, path) -> list:
@@ -229,7 +232,8 @@ def candidate_records(robot, pkg, per_scheme: int | None = None, seed: int = 0,
     ``fig4.all_scheme_designs``), every accepted point (or ``per_scheme`` spread evenly).
     Spatial robots (design.py is planar): seeded random poses near HOME moved onto the passive
     indicator's zero, kept when the MRP is confirmed by ``pkg.mrp``, every reading inside the
-    strokes and the driver regular there (normalised indicator >= 0.05); ``per_scheme``
+    strokes, the driver regular there (normalised indicator >= 0.05; planar 0.1) and the
+    MRP found again from its readings alone as the calibration driver does; ``per_scheme``
     (default 4) per scheme (``method='random'`` uses this sampler for a planar robot too)."""
     if (method or ("design" if robot.space == "planar" else "random")) == "design":
         from .experiments import design
@@ -267,24 +271,25 @@ def random_candidates(robot, pkg, per_scheme=4, seed=0, tries=100) -> Records:
     lc = max(np.linalg.norm(robot.platform_point(n)) for n in robot.platform_points) or 1.0
     colscale = np.r_[np.ones(robot.dim), np.full(pkg.NPOSE - robot.dim, 1.0 / lc)]
     lo, hi = pkg.STROKES.T
+    min_driver = SPATIAL_MIN_DRIVER if robot.space == "spatial" else PLANAR_MIN_DRIVER
     points = []
     for s, sc in enumerate(pkg.SCHEMES):
         rng = np.random.default_rng([seed, s])
-        for k, subset in enumerate(sc.indicators):
+        for k, ind in enumerate(sc.indicators):
             got = 0
             for _ in range(tries):
                 x = pkg.HOME + np.r_[rng.uniform(-0.15, 0.15, robot.dim),
                                      rng.uniform(-0.6, 0.6, pkg.NPOSE - robot.dim)]
                 for _ in range(40):
-                    F, gx, _ = lib.indicators_gradient(subset, x, p)
+                    F, gx, _ = lib.indicators_gradient(ind, x, p)
                     if not np.all(np.isfinite(gx)) or gx @ gx == 0:
                         break
-                    x = x - F[subset] * gx / (gx @ gx)
+                    x = x - F[ind] * gx / (gx @ gx)
                 theta = lib.ik(x, p)
                 if not np.all(np.isfinite(theta)) or np.any((theta < lo) | (theta > hi)):
                     continue
                 jac = lib.jacobian_pose(x, theta, p).reshape(pkg.M, pkg.NPOSE) * colscale
-                if _hadamard(jac[list(sc.locked) + [sc.driver]]) < SPATIAL_MIN_DRIVER:
+                if _hadamard(jac[list(sc.locked) + [sc.driver]]) < min_driver:
                     continue
                 res = lib.mrp(s, theta, x, p, k)
                 if res.status != pkg.OK or np.abs(res.x - x).max() > 1e-9:
@@ -293,13 +298,26 @@ def random_candidates(robot, pkg, per_scheme=4, seed=0, tries=100) -> Records:
                 got += 1
                 if got == per_scheme:
                     break
-    return _from_points(pkg, points, None, "candidate MRPs (random poses near home)")
+    rec = _from_points(pkg, points, None, "candidate MRPs (random poses near home)")
+    # keep the MRPs the calibration driver finds again from their readings alone (fit_pose,
+    # then mrp): the same pose, not another branch
+    meas = SimpleNamespace(schemes=rec.schemes, passive=rec.passive, readings=rec.readings,
+                           weights=rec.weights, rows=list(range(len(rec.schemes))))
+    again = records_from_measurements(robot, pkg, meas)
+    same = [j for j, x in zip(again.lines, again.poses)
+            if np.abs(x - rec.poses[j]).max() <= 1e-9]
+    out = subset(rec, same)
+    out.lines = [rec.lines[j] for j in same]
+    return out
 
 
 def locked_sensitivity(pkg, rec: Records, params=None) -> np.ndarray:
-    """(n, M): d theta0_i / d theta_a of each record's model MRP reading with respect to its
-    locked readings a (0 for the others), by implicit differentiation of {g_l = 0, F = 0}:
+    """(n, M) at ``params`` (default: where the records were located): d theta0_i / d theta_a
+    of each record's model MRP reading with respect to its locked readings a (0 for the
+    others), by implicit differentiation of {g_l = 0, F = 0}:
     dx/dtheta_l = -A^-1 [dg_l/dtheta_l; 0], A = [dg_l/dx; dF/dx]; theta_i from g_i = 0."""
+    if params is None:
+        params = rec.params
     p = np.array(pkg.NOMINAL if params is None else params, dtype=float)
     out = np.zeros((len(rec.schemes), pkg.M))
     for r, (s, k, x) in enumerate(zip(rec.schemes, rec.passive, rec.poses)):

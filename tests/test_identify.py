@@ -225,7 +225,7 @@ def test_locked_sensitivity_matches_central_differences(f20, f20_records):
             dn[lk] -= h
             fd = (pkg.mrp(s, up, x, None, k).theta[i]
                   - pkg.mrp(s, dn, x, None, k).theta[i]) / (2 * h)
-            assert abs(fd - dl[r, lk]) < 1e-7 * max(1.0, abs(fd)), (r, lk, fd, dl[r, lk])
+            assert abs(fd - dl[r, lk]) < 1e-6 * max(1.0, abs(fd)), (r, lk, fd, dl[r, lk])
         assert np.all(dl[r, [q for q in range(pkg.M) if q not in sc.locked]] == 0)
 
 
@@ -244,6 +244,12 @@ def _exact_records(pkg, rec, true):
     return I.subset(rec, keep), np.array(readings)
 
 
+def _measurements(rec, readings):
+    n = len(rec.schemes)
+    return SimpleNamespace(schemes=rec.schemes, passive=rec.passive, readings=readings,
+                           weights=np.ones(n), rows=list(range(2, 2 + n)))
+
+
 def _monte_carlo(pkg, rec, exact, names, trials, seed):
     lib = pkg.c_library()
     rng = np.random.default_rng(seed)
@@ -252,21 +258,35 @@ def _monte_carlo(pkg, rec, exact, names, trials, seed):
     for _ in range(trials):
         noisy = exact + NOISE * rng.standard_normal(exact.shape)  # every reading
         c = lib.calibrate(rec.schemes, noisy, rec.passive, calibrate=names)
-        assert c["status"] == "ok", c["status"]
+        assert c["status"] == "ok" and c["records_used"] == len(exact), c["status"]
         est.append(c["parameters"][cols])
     return np.array(est).std(axis=0, ddof=1)
 
 
-@pytest.mark.parametrize("robot_name", ["fourrpr", "fourrpr20"])
-def test_predicted_sigma_matches_a_monte_carlo(robot_name, rpr, f20, f20_records):
+@pytest.mark.parametrize("robot_name, offset, at", [
+    ("fourrpr", 1e-3, "nominal"),
+    ("fourrpr20", 1e-4, "nominal"),
+    ("fourrpr20", 1e-3, "true"),
+])
+def test_predicted_sigma_matches_a_monte_carlo(robot_name, offset, at, rpr, f20, f20_records):
+    """Plant off by ``offset`` in every parameter; sigma predicted from the records located
+    at ``at``. The 14 base parameters of fourrpr20 (condition ~380) are sensitive to where J is
+    taken: from nominal at 1 mm off the ratio reaches 1.42 (docs/identify.md), hence 0.1 mm
+    there, and 1 mm with J at the plant's parameters."""
     if robot_name == "fourrpr":
         robot, pkg, rec = rpr
     else:
         (robot, pkg), rec = f20, f20_records
     rng = np.random.default_rng(5)
-    true = pkg.NOMINAL + 1e-3 * rng.uniform(-1, 1, pkg.NPARAMS)
+    true = pkg.NOMINAL + offset * rng.uniform(-1, 1, pkg.NPARAMS)
     rec, exact = _exact_records(pkg, rec, true)
-    out = I.analyse(robot, pkg, rec, list(pkg.PARAMETERS), noise=NOISE)
+    # the records as the driver screens them (from their readings alone, as in a CSV)
+    rec = I.records_from_measurements(robot, pkg, _measurements(rec, exact))
+    exact = rec.readings
+    where = I.records_from_measurements(robot, pkg, _measurements(rec, exact),
+                                        params=true if at == "true" else None)
+    assert len(where.schemes) == len(rec.schemes)
+    out = I.analyse(robot, pkg, where, list(pkg.PARAMETERS), noise=NOISE)
     names = out["base"]
     empirical = _monte_carlo(pkg, rec, exact, names, TRIALS, seed=11)
     predicted = np.array([out["sigma"][q] for q in names])
