@@ -62,6 +62,9 @@ RANK_DEFICIENT = 5
 NO_RECORDS = 6
 OUTSIDE_STROKE = 7
 UNREACHABLE = 8  # a leg cannot reach the pose: no reading exists (crank, slider legs)
+#: numerical rank of the calibration: singular values above RANK_TOL times the largest
+#: (column-scaled Jacobian; MRP_RANK_TOL of the C)
+RANK_TOL = 1e-9
 
 STATUS = {OK: "ok", NO_CONVERGENCE: "no_convergence", SINGULAR: "singular",
           BAD_ARGUMENT: "bad_argument", MRP_NOT_FOUND: "mrp_not_found",
@@ -1518,7 +1521,7 @@ def _calibrate(model, scheme, k, readings, weights, cal, use_driver, params0, ma
                 smax = sv_l[c]
         smin, cmin = _INF, 0
         for c in range(ncal):
-            if sv_l[c] > 1e-9 * smax:
+            if sv_l[c] > RANK_TOL * smax:
                 rank += 1
             if sv_l[c] < smin:
                 smin, cmin = sv_l[c], c

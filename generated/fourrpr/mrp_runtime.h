@@ -34,6 +34,8 @@
 #define MRP_RECORD_MODEL_OUTSIDE_STROKE 4000
 
 #define MRP_FK_MAX_ITER 50
+/* numerical rank of the calibration: singular values above MRP_RANK_TOL times the largest */
+#define MRP_RANK_TOL 1e-9
 #define MRP_MAX_ITER_LIMIT 1000
 
 /* Kernel signatures (generated straight-line code). */

@@ -926,7 +926,7 @@ static int mrp_calibrate(const mrp_model *md, double *work, long nwork, int *col
             double smin = HUGE_VAL;
             int cmin = 0;
             for (c = 0; c < ncal; ++c) {
-                if (sv[c] > 1e-9 * smax) ++rank;
+                if (sv[c] > MRP_RANK_TOL * smax) ++rank;
                 if (sv[c] < smin) {
                     smin = sv[c];
                     cmin = c;
