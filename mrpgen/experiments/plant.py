@@ -10,6 +10,11 @@ A measurement (:meth:`Plant.sweep_mrp`) locks delta-1 actuators at true joint va
 driver through a range, solves every step by the reference forward kinematics of the legs
 locked + driver (continuation from the previous poses), reads all encoders, and detects the motion
 reversal of the passive encoder from the sign change of its reading increments.
+
+Any leg kind of the reference works: prismatic actuators read the leg length coordinate (m),
+the revolute actuators of crank legs (R-R-R, R-U-S, R-S-S) read the joint angle (rad: the
+encoder's ``dx``, ``offsets`` and ``sigma`` are then in radians, and the reading lies in the
+reference's range (centre - pi, centre + pi]), sliders read their carriage coordinate (m).
 """
 
 from __future__ import annotations
@@ -167,6 +172,17 @@ def paper_plant_params(robot: d.RobotDescription, dL: float = 1e-3,
     return nominal + dL * np.asarray(signs, dtype=float)
 
 
+def perturbed_params(robot: d.RobotDescription, scale: float = 1e-3, seed: int = 0
+                     ) -> np.ndarray:
+    """True parameters of a default plant for any robot: nominal + scale * s_p on every
+    parameter with ``calibrate: true`` (s_p = +-1, drawn from ``seed``; 1 mm / 1 mrad at the
+    default scale), the others nominal."""
+    rng = np.random.default_rng(seed)
+    signs = rng.choice([-1.0, 1.0], size=len(robot.parameters))
+    mask = np.array([p.calibrate for p in robot.parameters], dtype=float)
+    return robot.nominal_vector() + scale * signs * mask
+
+
 class Plant:
     """A simulated machine: reference kinematics at ``true_params`` seen through ``encoder``."""
 
@@ -187,7 +203,7 @@ class Plant:
         x = np.array(pose, dtype=float)
         for _ in range(max_iter):
             g = self.ref.closure_residual(x, theta)[sel]
-            jac = self.ref.closure_jacobian_pose(x)[sel]
+            jac = self.ref.closure_jacobian_pose(x, theta)[sel]
             step = -np.linalg.lstsq(jac, g, rcond=None)[0]
             x = x + step
             if np.linalg.norm(step) <= tol * (1.0 + np.linalg.norm(x)):
