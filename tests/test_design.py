@@ -216,3 +216,81 @@ def test_snap_locked_gives_exact_locked_readings(robot, pkg):
                 assert abs(rec.readings[name] / dx - round(rec.readings[name] / dx)) < 1e-9
                 err = abs(rec.readings[name] - rec.theta_true[name])
                 assert err < 1e-12 if snap else err > 1e-9
+
+
+# ----------------------------------------------------------------------------- other robots
+@pytest.fixture(scope="module")
+def hexapod():
+    return (description.load(ROOT / "robots" / "hexapod7.yaml"),
+            load_package(ROOT / "generated" / "hexapod7"))
+
+
+HEX_SCHEME = 24  # lock theta1+theta3+theta4+theta6+theta7, drive theta2, watch theta5
+
+
+def test_spatial_design_point(hexapod):
+    """Spatial frame platform: the passive platform point at P, F = 0, pkg.mrp confirms; a
+    scheme whose driver is badly conditioned is a Rejected with its reason, not an exception."""
+    robot, pkg = hexapod
+    sc = pkg.SCHEMES[HEX_SCHEME]
+    home = np.asarray(pkg.HOME)
+    b = robot.platform_point(robot.legs[sc.passive[0]].platform)
+    P = home[:3] + b
+    dp = D.design_point(pkg, robot, HEX_SCHEME, P)
+    assert dp.ok, dp.reason
+    point = dp.pose[:3] + description.platform_rotation(robot, dp.pose) @ b
+    np.testing.assert_allclose(point, P, rtol=0, atol=1e-12)
+    assert abs(pkg.indicators(dp.pose)[sc.indicators[0]]) < 1e-15
+    assert dp.driver_indicator >= D.MIN_DRIVER_INDICATOR and dp.clearance >= dp.span(1e-3)
+    res = pkg.mrp(HEX_SCHEME, dp.theta, guess=dp.pose + 0.002)
+    assert res.ok and np.abs(res.x - dp.pose).max() < 1e-9
+    bad = D.design_point(pkg, robot, 3, P)
+    assert not bad.ok and "normalised indicator" in bad.reason and "\n" not in bad.reason
+    with pytest.raises(ValueError):
+        D.design_point(pkg, robot, HEX_SCHEME, P[:2])
+
+
+def test_spatial_simulated_dataset(hexapod, tmp_path):
+    """The plant (Pinocchio) measures the designed MRPs of the spatial robot; each reading is
+    within half a count of the reference MRP of the true plant."""
+    from mrpgen.experiments.plant import perturbed_params
+    from mrpgen.reference import calibration_ref
+    from mrpgen.reference.pinocchio_ref import PinocchioReference
+
+    robot, pkg = hexapod
+    sc = pkg.SCHEMES[HEX_SCHEME]
+    P = np.asarray(pkg.HOME)[:3] + robot.platform_point(robot.legs[sc.passive[0]].platform)
+    true = perturbed_params(robot, 1e-4)
+    dx = 1e-5
+    pts = [P, P + [0.005, 0, 0], P + [0, 0.005, -0.005]]
+    recs, rej = D.simulate_dataset(robot, pkg, true, pts, HEX_SCHEME, Encoder(dx=dx),
+                                   method="events")
+    assert len(recs) == 3 and not rej, [r.reason for r in rej]
+    ref = PinocchioReference(robot, true)
+    i = sc.passive[0]
+    for rec in recs:
+        theta = np.array([rec.theta_true[n] for n in robot.actuator_names])
+        x, th = calibration_ref.mrp(ref, sc.locked, i, theta, rec.pose)
+        assert abs(rec.readings[robot.actuator_names[i]] - th[i]) <= dx / 2 + 1e-12
+    with pytest.raises(MrpgenError, match="rows \\(x, y, z\\)"):
+        D.simulate_dataset(robot, pkg, true, [P[:2]], HEX_SCHEME)
+    path = tmp_path / "pts.csv"
+    path.write_text("x,y,z\n0.1,0.2,0.5\n")
+    np.testing.assert_array_equal(D.read_points(path), [[0.1, 0.2, 0.5]])
+
+
+@pytest.mark.skipif(not (ROOT / "generated" / "fivebar3" / "__init__.py").exists(),
+                    reason="generated/fivebar3 not built (mrpgen build robots/fivebar3.yaml)")
+def test_point_platform_design_point():
+    """Point platform: the design pose is the zero of F nearest P, an MRP of the model."""
+    robot = description.load(ROOT / "robots" / "fivebar3.yaml")
+    pkg = load_package(ROOT / "generated" / "fivebar3")
+    for idx, sc in enumerate(pkg.SCHEMES):
+        dp = D.design_point(pkg, robot, idx, [0.15, 0.06], min_driver_indicator=0.05)
+        if dp.ok:
+            assert abs(pkg.indicators(dp.pose)[sc.indicators[0]]) < 1e-14
+            assert np.linalg.norm(dp.pose - [0.15, 0.06]) < 0.1
+            break
+        assert "\n" not in dp.reason
+    else:
+        pytest.fail("no scheme of fivebar3 gives a design point near (0.15, 0.06)")

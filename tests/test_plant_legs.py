@@ -24,29 +24,17 @@ import pytest
 
 from mrpgen import description as d
 from mrpgen.experiments.plant import Encoder, MrpRecord, Plant
+from mrpgen.reference import calibration_ref
 from mrpgen.reference.pinocchio_ref import PinocchioReference
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def locate_mrp(ref, lock, theta_lock, passive, x):
-    """Newton on {g_l(x, theta_l) = 0, F_{l+i}(x) = 0} (indicator gradient by central
-    differences)."""
-    lock = list(lock)
-    sub = sorted([*lock, passive])
+    """The reference MRP (Newton on {g_l = 0, F_{l+i} = 0}, mrpgen.reference.calibration_ref)."""
     theta = np.zeros(ref.m)
-    theta[lock] = theta_lock
-    x = np.array(x, dtype=float)
-    for _ in range(30):
-        g = ref.closure_residual(x, theta)[lock]
-        rows = ref.closure_jacobian_pose(x, theta)[lock]
-        grad = np.array([(ref.indicator(x + e, sub) - ref.indicator(x - e, sub)) / 2e-7
-                         for e in np.eye(len(x)) * 1e-7])
-        step = np.linalg.solve(np.vstack([rows, grad]), -np.append(g, ref.indicator(x, sub)))
-        x = x + step
-        if np.abs(step).max() < 1e-15:
-            break
-    return x
+    theta[list(lock)] = theta_lock
+    return calibration_ref.mrp(ref, lock, passive, theta, x)[0]
 
 
 @pytest.fixture(scope="module")

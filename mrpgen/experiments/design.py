@@ -1,4 +1,4 @@
-"""Experiment design for MRP self-calibration of planar RA-PKM (docs/method.md §4, §8).
+"""Experiment design for MRP self-calibration of RA-PKM (docs/method.md §4, §8).
 
 For a workspace point P and an actuation scheme (locked legs l, driver j, passive i),
 :func:`design_point` finds the pose x at which the platform point of the passive leg is at P and
@@ -6,8 +6,10 @@ the NOMINAL model has an MRP of i (F_{l+i}(x) = 0), and returns the locked value
 theta_l = ik(x)[l] that make the machine pass through that MRP. It uses only the generated
 package (``ik``, ``fk``, ``closure``, ``indicators``, ``indicators_gradient``, ``jacobian_pose``,
 ``mrp``) and the robot description (platform and base points), so it works for any generated
-planar robot. :func:`simulate_dataset` then measures the designed MRPs on the simulated plant
-(:mod:`mrpgen.experiments.plant`, Pinocchio at the true parameters).
+robot: planar or spatial, frame or point platform (step 1 below is for planar frame platforms;
+the others are designed as in "Other robots"). :func:`simulate_dataset` then measures the
+designed MRPs on the simulated plant (:mod:`mrpgen.experiments.plant`, Pinocchio at the true
+parameters).
 
 Design of one point (P fixed; unknowns x, y, phi):
 
@@ -30,6 +32,15 @@ Design of one point (P fixed; unknowns x, y, phi):
    ``pkg.mrp`` from x not confirming x, or zero curvature (not a simple MRP); the extremal
    plateau of the passive reading not fitting between the MRP and the nearest limit of the
    driver's travel (below).
+
+Other robots (spatial, or a point platform): one root, by minimum-norm Newton (pose columns
+scaled as below) from the guess moved so that the passive platform point is at P. Spatial frame
+platform: on {C + R b - P = 0, F_{l+i} = 0} (4 equations, 6 unknowns: the passive point exactly at
+P, the orientation nearest the guess's). Point platform: the pose is fixed by P, so P is only the
+start of Newton on {F_{l+i} = 0}: the design pose is the zero of F nearest P (``DesignPoint.P``
+stays the requested point; the pose says where the MRP is). The base-hull test of step 2 applies
+to planar robots only. The acceptance figures below use the same scaling, L_c times every angle
+column (none for a point platform).
 
 Acceptance figures (fields of :class:`DesignPoint`):
 
@@ -174,8 +185,9 @@ def paper_points(kind: str, passive: str = "theta2") -> np.ndarray:
 
 
 def read_points(path: str | Path) -> np.ndarray:
-    """Points from a CSV file with a header naming columns ``x`` and ``y`` (other columns are
-    ignored). Every problem is a one-line :class:`MrpgenError` naming the file and line."""
+    """Points from a CSV file with a header naming columns ``x`` and ``y``, and ``z`` for the
+    points of a spatial robot (other columns are ignored): rows (x, y) or (x, y, z). Every
+    problem is a one-line :class:`MrpgenError` naming the file and line."""
     try:
         with open(path, newline="") as fh:
             rows = list(csv.reader(fh))
@@ -191,18 +203,20 @@ def read_points(path: str | Path) -> np.ndarray:
     if "x" not in names or "y" not in names:
         raise MrpgenError(f"{path}:{line}: the header must name columns 'x' and 'y', got "
                           f"{','.join(header)!r}")
-    ix, iy = names.index("x"), names.index("y")
+    cols = [names.index(c) for c in ("x", "y", "z") if c in names]
+    what = "x and y" if len(cols) == 2 else "x, y and z"
     out = []
     for line, row in rows[1:]:
         if len(row) != len(header):
             raise MrpgenError(f"{path}:{line}: {len(row)} fields, the header has {len(header)}")
         try:
-            p = (float(row[ix]), float(row[iy]))
+            p = tuple(float(row[i]) for i in cols)
         except ValueError:
-            raise MrpgenError(f"{path}:{line}: x and y must be numbers, got "
-                              f"{row[ix].strip()!r}, {row[iy].strip()!r}") from None
+            raise MrpgenError(f"{path}:{line}: {what} must be numbers, got "
+                              f"{', '.join(repr(row[i].strip()) for i in cols)}") from None
         if not all(map(math.isfinite, p)):
-            raise MrpgenError(f"{path}:{line}: x and y must be finite, got {p[0]}, {p[1]}")
+            raise MrpgenError(f"{path}:{line}: {what} must be finite, got "
+                              f"{', '.join(str(v) for v in p)}")
         out.append(p)
     if not out:
         raise MrpgenError(f"{path}: no points after the header")
@@ -236,28 +250,33 @@ def design_point(pkg: ModuleType, robot: d.RobotDescription, scheme: int | str,
     point must serve), ``margin`` and ``min_driver_indicator`` set the acceptance tests (module
     docstring). Returns a :class:`DesignPoint` or a :class:`Rejected`.
     """
-    if robot.space != "planar":
-        raise ValueError(f"design_point supports planar robots, {robot.name} is {robot.space}")
     idx = scheme_index(pkg, scheme)
     sc = pkg.SCHEMES[idx]
     passive, subset, driver = sc.passive[k], sc.indicators[k], sc.driver
     P = np.asarray(P, dtype=float)
-    if P.shape != (2,) or not np.all(np.isfinite(P)) or not dx >= 0:
-        raise ValueError(f"P must be a finite point (x, y) and dx >= 0, got P = {P}, dx = {dx}")
+    if P.shape != (robot.dim,) or not np.all(np.isfinite(P)) or not dx >= 0:
+        raise ValueError(f"P must be a finite point ({', '.join('xyz'[:robot.dim])}) and "
+                         f"dx >= 0, got P = {P}, dx = {dx}")
     p = np.asarray(pkg.NOMINAL if params is None else params, dtype=float)
     g = np.asarray(pkg.HOME if guess is None else guess, dtype=float)
-    here = f"{robot.actuator_names[passive]} at P = ({P[0]:.6g}, {P[1]:.6g})"
+    here = f"{robot.actuator_names[passive]} at P = {_point_text(P)}"
 
     def reject(reason: str) -> Rejected:
         return Rejected(P, f"{here}: {reason}")
 
     geo = _Geometry(robot, p)
     b = robot.platform_point(robot.legs[passive].platform, p)
-    roots = _poses_at(pkg, subset, P, b, p, g[2])
+    if geo.planar_frame:
+        roots = _poses_at(pkg, subset, P, b, p, g[2])
+    else:
+        roots = _poses_near(pkg, robot, subset, P, b, p, g, geo.scale)
     if not roots:
         legs = "+".join(robot.actuator_names[q] for q in pkg.SUBSETS[subset])
-        return reject(f"no pose with {robot.legs[passive].platform} = P and F({legs}) = 0 "
-                      "(no root over a full turn, or Newton did not converge)")
+        where = ("over a full turn" if geo.planar_frame else "near the guess orientation"
+                 if robot.platform_type == "frame" else "near P")
+        return reject(f"no pose with {robot.legs[passive].platform} "
+                      f"{'= P' if robot.platform_type == 'frame' else 'near P'} and "
+                      f"F({legs}) = 0 (no root {where}, or Newton did not converge)")
     roots = [x for x in roots if geo.lock_regular(pkg, sc, x) > 1e-8]  # else F = 0 by the lock
     if not roots:
         return reject("F = 0 only where the locked legs are singular")
@@ -287,7 +306,7 @@ def design_point(pkg: ModuleType, robot: d.RobotDescription, scheme: int | str,
     if not abs(kappa) > 1e-6:
         return reject(f"not a simple MRP: d2 {robot.actuator_names[passive]} / d "
                       f"{robot.actuator_names[driver]}^2 = {kappa:.3g}")
-    clearance, limit = _clearance(pkg, sc, passive, subset, x, p, geo.length)
+    clearance, limit = _clearance(pkg, sc, passive, subset, x, p, geo.scale)
     need = math.sqrt(2.0 * dx / abs(kappa)) + 2.0 * margin
     if clearance < need:
         return reject(f"driver {robot.actuator_names[driver]} too close to a limit: "
@@ -301,23 +320,29 @@ def design_point(pkg: ModuleType, robot: d.RobotDescription, scheme: int | str,
 
 
 class _Geometry:
-    """Base polygon, platform points and the length scale L_c of a planar robot at params."""
+    """Base polygon (planar robots), platform points and the length scale L_c at params;
+    ``scale`` divides the pose columns so that all are lengths (angles times L_c)."""
 
     def __init__(self, robot: d.RobotDescription, params: np.ndarray):
+        self.robot = robot
         self.params = params
+        self.planar_frame = robot.space == "planar" and robot.platform_type == "frame"
         self.platform = np.array([robot.platform_point(n, params) for n in robot.platform_points])
         self.length = float(max(np.linalg.norm(self.platform, axis=1).max(), 1e-9))
-        self.hull = _convex_hull(np.array([robot.base_point(n, params)
-                                           for n in robot.base_points]))
+        npose, dim = len(robot.pose_names), robot.dim
+        self.scale = np.array([1.0] * dim + [self.length] * (npose - dim))
+        self.hull = (_convex_hull(np.array([robot.base_point(n, params)
+                                            for n in robot.base_points]))
+                     if robot.space == "planar" else np.zeros((0, 2)))
 
     def points(self, x: np.ndarray) -> np.ndarray:
         """All platform points in the base frame at pose x."""
-        c, s = math.cos(x[2]), math.sin(x[2])
-        return x[:2] + self.platform @ np.array([[c, s], [-s, c]])
+        rot = d.platform_rotation(self.robot, x)
+        return x[:self.robot.dim] + self.platform @ rot.T
 
     def margin(self, x: np.ndarray) -> float:
         """Smallest distance of a platform point inside the base hull (negative: outside;
-        +inf when the base points span no polygon)."""
+        +inf when the base points span no polygon, and for spatial robots: no hull test)."""
         h = self.hull
         if len(h) < 3:
             return math.inf
@@ -331,13 +356,14 @@ class _Geometry:
         return self.margin(x) > 0.0
 
     def distance(self, x: np.ndarray, g: np.ndarray) -> float:
-        """Pose distance with the angle difference (wrapped) times L_c."""
-        dphi = (x[2] - g[2] + math.pi) % (2.0 * math.pi) - math.pi
-        return float(np.hypot(np.linalg.norm(x[:2] - g[:2]), self.length * dphi))
+        """Pose distance with the angle differences (wrapped) times L_c."""
+        dim = self.robot.dim
+        dang = (x[dim:] - g[dim:] + math.pi) % (2.0 * math.pi) - math.pi
+        return float(np.linalg.norm(np.append(x[:dim] - g[:dim], self.length * dang)))
 
     def _rows(self, pkg: ModuleType, x: np.ndarray, rows: list[int]) -> np.ndarray:
         jac = np.asarray(pkg.jacobian_pose(x, pkg.ik(x, self.params), self.params))
-        return jac.reshape(pkg.M, pkg.NPOSE)[rows] / np.array([1.0, 1.0, self.length])
+        return jac.reshape(pkg.M, pkg.NPOSE)[rows] / self.scale
 
     def lock_regular(self, pkg: ModuleType, sc, x: np.ndarray) -> float:
         """Smallest / largest singular value of the locked rows (scaled as below): 0 where the
@@ -422,6 +448,50 @@ def _poses_at(pkg: ModuleType, subset: int, P: np.ndarray, b: np.ndarray, p: np.
     return out
 
 
+def _point_text(P: np.ndarray) -> str:
+    return "(" + ", ".join(f"{v:.6g}" for v in P) + ")"
+
+
+def _poses_near(pkg: ModuleType, robot: d.RobotDescription, subset: int, P: np.ndarray,
+                b: np.ndarray, p: np.ndarray, guess: np.ndarray, scale: np.ndarray,
+                max_iter: int = 40) -> list[np.ndarray]:
+    """The MRP pose near the guess (robots other than planar frames): minimum-norm Newton
+    (columns scaled by ``scale``) from the guess moved so that the passive platform point is
+    at P, on {C + R b - P = 0, F_subset = 0} for a frame platform (orientation free: 4
+    equations in 6 unknowns, the solution nearest the guess's orientation), on {F_subset = 0}
+    alone for a point platform (its pose is fixed by P, so P is only the start: the MRP is the
+    zero of F nearest P). Returns [pose] or [] when Newton does not converge."""
+    dim = robot.dim
+    frame = robot.platform_type == "frame"
+    x = np.array(guess, dtype=float)
+    x[:dim] = P - d.platform_rotation(robot, x) @ b
+
+    def equations(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        F, dFdx, _ = pkg.indicators_gradient(subset, x, p)
+        if not frame:
+            return np.array([F[subset]]), np.asarray(dFdx)[None, :]
+        rows = [np.hstack([np.eye(dim), np.zeros((dim, len(x) - dim))])]
+        for j in range(dim, len(x)):  # d(R b)/d(angle j) by central differences
+            e = np.zeros(len(x))
+            e[j] = 1e-7
+            rows[0][:, j] = (d.platform_rotation(robot, x + e)
+                             - d.platform_rotation(robot, x - e)) @ b / 2e-7
+        res = np.append(x[:dim] + d.platform_rotation(robot, x) @ b - P, F[subset])
+        return res, np.vstack([rows[0], dFdx])
+
+    step = np.full(len(x), np.inf)
+    for _ in range(max_iter):
+        res, jac = equations(x)
+        if not np.all(np.isfinite(res)) or not np.all(np.isfinite(jac)):
+            return []
+        step = -np.linalg.lstsq(jac / scale, res, rcond=None)[0] / scale
+        x = x + step
+        if np.max(np.abs(step)) <= 1e-15 * max(1.0, np.max(np.abs(x))):
+            return [x]
+    # rounding may keep the last steps above 1e-15 relative: accept a settled iterate
+    return [x] if np.max(np.abs(step)) <= 1e-12 * max(1.0, np.max(np.abs(x))) else []
+
+
 def _curvature(pkg: ModuleType, sc, passive: int, x: np.ndarray, theta: np.ndarray,
                p: np.ndarray, tau: float = 1e-4) -> float:
     """d2 theta_passive / d theta_driver^2 at the MRP, central difference of +-tau in the
@@ -439,19 +509,20 @@ def _curvature(pkg: ModuleType, sc, passive: int, x: np.ndarray, theta: np.ndarr
 
 
 def _clearance(pkg: ModuleType, sc, passive: int, subset: int, x0: np.ndarray, p: np.ndarray,
-               length: float, h: float = 2e-3, max_length: float = 4.0) -> tuple[float, str]:
+               scale: np.ndarray, h: float = 2e-3, max_length: float = 4.0
+               ) -> tuple[float, str]:
     """Driver travel from the MRP x0 to the nearest limit along the locked curve, and the limit.
 
     The curve {g_l = 0} is traced both ways by predictor (tangent = null vector of the locked
-    rows in coordinates (x, y, L_c phi)) and minimum-norm Newton corrector, steps of ``h``, up to
-    ``max_length``. A side ends where the driver indicator changes sign (the driver's own
-    reversal, located by bisection), where the passive indicator changes sign again (another
-    reversal of the passive), or before a sample with an actuator outside its stroke.
+    rows in coordinates (position, L_c times angles)) and minimum-norm Newton corrector, steps
+    of ``h``, up to ``max_length``. A side ends where the driver indicator changes sign (the
+    driver's own reversal, located by bisection), where the passive indicator changes sign
+    again (another reversal of the passive), or before a sample with an actuator outside its
+    stroke.
     """
     names = pkg.ACTUATORS
     locked, j, drv = list(sc.locked), sc.driver, sc.driver_subset
     theta0 = pkg.ik(x0, p)
-    scale = np.array([1.0, 1.0, length])
 
     def rows(x):
         return np.asarray(pkg.jacobian_pose(x, theta0, p)).reshape(pkg.M, pkg.NPOSE)[locked]
@@ -547,8 +618,11 @@ def simulate_dataset(robot: d.RobotDescription, pkg: ModuleType, true_params: Se
     if rng is not None:
         enc = dataclasses.replace(enc, rng=rng)
     pts = np.asarray(points, dtype=float)
-    if pts.ndim != 2 or pts.shape[1] != 2:
-        raise ValueError(f"points must be rows (x, y), got an array of shape {pts.shape}")
+    if pts.ndim != 2 or pts.shape[1] != robot.dim:
+        cols = ", ".join("xyz"[:robot.dim])
+        raise MrpgenError(f"points of a {robot.space} robot are rows ({cols}); got "
+                          f"{pts.shape[1] if pts.ndim == 2 else pts.ndim} coordinates per point"
+                          + (" (give a column z)" if robot.dim == 3 else ""))
     designs, rejections = [], []
     for P in pts:
         dp = design_point(pkg, robot, scheme, P, params, dx=enc.dx, margin=margin,
@@ -587,7 +661,7 @@ def measure_designs(robot: d.RobotDescription, pkg: ModuleType, true_params: Seq
         else:
             res = plant.sweep_mrp(locked, dp.driver, dp.passive, dp.pose, half,
                                   step if step is not None else default_step(enc.dx))
-        here = f"{pkg.ACTUATORS[dp.passive]} at P = ({P[0]:.6g}, {P[1]:.6g})"
+        here = f"{pkg.ACTUATORS[dp.passive]} at P = {_point_text(P)}"
         if not res.ok:
             rejections.append(Rejected(P, f"{here}: plant {res.status}: {res.reason}", "plant"))
         elif res.kind != dp.kind:

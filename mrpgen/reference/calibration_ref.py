@@ -26,7 +26,7 @@ def mrp(ref: PinocchioReference, locked, passive, theta, guess, tol=1e-14, max_i
         F = ref.indicator(x, subset)
         dF = np.array([(ref.indicator(x + h * e, subset) - ref.indicator(x - h * e, subset))
                        / (2 * h) for e in np.eye(len(x))])
-        A = np.vstack([ref.closure_jacobian_pose(x)[locked], dF])
+        A = np.vstack([ref.closure_jacobian_pose(x, theta)[locked], dF])
         step = np.linalg.solve(A, -np.r_[g, F])
         x = x + step
         if np.abs(step).max() <= tol * max(1.0, np.abs(x).max()):
