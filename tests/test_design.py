@@ -282,15 +282,23 @@ def test_spatial_simulated_dataset(hexapod, tmp_path):
 @pytest.mark.skipif(not (ROOT / "generated" / "fivebar3" / "__init__.py").exists(),
                     reason="generated/fivebar3 not built (mrpgen build robots/fivebar3.yaml)")
 def test_point_platform_design_point():
-    """Point platform: the design pose is the zero of F nearest P, an MRP of the model."""
+    """Point platform: the design pose is the zero of F nearest P, an MRP of the model; the plant
+    measures it (revolute driver: the margin is elbow travel, in radians of the driver)."""
+    from mrpgen.experiments.plant import perturbed_params
+
     robot = description.load(ROOT / "robots" / "fivebar3.yaml")
     pkg = load_package(ROOT / "generated" / "fivebar3")
-    for idx, sc in enumerate(pkg.SCHEMES):
-        dp = D.design_point(pkg, robot, idx, [0.15, 0.06], min_driver_indicator=0.05)
-        if dp.ok:
-            assert abs(pkg.indicators(dp.pose)[sc.indicators[0]]) < 1e-14
-            assert np.linalg.norm(dp.pose - [0.15, 0.06]) < 0.1
-            break
-        assert "\n" not in dp.reason
-    else:
-        pytest.fail("no scheme of fivebar3 gives a design point near (0.15, 0.06)")
+    label = "lock theta1, drive theta2, watch theta3"
+    idx = D.scheme_index(pkg, label)
+    sc = pkg.SCHEMES[idx]
+    dp = D.design_point(pkg, robot, idx, [0.15, 0.06])
+    assert dp.ok, dp.reason
+    assert abs(pkg.indicators(dp.pose)[sc.indicators[0]]) < 1e-14
+    assert np.linalg.norm(dp.pose - [0.15, 0.06]) < 0.01
+    assert dp.margin_scale == pytest.approx(1 / 0.2)  # crank of arm 2: 0.2 m
+    far = D.design_point(pkg, robot, idx, [0.14, 0.05])
+    assert not far.ok and "no pose near P" in far.reason
+    recs, rej = D.simulate_dataset(robot, pkg, perturbed_params(robot),
+                                   [[0.15, 0.06], [0.16, 0.07]], label, Encoder(dx=1e-4),
+                                   method="events")
+    assert len(recs) == 2 and not rej, [r.reason for r in rej]

@@ -56,7 +56,10 @@ Acceptance figures (fields of :class:`DesignPoint`):
   sqrt(2 dx / |kappa|) + margin (margin 5 mm: covers the shift of the true MRP from the nominal
   one, up to 2.8 mm for the paper plant, and leaves samples beyond the plateau). A point is
   accepted when clearance >= span(dx) + margin for the ``dx`` it is designed for (default
-  1e-3 m, the coarsest of the paper).
+  1e-3 m, the coarsest of the paper). The margin is a length: for a revolute (crank) driver it
+  is travel of the crank's elbow, margin / |crank| in radians of the driver
+  (:attr:`DesignPoint.margin_scale` = 1 / |crank|; 1 for prismatic and slider drivers), and
+  travel, clearance and dx are then in radians.
 
 Default point sets of the paper experiment (lock theta1 + theta4; docs/method.md §8;
 docs/experiment-design.md). The MRPs of theta2 and theta3 coincide (the driver is at its own
@@ -90,6 +93,7 @@ from types import ModuleType
 import numpy as np
 
 from mrpgen import description as d
+from mrpgen import expr as ex
 from mrpgen.errors import MrpgenError
 from mrpgen.experiments.plant import Encoder, MrpRecord, Plant
 
@@ -133,11 +137,13 @@ class DesignPoint:
     clearance: float
     clearance_limit: str
     ok: bool = True
+    margin_scale: float = 1.0  # driver units per m of margin (crank drivers: 1 / |crank|)
 
     def span(self, dx: float, margin: float = MARGIN) -> float:
-        """Sweep half-range [m of driver travel] for encoder resolution ``dx``:
-        sqrt(2 dx / |kappa|) (half the widest possible extremal plateau) + ``margin``."""
-        return math.sqrt(2.0 * dx / abs(self.curvature)) + margin
+        """Sweep half-range [driver units: m, or rad for a crank driver] for encoder resolution
+        ``dx``: sqrt(2 dx / |kappa|) (half the widest possible extremal plateau) + ``margin``
+        (a length, times :attr:`margin_scale`)."""
+        return math.sqrt(2.0 * dx / abs(self.curvature)) + margin * self.margin_scale
 
 
 @dataclass(frozen=True)
@@ -272,11 +278,12 @@ def design_point(pkg: ModuleType, robot: d.RobotDescription, scheme: int | str,
         roots = _poses_near(pkg, robot, subset, P, b, p, g, geo.scale)
     if not roots:
         legs = "+".join(robot.actuator_names[q] for q in pkg.SUBSETS[subset])
-        where = ("over a full turn" if geo.planar_frame else "near the guess orientation"
-                 if robot.platform_type == "frame" else "near P")
-        return reject(f"no pose with {robot.legs[passive].platform} "
-                      f"{'= P' if robot.platform_type == 'frame' else 'near P'} and "
-                      f"F({legs}) = 0 (no root {where}, or Newton did not converge)")
+        if robot.platform_type == "point":
+            return reject(f"no pose near P with F({legs}) = 0 (Newton from P did not "
+                          "converge)")
+        where = "over a full turn" if geo.planar_frame else "near the guess orientation"
+        return reject(f"no pose with {robot.legs[passive].platform} = P and F({legs}) = 0 "
+                      f"(no root {where}, or Newton did not converge)")
     roots = [x for x in roots if geo.lock_regular(pkg, sc, x) > 1e-8]  # else F = 0 by the lock
     if not roots:
         return reject("F = 0 only where the locked legs are singular")
@@ -307,16 +314,28 @@ def design_point(pkg: ModuleType, robot: d.RobotDescription, scheme: int | str,
         return reject(f"not a simple MRP: d2 {robot.actuator_names[passive]} / d "
                       f"{robot.actuator_names[driver]}^2 = {kappa:.3g}")
     clearance, limit = _clearance(pkg, sc, passive, subset, x, p, geo.scale)
-    need = math.sqrt(2.0 * dx / abs(kappa)) + 2.0 * margin
+    scale, unit = _driver_scale(robot, driver, p)
+    need = math.sqrt(2.0 * dx / abs(kappa)) + 2.0 * margin * scale
     if clearance < need:
         return reject(f"driver {robot.actuator_names[driver]} too close to a limit: "
-                      f"{clearance * 1e3:.3g} mm of travel to {limit}, a sweep at dx = {dx:g} "
-                      f"needs {need * 1e3:.3g} mm (plateau + 2 x margin)")
+                      f"{clearance * 1e3:.3g} {unit} of travel to {limit}, a sweep at dx = "
+                      f"{dx:g} needs {need * 1e3:.3g} {unit} (plateau + 2 x margin)")
     return DesignPoint(P=P, scheme=idx, label=sc.label, driver=driver, passive=passive,
                        pose=np.asarray(x), theta=theta,
                        locked={q: float(theta[q]) for q in sc.locked},
                        kind="min" if kappa > 0 else "max", curvature=kappa,
-                       driver_indicator=eta, clearance=clearance, clearance_limit=limit)
+                       driver_indicator=eta, clearance=clearance, clearance_limit=limit,
+                       margin_scale=scale)
+
+
+def _driver_scale(robot: d.RobotDescription, driver: int, p: np.ndarray) -> tuple[float, str]:
+    """(driver units per m of margin, unit of 1e-3 driver units): a crank driver's margin is
+    travel of its elbow, 1 / |crank| rad per m."""
+    leg = robot.legs[driver]
+    if leg.kind != "crank":
+        return 1.0, "mm"
+    env = robot.values(p)
+    return 1.0 / math.hypot(*(ex.evaluate(c, env) for c in leg.crank)), "mrad"
 
 
 class _Geometry:
