@@ -1,14 +1,16 @@
 """The Pinocchio reference on crank and slider legs and point platforms, against closed forms.
 
 Robots: robots/4rrr.yaml (planar frame, four R-R-R), robots/fivebar3.yaml (planar point
-platform, three R-R-R), tests/data/delta4.yaml (spatial point platform: R-U-S, R-S-S, P-U-S,
-P-S-S) and tests/data/rus7.yaml (spatial frame: five R-U-S/R-S-S cranks, two P-U-S sliders).
+platform, three R-R-R), tests/data/mixed4.yaml (planar frame: R-P-R, R-R-R, two P-R-R),
+tests/data/delta4.yaml (spatial point platform: R-U-S, R-S-S, P-U-S, P-S-S) and
+tests/data/rus7.yaml (spatial frame: five R-U-S/R-S-S cranks, two P-U-S sliders).
 
 Closed forms, derived by hand here (nothing of the reference and nothing of the description's
 numeric helpers):
 
 * elbow: crank E = A + Rot(n, q) c (Rodrigues; planar n = z), slider E = A + q u, q = offset +
-  theta; closure g = -beta (|B - E|^2 - d^2), B = p + R b (point platform: R = I);
+  theta; closure g = -beta (|B - E|^2 - d^2), B = p + R b (point platform: R = I); a prismatic
+  leg (beta = -1) has E = A and d = offset + theta;
 * planar R-R-R inverse kinematics by the cosine law: with D = B - A = rho (cos b, sin b) and the
   crank c = a (cos c0, sin c0), the elbow angle q + c0 = b +- gamma, cos gamma = (a^2 + rho^2 -
   d^2) / (2 a rho); d(|B - E|^2)/dq = -2 a rho sin(b - q - c0), positive at b + gamma: the root
@@ -41,6 +43,7 @@ from mrpgen.reference.pinocchio_ref import PinocchioReference
 
 ROOT = Path(__file__).resolve().parents[1]
 ROBOTS = {"4rrr": ROOT / "robots" / "4rrr.yaml", "fivebar3": ROOT / "robots" / "fivebar3.yaml",
+          "mixed4": ROOT / "tests" / "data" / "mixed4.yaml",
           "delta4": ROOT / "tests" / "data" / "delta4.yaml",
           "rus7": ROOT / "tests" / "data" / "rus7.yaml"}
 N_POSES = 12
@@ -92,6 +95,8 @@ def leg_geometry(robot, leg, params):
     env = robot.values(params)
     a = p3(robot.base_point(leg.base, params))
     off = ex.evaluate(leg.offset, env)
+    if leg.kind == "prismatic":
+        return a, ("prismatic",), math.nan, off
     if leg.kind == "crank":
         c = p3([ex.evaluate(e, env) for e in leg.crank])
         n = (np.array([0, 0, 1.0]) if robot.space == "planar"
@@ -109,6 +114,8 @@ def elbow(robot, leg, theta, params):
     """E(theta) and dE/dtheta in closed form."""
     a, geo, _, off = leg_geometry(robot, leg, params)
     q = off + theta
+    if geo[0] == "prismatic":
+        return a, np.zeros(3)
     if geo[0] == "crank":
         turned = rodrigues(geo[2], geo[1], q)
         return a + turned, np.cross(geo[2], turned)
@@ -126,7 +133,8 @@ def closure(robot, pose, theta, params):
     for k, leg in enumerate(robot.legs):
         e, _ = elbow(robot, leg, theta[k], params)
         v = platform_point(robot, leg, pose, params) - e
-        dist = leg_geometry(robot, leg, params)[2]
+        _, geo, dist, off = leg_geometry(robot, leg, params)
+        dist = off + theta[k] if geo[0] == "prismatic" else dist
         out.append(-leg.branch * (v @ v - dist * dist))
     return np.array(out)
 
@@ -141,6 +149,9 @@ def ik_closed_form(robot, pose, params) -> np.ndarray:
     for leg in robot.legs:
         a, geo, dist, off = leg_geometry(robot, leg, params)
         b = platform_point(robot, leg, pose, params)
+        if geo[0] == "prismatic":
+            out.append(np.linalg.norm(b - a) - off)
+            continue
         if geo[0] == "slider":
             D = b - a
             du = D @ geo[1]
@@ -175,7 +186,8 @@ def jacobians_closed_form(robot, pose, theta, params):
     for k, leg in enumerate(robot.legs):
         e, de = elbow(robot, leg, theta[k], params)
         v = platform_point(robot, leg, pose, params) - e
-        diag.append(2 * leg.branch * v @ de)
+        off = leg_geometry(robot, leg, params)[3]
+        diag.append(-2 * (off + theta[k]) if leg.kind == "prismatic" else 2 * leg.branch * v @ de)
         b = p3(robot.platform_point(leg.platform, params))
         lin = -2 * leg.branch * v[:robot.dim]
         if robot.platform_type == "point":
@@ -198,13 +210,14 @@ def test_robots_load_and_close_at_home():
     for name in ROBOTS:
         robot, ref = load(name)
         home = np.array(robot.home_pose)
-        assert robot.home_theta and all(leg.kind != "prismatic" for leg in robot.legs)
+        assert robot.home_theta and any(leg.kind != "prismatic" for leg in robot.legs)
         np.testing.assert_allclose(ref.ik(home), robot.home_theta, rtol=0, atol=1e-14)
         assert np.abs(ref.closure_residual(home, robot.home_theta)).max() < 1e-15
         per_leg = 3 if robot.space == "planar" else 6
         assert ref.model.nq == ref.model.nv == ref.n_pose + robot.m * per_leg
-    kinds = {tuple(leg.joints) for n in ("delta4", "rus7") for leg in d.load(ROBOTS[n]).legs}
-    assert kinds == {("R", "U", "S"), ("R", "S", "S"), ("P", "U", "S"), ("P", "S", "S")}
+    kinds = {tuple(leg.joints) for n in ROBOTS for leg in d.load(ROBOTS[n]).legs}
+    assert kinds == {("R", "U", "S"), ("R", "S", "S"), ("P", "U", "S"), ("P", "S", "S"),
+                     ("R", "R", "R"), ("P", "R", "R"), ("R", "P", "R")}
 
 
 # ----------------------------------------------------------------------------- scalar closure
