@@ -415,3 +415,18 @@ def test_report_worst_differences(capsys):
         print()
         for k, v in sorted(WORST.items()):
             print(f"  worst {k}: {v:.2e}")
+
+
+def test_param_fd_indicator_jacobi():
+    """dF_S/dpi = F_S tr(J_S^-1 dJ_S/dpi) (Jacobi's formula), both sides on rebuilt models (the
+    rows at theta = ik(x; pi): total derivatives through the readings)."""
+    robot, ref = load("4rrr")
+    pose = ref.random_configurations(1, np.random.default_rng(5))[0]
+    djac = ref.param_fd("closure_jacobian_pose", pose)
+    jac = ref.closure_jacobian_pose(pose)
+    for subset in ref.subsets():
+        s = list(subset)
+        f = ref.indicator(pose, s)
+        inv = np.linalg.inv(jac[s])
+        expect = [f * np.trace(inv @ djac[s, :, p]) for p in range(len(ref.params))]
+        np.testing.assert_allclose(ref.param_fd("indicator", pose, s), expect, rtol=0, atol=1e-8)
