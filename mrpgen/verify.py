@@ -87,7 +87,8 @@ def compare(robot: RobotDescription, pkg, samples: int = 100, seed: int = 0,
             rep.add(name, "closure", np.abs(impl.closure(x, theta, params)
                                             - ref.closure_residual(x, theta)).max())
             jx = impl.jacobian_pose(x, theta, params).reshape(robot.m, -1)
-            rep.add(name, "jacobian_pose", np.abs(jx - jref).max())
+            # crank and slider rows depend on theta (the elbow E(theta)): compare at theta
+            rep.add(name, "jacobian_pose", np.abs(jx - ref.closure_jacobian_pose(x, theta)).max())
             jt = impl.jacobian_theta(x, theta, params).reshape(robot.m, robot.m)
             rep.add(name, "jacobian_theta", np.abs(jt - ref.closure_jacobian_theta(x, theta)).max())
             rep.add(name, "ik", np.abs(impl.ik(x, params) - th_closed).max())
@@ -122,9 +123,11 @@ def is_regular(rows: np.ndarray, threshold: float = 0.02) -> bool:
 
 
 def check_rates(rep: Report, robot, impls, ref, x, params) -> None:
-    """theta_dot_i = (l_j / l_i) det[r_l; r_i] / det[r_l; r_j] with F from the generated code
-    (``impls``: name -> the Python module or the C library), rates from the reference."""
-    lengths = np.array([robot.offset(leg, params) for leg in robot.legs]) + ref.ik(x)
+    """theta_dot_i = (g_theta,j / g_theta,i) det[r_l; r_i] / det[r_l; r_j] with F from the
+    generated code (``impls``: name -> the Python module or the C library), rates and
+    g_theta,k = dg_k/dtheta_k from the reference (prismatic legs: -2 l_k, so the ratio is
+    l_j / l_i)."""
+    gtheta = np.diag(ref.closure_jacobian_theta(x, ref.ik(x)))
     schemes = impls["python"].SCHEMES
     rates = [ref.scheme_rates(x, list(sc.locked), sc.driver) for sc in schemes]
     for name, impl in impls.items():
@@ -133,7 +136,7 @@ def check_rates(rep: Report, robot, impls, ref, x, params) -> None:
             fj = _signed_det_sign(sc.locked, sc.driver) * f[sc.driver_subset]
             for i, si in zip(sc.passive, sc.indicators):
                 fi = _signed_det_sign(sc.locked, i) * f[si]
-                predicted = lengths[sc.driver] / lengths[i] * fi / fj
+                predicted = gtheta[sc.driver] / gtheta[i] * fi / fj
                 rep.add(name, "scheme rates (relative)",
                         abs(predicted - rate[i]) / max(1.0, abs(rate[i])))
 
@@ -146,10 +149,14 @@ def check_rate_at_zero(rep: Report, robot, impls, ref, x0, k) -> None:
     for name, impl in impls.items():
         for si in range(len(pkg.SUBSETS)):
             x = np.array(x0, dtype=float)
-            for _ in range(50):
-                F, gx, _ = impl.indicators_gradient(si, x)
-                x = x - F[si] * gx / (gx @ gx)
-            F = impl.indicators(x)
+            try:  # the path may leave the reachable workspace (a crank leg's ik fails there)
+                for _ in range(50):
+                    F, gx, _ = impl.indicators_gradient(si, x)
+                    x = x - F[si] * gx / (gx @ gx)
+                F = impl.indicators(x)
+            except (RuntimeError, ValueError):
+                rep.notes.append(f"no indicator zero found from sample {k}, subset {si} ({name})")
+                continue
             rows = impl.jacobian_pose(x, impl.ik(x)).reshape(robot.m, -1)[list(pkg.SUBSETS[si])]
             if not abs(F[si]) <= 1e-14 * np.prod(np.linalg.norm(rows, axis=1)):
                 rep.notes.append(f"no indicator zero found from sample {k}, subset {si} ({name})")
