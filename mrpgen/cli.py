@@ -15,7 +15,7 @@ from .errors import MrpgenError
 def cmd_build(args) -> int:
     from .codegen.build import build
 
-    res = build(args.robot, args.output, compile=not args.no_compile)
+    res = build(args.robot, args.output, compile=not args.no_compile, closures=args.closures)
     r = res.robot
     print(f"{r.name}: m = {r.m} actuators, dof = {r.dof}, rho = {r.rho}, "
           f"{len(res.model.schemes)} schemes, {len(res.model.subsets)} distinct indicators, "
@@ -276,7 +276,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"mrpgen {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     b = sub.add_parser("build", help="derive the model and write generated/<robot>/")
-    b.add_argument("robot", help="robot description (YAML)")
+    b.add_argument("robot", help="robot description (YAML, or a URDF with --closures)")
+    b.add_argument("--closures", metavar="SIDECAR",
+                   help="loop-closure sidecar of a URDF robot (docs/robot-format.md §14)")
     b.add_argument("-o", "--output", help="output folder (default generated/<robot name>)")
     b.add_argument("--no-compile", action="store_true", help="do not compile the C library")
     b.set_defaults(func=cmd_build)

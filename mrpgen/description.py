@@ -261,9 +261,29 @@ LEG_KEYS = {"name": True, "base": True, "platform": True, "joints": True, "actua
 HOME_KEYS = {"pose": True, "theta": False}
 
 
-def load(path: str | Path) -> RobotDescription:
-    """Read and validate a robot file; every problem is a one-line :class:`RobotFileError`."""
+def load(path: str | Path, closures: str | Path | None = None) -> RobotDescription:
+    """Read and validate a robot file; every problem is a one-line :class:`RobotFileError`.
+
+    A robot file with a top-level ``urdf`` key, or a URDF given with its loop-closure sidecar
+    (``closures``), goes to the URDF front end (``mrpgen/urdf.py``, §14 of the format)."""
+    if closures is not None:
+        from . import urdf
+
+        return urdf.load(path, closures)
+    try:
+        with open(path, "rb") as f:
+            head = f.read(256).lstrip()
+    except OSError:
+        head = b""
+    if head.startswith(b"<"):
+        raise RobotFileError(str(path), "", "this is XML (a URDF?): give it with its "
+                             "loop-closure sidecar, `mrpgen build robot.urdf --closures "
+                             "loops.yaml`, or name it in a robot YAML (`urdf: robot.urdf`)")
     src = read(path)
+    if isinstance(src.data, dict) and "urdf" in src.data:
+        from . import urdf
+
+        return urdf.load(None, src)
     return _Loader(src).build()
 
 
@@ -344,6 +364,18 @@ class _Loader:
         if not math.isfinite(result):
             raise self.err(place, f"{text!r} is not finite at the nominal parameter values")
         return result
+
+    def stroke(self, stroke, place: str) -> tuple[float, float] | None:
+        """``[min, max]`` of constants, min < max; None when not given."""
+        if stroke is None:
+            return None
+        if not isinstance(stroke, list) or len(stroke) != 2:
+            raise self.err(place, "expected [min, max]")
+        lo = self.number(stroke[0], f"{place}[1]")
+        hi = self.number(stroke[1], f"{place}[2]")
+        if not lo < hi:
+            raise self.err(place, f"min {lo} is not below max {hi}")
+        return (lo, hi)
 
     def expression(self, value, place: str, names: frozenset[str]) -> ex.Expr:
         try:
@@ -477,15 +509,7 @@ class _Loader:
             self.unique([actuator], [f"{place}.actuator"], "an actuator", taken)
             offset = self.expression(spec["offset"], f"{place}.offset", frozenset(env))
             self.value(offset, env, f"{place}.offset", spec["offset"])
-            stroke = spec.get("stroke")
-            if stroke is not None:
-                if not isinstance(stroke, list) or len(stroke) != 2:
-                    raise self.err(f"{place}.stroke", "expected [min, max]")
-                lo = self.number(stroke[0], f"{place}.stroke[1]")
-                hi = self.number(stroke[1], f"{place}.stroke[2]")
-                if not lo < hi:
-                    raise self.err(f"{place}.stroke", f"min {lo} is not below max {hi}")
-                stroke = (lo, hi)
+            stroke = self.stroke(spec.get("stroke"), f"{place}.stroke")
             out.append(Leg(name, b, p, chain, act - 1, actuator, offset, stroke, kind, **extra))
         return tuple(out)
 

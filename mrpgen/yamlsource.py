@@ -37,22 +37,26 @@ class Source:
         return RobotFileError(self.path, place, problem, line)
 
 
+def read_text(path: str, limit: int, what: str) -> tuple[bytes, str]:
+    """The bytes and UTF-8 text of a file of at most ``limit`` bytes (robot file, URDF)."""
+    try:
+        with open(path, "rb") as f:
+            raw = f.read(limit + 1)
+    except OSError as exc:
+        raise RobotFileError(path, "", f"cannot read file: {exc.strerror}") from None
+    if len(raw) > limit:
+        raise RobotFileError(path, "", f"file larger than {limit} bytes: not {what}")
+    try:
+        return raw, raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise RobotFileError(path, "", f"not a text file (not UTF-8): expected {what}"
+                             ) from None
+
+
 def read(path: str | Path) -> Source:
     """Read ``path`` as one YAML document; any problem is a :class:`RobotFileError`."""
     path = str(path)
-    try:
-        with open(path, "rb") as f:
-            raw = f.read(MAX_FILE_BYTES + 1)
-    except OSError as exc:
-        raise RobotFileError(path, "", f"cannot read file: {exc.strerror}") from None
-    if len(raw) > MAX_FILE_BYTES:
-        raise RobotFileError(path, "", f"file larger than {MAX_FILE_BYTES} bytes: not a robot "
-                             "description")
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError:
-        raise RobotFileError(path, "", "not a text file (not UTF-8): expected a YAML robot "
-                             "description") from None
+    raw, text = read_text(path, MAX_FILE_BYTES, "a YAML robot description")
     if not text.strip():
         raise RobotFileError(path, "", "empty file: expected a YAML robot description")
     try:

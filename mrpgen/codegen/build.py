@@ -35,10 +35,10 @@ class BuildResult:
         return sum(f.ops for f in self.lowered)
 
 
-def generate(path: str | Path) -> BuildResult:
-    """Derive and render, in memory."""
+def generate(path: str | Path, closures: str | Path | None = None) -> BuildResult:
+    """Derive and render, in memory (``closures``: the sidecar of a URDF ``path``)."""
     t = [time.perf_counter()]
-    robot = load(path)
+    robot = load(path, closures)
     t.append(time.perf_counter())
     model = derive(robot)
     t.append(time.perf_counter())
@@ -129,11 +129,11 @@ def compile_c(out_dir: Path):
     return c_library(load_package(out_dir))
 
 
-def build(path: str | Path, out_dir: str | Path | None = None, compile: bool = True
-          ) -> BuildResult:
+def build(path: str | Path, out_dir: str | Path | None = None, compile: bool = True,
+          closures: str | Path | None = None) -> BuildResult:
     """Generate into a staging folder, compile there, then swap it in: a failed build (no
     compiler, full disk, ...) leaves the previous package as it was."""
-    result = generate(path)
+    result = generate(path, closures)
     target = Path(out_dir) if out_dir else default_out_dir(result.robot)
     stage = _stage(result, target)
     try:
