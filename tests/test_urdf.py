@@ -270,6 +270,11 @@ def _joint(name, kind, parent, child, xyz="0 0 0", axis=None) -> str:
     return "\n".join([*lines, "  </joint>"])
 
 
+def _params_yaml(robot) -> str:
+    return "\n".join(f"  {p.name}: {{nominal: {p.nominal!r}, unit: {json.dumps(p.unit)}, "
+                     f"doc: {json.dumps(p.doc)}}}" for p in robot.parameters)
+
+
 def _hexapod_urdf(robot) -> tuple[str, str]:
     """hexapod7.yaml as a URDF (leg 1 carries the platform through an S of three revolutes;
     even legs cut at the S (3d closure), odd legs keep their S and are welded (6d)) and its
@@ -301,8 +306,7 @@ def _hexapod_urdf(robot) -> tuple[str, str]:
     out.append(_joint("origin_fix", "fixed", "platform", "origin", fmt(-b1)))
     geometry.append("  origin_fix: {xyz: [-b1x, -b1y, -b1z]}")
     out.append("</robot>\n")
-    params = "\n".join(f"  {p.name}: {{nominal: {p.nominal!r}, unit: {json.dumps(p.unit)}, "
-                       f"doc: {json.dumps(p.doc)}}}" for p in robot.parameters)
+    params = _params_yaml(robot)
     actuators = "\n".join(f"  P{k}: {{name: theta{k}, offset: L{k}, stroke: [{leg.stroke[0]!r}, "
                           f"{leg.stroke[1]!r}]}}" for k, leg in enumerate(robot.legs, start=1))
     sidecar = (f"mrpgen: 1\nname: hexapod7\ntitle: {robot.title}\nspace: spatial\ndof: 6\n"
@@ -344,3 +348,37 @@ def test_spatial_revolutes_not_concurrent(tmp_path):
                        r"the spatial chain R-R-P-S with joint 3 actuated") as info:
         load(tmp_path / "h.urdf", tmp_path / "h.yml")
     assert "\n" not in str(info.value)
+
+
+def test_point_platform_fivebar3(tmp_path):
+    """robots/fivebar3.yaml (three R-R-R arms on a point) as URDF: arm 1 carries the point,
+    arms 2 and 3 are cut there."""
+    a = load(ROBOTS / "fivebar3.yaml")
+    base = {1: ("0 0 0", None), 2: ("0.4 0 0", "[LB, 0, 0]"), 3: ("0.2 0.5 0", "[cx, cy, 0]")}
+    out = ['<?xml version="1.0"?>', '<robot name="fivebar3">', '  <link name="base"/>']
+    geometry = []
+    for k, (xyz, bound) in base.items():
+        out.append(_joint(f"A{k}", "revolute", "base", f"crank{k}", xyz, "0 0 1"))
+        out.append(_joint(f"elbow{k}", "revolute", f"crank{k}", f"distal{k}", "0.2 0 0",
+                          "0 0 1"))
+        tip = ("revolute", "platform", "0 0 1") if k == 1 else ("fixed", f"tip{k}", None)
+        out.append(_joint(f"tip{k}", tip[0], f"distal{k}", tip[1], "0.25 0 0", tip[2]))
+        geometry += [f"  elbow{k}: {{xyz: [a{k}, 0, 0]}}", f"  tip{k}: {{xyz: [d{k}, 0, 0]}}"]
+        if bound:
+            geometry.append(f"  A{k}: {{xyz: {bound}}}")
+    out.append("</robot>\n")
+    params = _params_yaml(a)
+    offsets = {1: "0", 2: "o2", 3: "o3"}
+    acts = "\n".join(f"  A{k}: {{name: theta{k}, leg: arm{k}, offset: {offsets[k]}, "
+                     f"stroke: {list(a.legs[k - 1].stroke)!r}}}" for k in (1, 2, 3))
+    theta = ", ".join(f"theta{k}: {v!r}" for k, v in enumerate(a.home_theta, start=1))
+    (tmp_path / "f.urdf").write_text("\n".join(out))
+    (tmp_path / "f.yml").write_text(
+        f"mrpgen: 1\nname: fivebar3\ntitle: {a.title}\nspace: planar\ndof: 2\n"
+        "platform_type: point\nplatform_frame: platform\n"
+        "closed_loop: [[tip2, platform], [platform, tip3]]\ntype: [3d, 3d]\n"
+        f"name_mot: [A1, A2, A3]\nparameters:\n{params}\ngeometry:\n" + "\n".join(geometry)
+        + f"\nactuators:\n{acts}\nhome:\n  pose: {list(a.home_pose)!r}\n  theta: {{{theta}}}\n")
+    b = load(tmp_path / "f.urdf", tmp_path / "f.yml")
+    assert [leg.name for leg in b.legs] == ["arm1", "arm2", "arm3"]
+    _same_legs(a, b)
