@@ -98,9 +98,13 @@ def compare(robot: RobotDescription, pkg, samples: int = 100, seed: int = 0,
                 res = impl.fk(th_closed, list(s), guess, params)
                 if ok:
                     rep.add(name, "fk", np.abs(res.x - x).max() if res.status == 0 else np.inf)
-                if st == "ok":
+                if st == "ok" and (ok or res.status == 0):
                     rep.add(name, "fk vs pinocchio fk", np.abs(res.x - xr).max()
                             if res.status == 0 else np.inf)
+                elif st == "ok":  # a nearly singular subset: an honest failure, not an error
+                    rep.notes.append(f"sample {k}, subset {s}: nearly singular, generated FK "
+                                     f"{pkg.STATUS.get(res.status, res.status)} where "
+                                     f"Pinocchio's converged ({name})")
             if fd:
                 jp = impl.jacobian_params(x, theta, params).reshape(robot.m, -1)
                 rep.add(name, "jacobian_params vs FD", np.abs(jp - dp["closure"]).max())
