@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ctypes
+import errno
 import os
 import shutil
 import sys
@@ -93,19 +94,25 @@ def _stage(result: BuildResult, out_dir: Path) -> Path:
 def _swap(stage: Path, out_dir: Path) -> None:
     """Put the staged folder in place of ``out_dir``: old or new package, never a mix."""
     old = None
-    try:
-        if out_dir.exists():
-            if _exchange(stage, out_dir):
-                old = stage
+    for attempt in range(3):
+        try:
+            if out_dir.exists():
+                if _exchange(stage, out_dir):
+                    old = stage
+                else:
+                    old = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.old-",
+                                                dir=out_dir.parent))
+                    os.rename(out_dir, old / out_dir.name)
+                    os.rename(stage, out_dir)
             else:
-                old = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.old-", dir=out_dir.parent))
-                os.rename(out_dir, old / out_dir.name)
                 os.rename(stage, out_dir)
-        else:
-            os.rename(stage, out_dir)
-    except OSError as exc:
-        shutil.rmtree(stage, ignore_errors=True)
-        raise MrpgenError(f"{out_dir}: cannot replace the package: {exc.strerror}") from None
+            break
+        except OSError as exc:
+            # another build put its package in place between exists() and rename: replace it
+            if exc.errno in (errno.ENOTEMPTY, errno.EEXIST) and attempt < 2:
+                continue
+            shutil.rmtree(stage, ignore_errors=True)
+            raise MrpgenError(f"{out_dir}: cannot replace the package: {exc.strerror}") from None
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)
 

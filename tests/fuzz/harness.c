@@ -31,7 +31,7 @@
 #define DOF CAT(PREFIX_UPPER, DOF)
 #define MAXP CAT(PREFIX_UPPER, MAX_PASSIVE)
 #define ST_OK CAT(PREFIX_UPPER, OK)
-#define ST_LAST CAT(PREFIX_UPPER, NO_RECORDS)
+#define ST_LAST CAT(PREFIX_UPPER, UNREACHABLE)
 
 static unsigned long long rng_state;
 static long n_ok, n_bad;
