@@ -253,7 +253,7 @@ _START, _BARE, _QUOTED, _AFTER = range(4)  # states of a field: see _records
 def _records(path: str, data: bytes) -> Iterable[tuple[int, list[str]]]:
     """(first line number, fields) of every non-blank record of the file's bytes, in order;
     raises DataFileError at the first problem (its physical line). The same algorithm as
-    ``csv_next`` in the generated C program (templates/c/calibrate_main.c.j2)."""
+    ``csv_next`` in the generated C program (mrpgen/runtime/c/mrp_csv.c, mrp_calibrate_main.c)."""
     n, pos, line = len(data), 0, 0
     in_record, used, first, quote_line = False, 0, 0, 0
     fields: list[str] = []

@@ -21,7 +21,8 @@ def runtime_dir() -> Path:
 
 
 #: Runtime sources copied verbatim into every generated package.
-RUNTIME_FILES = ("c/mrp_runtime.h", "c/mrp_runtime.c", "c/mrp_csv.c", "python/mrp_runtime.py")
+RUNTIME_FILES = ("c/mrp_runtime.h", "c/mrp_runtime.c", "c/mrp_csv.c", "c/mrp_calibrate_main.c",
+                 "python/mrp_runtime.py")
 
 
 def runtime_files() -> dict[str, str]:
