@@ -15,6 +15,7 @@ from ..description import RobotDescription, load
 from ..errors import MrpgenError
 from ..model import SymbolicModel, derive
 from ..package import c_library, load_package, unload
+from .casadi_export import files as casadi_files
 from .fingerprint import model_hash
 from .functions import function_specs
 from .render import render
@@ -46,7 +47,10 @@ def generate(path: str | Path, closures: str | Path | None = None) -> BuildResul
     t.append(time.perf_counter())
     files = render(model, lowered, model_hash(robot))
     t.append(time.perf_counter())
-    timings = dict(zip(("load", "derive", "cse", "print"), (b - a for a, b in zip(t, t[1:]))))
+    files.update(casadi_files(model, lowered))  # optional extras: {} without casadi
+    t.append(time.perf_counter())
+    timings = dict(zip(("load", "derive", "cse", "print", "casadi"),
+                       (b - a for a, b in zip(t, t[1:]))))
     return BuildResult(robot, model, lowered, files, Path(), timings)
 
 
