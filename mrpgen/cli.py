@@ -193,6 +193,8 @@ def cmd_simulate(args) -> int:
         params = paper_plant_params(robot)  # docs/method.md §8
     else:
         params = np.array([true.get(n, p) for n, p in zip(robot.parameter_names, pkg.NOMINAL)])
+    if getattr(args, "design", None):
+        return _simulate_design(args, robot, pkg, params)
     schemes = args.scheme or (list(PAPER_SCHEMES.values()) if robot.name == "fourrpr" else [])
     if not schemes:
         raise MrpgenError("--scheme: name the scheme(s) to measure (see `mrpgen schemes`)")
@@ -227,6 +229,54 @@ def cmd_simulate(args) -> int:
           f" ({len(rejected)} points rejected); plant parameters "
           + ", ".join(f"{n} = {v:.6g}" for n, v in zip(robot.parameter_names, params)))
     return 0 if records else 1
+
+
+def _simulate_design(args, robot, pkg, params) -> int:
+    """``simulate --design plan.json`` (mrpgen.experiments.plan.simulate)."""
+    import numpy as np
+
+    from .experiments import plan
+    from .experiments.plant import Encoder
+
+    if args.scheme:
+        raise MrpgenError("simulate: give --design or --scheme, not both")
+    rng = np.random.default_rng(args.seed)
+    offsets = np.zeros(robot.m)
+    for n, v in _assignments(args.offset, "--offset", robot.actuator_names).items():
+        offsets[robot.actuator_names.index(n)] = v
+    enc = Encoder(dx=args.dx, offsets=offsets, sigma=args.noise, rng=rng,
+                  phase=rng.uniform(0.0, args.dx, robot.m) if args.random_phase else 0.0)
+    records, rejected, weights = plan.simulate(robot, pkg, params, args.design, enc,
+                                               method=args.method)
+    plan.write_csv(records, weights, args.output, robot)
+    for r in rejected:
+        print(f"  rejected: {r.reason}", file=sys.stderr)
+    print(f"{len(records)} MRP records written to {args.output} from {args.design}"
+          f" ({len(rejected)} points rejected); plant parameters "
+          + ", ".join(f"{n} = {v:.6g}" for n, v in zip(robot.parameter_names, params)))
+    return 0 if records else 1
+
+
+def cmd_plan(args) -> int:
+    from .description import load
+    from .experiments import plan
+
+    robot = load(args.robot)
+    if robot.space != "planar":
+        raise MrpgenError("plan: candidate design points exist for planar robots only "
+                          "(design.py); spatial planning is not implemented yet")
+    pkg = _generated(robot, args.generated)
+    names = args.parameters.split(",") if args.parameters else None
+    log = None if args.json else (lambda text: print(f"  {text}", file=sys.stderr))
+    out = plan.plan(robot, pkg, args.mrps, names, args.dx, args.criterion, args.seed,
+                    do_refine=not args.no_refine, grid=args.grid, log=log)
+    plan.write(out, args.output)
+    if args.json:
+        print(json.dumps({k: v for k, v in out.items() if k != "points"}, indent=1))
+    else:
+        plan.print_summary(out)
+        print(f"  wrote {args.output}")
+    return 0
 
 
 def cmd_fig4(args) -> int:
@@ -396,12 +446,35 @@ def parser() -> argparse.ArgumentParser:
                     help="random sub-count encoder phases (seeded)")
     sm.add_argument("--true", action="append", metavar="NAME=VALUE", help="a plant parameter "
                     "(default for the 4RPR: pi0 + (dL, -dL, -dL, -dL, dL), dL = 1 mm)")
+    sm.add_argument("--design", metavar="JSON", help="measure the MRPs of a plan file "
+                    "(`mrpgen plan`, docs/plan.md) instead of --points/--scheme")
     sm.add_argument("--method", choices=("sweep", "events"), default="sweep",
                     help="dense driver sweep, or its exact limit (faster)")
     sm.add_argument("--seed", type=_int_in(0, 2**32 - 1), default=0)
     sm.add_argument("-o", "--output", required=True)
     sm.add_argument("-g", "--generated", help="generated folder (default generated/<robot>)")
     sm.set_defaults(func=cmd_simulate)
+    pl = sub.add_parser("plan", help="choose schemes and design points that maximise the "
+                        "information of a calibration experiment (docs/plan.md)")
+    pl.add_argument("robot")
+    pl.add_argument("--mrps", type=_int_in(1, 100_000), required=True,
+                    help="number of MRPs to plan")
+    pl.add_argument("--parameters", metavar="A,B,...", help="parameters to calibrate "
+                    "(default: those the robot file marks)")
+    pl.add_argument("--dx", type=_finite(0.0), default=1e-4, help="encoder resolution [m] "
+                    "(noise dx/sqrt(12) on every reading; the sweeps must fit at this dx)")
+    pl.add_argument("--criterion", choices=("D", "A", "E"), default="D",
+                    help="D: log det, A: trace, E: largest eigenvalue of the covariance")
+    pl.add_argument("--grid", type=_int_in(2, 50), default=9, help="candidate points per "
+                    "axis of the passive platform point (default 9)")
+    pl.add_argument("--no-refine", action="store_true", help="skip the casadi/IPOPT "
+                    "refinement of the chosen points")
+    pl.add_argument("--seed", type=_int_in(0, 2**32 - 1), default=0,
+                    help="seed of the random comparison designs")
+    pl.add_argument("-o", "--output", required=True, help="plan file (JSON)")
+    pl.add_argument("-g", "--generated", help="generated folder (default generated/<robot>)")
+    pl.add_argument("--json", action="store_true", help="print the summary as JSON")
+    pl.set_defaults(func=cmd_plan)
     f4 = sub.add_parser("fig4", help="the paper's experiment (Fig. 4) and the offset study")
     f4.add_argument("robot")
     f4.add_argument("-o", "--output", default="out", help="output folder (default out/)")

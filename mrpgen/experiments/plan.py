@@ -1,0 +1,447 @@
+"""``mrpgen plan``: choose the MRPs of a calibration experiment (docs/plan.md).
+
+1. Candidates: the design points of :mod:`mrpgen.experiments.design` (every acceptance test:
+   strokes, driver away from its own reversal and from singular poses, branch, clearance for a
+   sweep at the encoder's dx) of every scheme and passive actuator, the passive platform point on
+   a grid over the inner 80 % of the base's bounding box. Their identification rows and noise
+   come from :mod:`mrpgen.identify` (``_from_points``: the generated ``mrp`` sensitivities;
+   ``locked_sensitivity``: the locked readings' noise moving the model MRP).
+2. Noise model: every reading (passive and locked) has standard deviation s = dx / sqrt(12); the
+   residual of record r has variance s^2 v_r, v_r = 1 + sum_l (d theta0_i / d theta_l)^2
+   (docs/identify.md). The plan weights record r by 1 / v_r (relative), so the calibration is
+   the best linear unbiased estimate and its covariance is s^2 (sum_r J_r^T J_r / v_r)^-1.
+3. Criterion on the column-scaled Jacobian (columns divided by their norm over the candidate
+   set, so the result does not depend on units): ``D`` (default) log det of the covariance,
+   ``A`` its trace in parameter units (the sum of the parameter variances), ``E`` its largest
+   eigenvalue (the weakest direction).
+4. Discrete selection of N distinct candidates: greedy (each step adds the candidate that
+   improves the criterion most), then Fedorov exchange (best improving swap, until none).
+5. Continuous refinement (``refine``, casadi + IPOPT): the poses of the selected MRPs move,
+   each on its own indicator's zero F_S(x) = 0 (the locked readings follow as ik_l(x)), inside
+   the strokes, with the driver's normalised indicator >= its threshold and within a box
+   around the candidate; objective the same criterion, built from the exported casadi model
+   (:mod:`mrpgen.codegen.casadi_export`: exact derivatives of the MRP sensitivities). Every
+   refined point is designed again by ``design.design_point`` (all acceptance tests); a point
+   that fails keeps its candidate, and the refinement is kept only if the criterion improves.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .. import identify as ident
+from ..errors import MrpgenError
+from . import design as D
+
+CRITERIA = ("D", "A", "E")
+FORMAT = "mrpgen-plan-1"
+GRID = 9  # candidate grid of the passive platform point, per axis
+
+
+@dataclass
+class Candidates:
+    points: list  # DesignPoint, one per row
+    J: np.ndarray  # (n, p) d theta0_i / d pi of the names, unscaled
+    v: np.ndarray  # (n,) variance factor 1 + sum_l (d theta0_i / d theta_l)^2
+    names: list
+    rec: ident.Records
+
+
+def candidates(robot, pkg, names=None, dx: float = 1e-4, grid: int = GRID,
+               min_driver_indicator: float = D.MIN_DRIVER_INDICATOR) -> Candidates:
+    """Accepted design points of every scheme and passive actuator (module docstring, 1)."""
+    base = np.array([robot.base_point(n) for n in robot.base_points])
+    lo, hi = base.min(axis=0), base.max(axis=0)
+    lo, hi = lo + 0.1 * (hi - lo), hi - 0.1 * (hi - lo)
+    axes = [np.linspace(a, b, grid) for a, b in zip(lo, hi)]
+    cand = np.array(np.meshgrid(*axes, indexing="ij")).reshape(len(axes), -1).T
+    dps = []
+    for s, sc in enumerate(pkg.SCHEMES):
+        for k in range(len(sc.passive)):
+            for P in cand:
+                dp = D.design_point(pkg, robot, s, P, k=k, dx=dx,
+                                    min_driver_indicator=min_driver_indicator)
+                if dp.ok:
+                    dps.append((k, dp))
+    return from_design_points(pkg, [dp for _, dp in dps], names, [k for k, _ in dps])
+
+
+def _names(pkg, names):
+    allp = list(pkg.PARAMETERS)
+    names = [q for q, c in zip(allp, pkg.CALIBRATE) if c] if names is None else list(names)
+    bad = [q for q in names if q not in allp]
+    if bad or not names:
+        raise MrpgenError(f"--parameters: unknown parameter(s) {', '.join(bad) or '(none)'} "
+                          f"(parameters: {', '.join(allp)})")
+    return names
+
+
+def from_design_points(pkg, dps, names=None, ks=None) -> Candidates:
+    """Identification rows (identify's generated sensitivities) and noise factors of design
+    points; ``ks``: which passive actuator of each point's scheme (default 0)."""
+    names = _names(pkg, names)
+    ks = [0] * len(dps) if ks is None else ks
+    pts = [(dp.scheme, k, dp.theta, dp.pose, j) for j, (dp, k) in enumerate(zip(dps, ks))]
+    rec = ident._from_points(pkg, pts, None, "plan candidates")
+    if rec.excluded:
+        raise MrpgenError(f"design point {rec.excluded[0][0]}: {rec.excluded[0][1]}")
+    cols = [list(pkg.PARAMETERS).index(q) for q in names]
+    n = len(rec.schemes)
+    pas = np.array([pkg.SCHEMES[s].passive[k] for s, k in zip(rec.schemes, rec.passive)],
+                   dtype=int)
+    J = rec.sens[np.arange(n), pas][:, cols] if n else np.zeros((0, len(cols)))
+    dl = ident.locked_sensitivity(pkg, rec)
+    v = 1.0 + np.sum(dl**2, axis=1)
+    return Candidates(list(dps), J, v, names, rec)
+
+
+# ----------------------------------------------------------------------------- criteria
+
+
+def criterion(M: np.ndarray, kind: str, scale: np.ndarray) -> np.ndarray:
+    """Criterion (smaller is better) of information matrices M (..., p, p) in scaled
+    coordinates: D log det M^-1, A trace of M^-1 in parameter units, E largest eigenvalue
+    of M^-1. Singular M: +inf."""
+    with np.errstate(all="ignore"):
+        if kind == "D":
+            sign, logdet = np.linalg.slogdet(M)
+            return np.where(sign > 0, -logdet, np.inf)
+        if kind == "E":
+            w = np.linalg.eigvalsh(M)[..., 0]
+            return np.where(w > 0, 1.0 / np.where(w > 0, w, 1.0), np.inf)
+        if kind == "A":
+            try:
+                inv = np.linalg.inv(M)
+            except np.linalg.LinAlgError:
+                return np.full(M.shape[:-2], np.inf)
+            d = np.diagonal(inv, axis1=-2, axis2=-1) / scale**2
+            ok = np.all(d > 0, axis=-1) & np.all(np.isfinite(d), axis=-1)
+            return np.where(ok, d.sum(axis=-1), np.inf)
+    raise ValueError(f"criterion must be one of {CRITERIA}, got {kind!r}")
+
+
+def _rows(c: Candidates) -> tuple[np.ndarray, np.ndarray]:
+    """Scaled, noise-whitened rows a_r = (J_r / scale) / sqrt(v_r), and the scale."""
+    scale = np.linalg.norm(c.J, axis=0) / math.sqrt(max(len(c.J), 1))
+    scale[scale == 0] = 1.0
+    return (c.J / scale) / np.sqrt(c.v)[:, None], scale
+
+
+def select(c: Candidates, n: int, kind: str = "D", max_sweeps: int = 50) -> list[int]:
+    """N distinct candidates: greedy, then Fedorov exchange (module docstring, 4)."""
+    if n > len(c.J):
+        raise MrpgenError(f"--mrps {n}: only {len(c.J)} feasible candidate MRPs")
+    A, scale = _rows(c)
+    p = A.shape[1]
+    outer = A[:, :, None] * A[:, None, :]
+    ridge = 1e-9 * np.eye(p)
+    chosen: list[int] = []
+    M = np.zeros((p, p))
+    free = np.ones(len(A), bool)
+    for _ in range(n):
+        crit = criterion(M + ridge + outer, kind, scale)
+        crit[~free] = np.inf
+        j = int(np.argmin(crit))
+        chosen.append(j)
+        free[j] = False
+        M = M + outer[j]
+    best = float(criterion(M, kind, scale))
+    for _ in range(max_sweeps):
+        improved = False
+        for pos in range(n):
+            out = chosen[pos]
+            crit = criterion(M - outer[out] + outer, kind, scale)
+            crit[~free] = np.inf
+            j = int(np.argmin(crit))
+            if crit[j] < best * (1 - 1e-12) - 1e-15:
+                M = M - outer[out] + outer[j]
+                free[out], free[j] = True, False
+                chosen[pos] = j
+                best = float(crit[j])
+                improved = True
+        if not improved:
+            break
+    return chosen
+
+
+def covariance(c: Candidates, idx, dx: float, weighted: bool = True) -> np.ndarray:
+    """Covariance of the (weighted, 1 / v_r) least-squares estimate from the records idx at
+    reading noise dx / sqrt(12) (identify's sandwich formula)."""
+    idx = np.asarray(idx, dtype=int)
+    J, v = c.J[idx], c.v[idx]
+    w = 1.0 / v if weighted else np.ones(len(idx))
+    s2 = dx**2 / 12.0
+    Jw = J * np.sqrt(w)[:, None]
+    G = np.linalg.pinv(Jw)
+    return (G * (w * v * s2)) @ G.T
+
+
+def predicted_mean_abs(cov: np.ndarray, samples: int = 20000, seed: int = 0) -> dict:
+    """Median and p95 of mean |pi - pi_true| (the figure of merit of Fig. 4) for an unbiased
+    Gaussian estimate of covariance cov."""
+    rng = np.random.default_rng(seed)
+    L = np.linalg.cholesky(cov + 1e-300 * np.eye(len(cov)))
+    e = rng.standard_normal((samples, len(cov))) @ L.T
+    f = np.mean(np.abs(e), axis=1)
+    return {"median": float(np.median(f)), "p95": float(np.percentile(f, 95))}
+
+
+# ----------------------------------------------------------------------------- refinement
+
+
+def refine(robot, pkg, c: Candidates, idx, kind: str = "D", dx: float = 1e-4,
+           box=(0.02, 0.25), max_iter: int = 60, log=None):
+    """Continuous refinement of the selected poses with casadi/IPOPT (module docstring, 5).
+    Returns (design points, ks, info); the candidates' points where nothing improves."""
+    import casadi as ca
+
+    from ..codegen import casadi_export as cx
+
+    funcs = cx.model_functions(pkg, robot)  # the package's casadi Functions (or from its SLP)
+    A0, scale = _rows(c)
+    idx = list(idx)
+    p_nom = np.asarray(pkg.NOMINAL, dtype=float)
+    cols = [list(pkg.PARAMETERS).index(q) for q in c.names]
+    dim = robot.dim
+    geo = D._Geometry(robot, p_nom)
+    lo, hi = np.asarray(pkg.STROKES, dtype=float).T
+    X, g, lbg, ubg, x0, lbx, ubx = [], [], [], [], [], [], []
+    M = 0
+    P = ca.DM(p_nom)
+    for j in idx:
+        dp, k = c.points[j], int(c.rec.passive[j])
+        sc = pkg.SCHEMES[dp.scheme]
+        x = ca.MX.sym(f"x{j}", pkg.NPOSE)
+        X.append(x)
+        th = funcs["ik"](x, P)
+        sens, dlock = cx.mrp_sensitivity(funcs, pkg, dp.scheme, k, x, th, P)
+        row = sens[sc.passive[k], cols].T / ca.DM(scale)
+        v = 1 + ca.sumsqr(dlock[sc.passive[k], list(sc.locked)])
+        M = M + (row @ row.T) / v
+        F = funcs["indicators"](x, P)[sc.indicators[k]]
+        g += [F, th]
+        lbg += [0.0] + list(lo)
+        ubg += [0.0] + list(hi)
+        # driver regular: Hadamard ratio of the locked + driver rows (angle columns / L_c)
+        jac = funcs["jacobian_pose"](x, th, P)
+        rows = jac[list(pkg.SUBSETS[sc.driver_subset]), :] @ ca.diag(1.0 / ca.DM(geo.scale))
+        nrm = ca.sum2(rows**2)
+        prod = nrm[0]
+        for q in range(1, nrm.shape[0]):
+            prod = prod * nrm[q]
+        had = ca.det(rows) ** 2 / prod
+        g.append(had)
+        lbg.append((1.2 * D.MIN_DRIVER_INDICATOR) ** 2)
+        ubg.append(1.0)
+        step = np.r_[np.full(dim, box[0]), np.full(pkg.NPOSE - dim, box[1])]
+        x0 += list(dp.pose)
+        lbx += list(dp.pose - step)
+        ubx += list(dp.pose + step)
+    if kind == "D":
+        f = -ca.log(ca.det(M))
+    elif kind == "A":
+        f = ca.trace(ca.solve(M, ca.diag(ca.DM(1.0 / scale**2))))
+    else:  # E: no smooth form; refine on D, the exchange already chose for E
+        f = -ca.log(ca.det(M))
+    nlp = {"x": ca.vertcat(*X), "f": f, "g": ca.vertcat(*g)}
+    opts = {"ipopt.print_level": 0, "print_time": 0, "ipopt.sb": "yes",
+            "ipopt.max_iter": max_iter, "ipopt.hessian_approximation": "limited-memory",
+            "ipopt.tol": 1e-8}
+    t = time.perf_counter()
+    solver = ca.nlpsol("plan", "ipopt", nlp, opts)
+    sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+    stats = solver.stats()
+    xs = np.array(sol["x"]).reshape(len(idx), pkg.NPOSE)
+    # re-design every refined point with all acceptance tests; keep the candidate otherwise
+    new, ks, kept = [], [], 0
+    for j, x in zip(idx, xs):
+        dp, k = c.points[j], int(c.rec.passive[j])
+        sc = pkg.SCHEMES[dp.scheme]
+        pt = geo.points(x)[list(robot.platform_points).index(robot.legs[sc.passive[k]].platform)]
+        dq = D.design_point(pkg, robot, dp.scheme, pt, k=k, dx=dx, guess=x)
+        if dq.ok and np.abs(dq.pose - x).max() < 1e-6:
+            new.append(dq)
+        else:
+            new.append(dp)
+            kept += 1
+        ks.append(k)
+    info = {"ipopt_status": stats.get("return_status"), "ipopt_iterations":
+            int(stats.get("iter_count", 0)), "seconds": time.perf_counter() - t,
+            "points_kept_at_candidate": kept}
+    return new, ks, info
+
+
+# ----------------------------------------------------------------------------- the plan
+
+
+def plan(robot, pkg, n_mrps: int, names=None, dx: float = 1e-4, kind: str = "D",
+         seed: int = 0, do_refine: bool = True, grid: int = GRID, log=None) -> dict:
+    """The plan (a JSON-ready dict, docs/plan.md)."""
+    if kind not in CRITERIA:
+        raise MrpgenError(f"--criterion: one of {', '.join(CRITERIA)}, got {kind!r}")
+    if not dx > 0:
+        raise MrpgenError("--dx: the encoder resolution must be > 0")
+    t0 = time.perf_counter()
+    c = candidates(robot, pkg, names, dx, grid)
+    t_cand = time.perf_counter() - t0
+    if log:
+        log(f"{len(c.J)} feasible candidate MRPs ({t_cand:.1f} s)")
+    idx = select(c, n_mrps, kind)
+    A, scale = _rows(c)
+    M = A[idx].T @ A[idx]
+    crit_discrete = float(criterion(M, kind, scale))
+    final = c.points and [c.points[j] for j in idx]
+    ks = [int(c.rec.passive[j]) for j in idx]
+    refined = None
+    if do_refine:
+        try:
+            new, ks2, refined = refine(robot, pkg, c, idx, kind, dx, log=log)
+            c2 = from_design_points(pkg, new, c.names, ks2)
+            A2 = (c2.J / scale) / np.sqrt(c2.v)[:, None]
+            crit2 = float(criterion(A2.T @ A2, kind, scale))
+            refined["criterion_before"], refined["criterion_after"] = crit_discrete, crit2
+            refined["used"] = bool(crit2 < crit_discrete)
+            if refined["used"]:
+                final, ks = new, ks2
+        except ImportError as exc:
+            refined = {"used": False, "reason": f"casadi not available ({exc})"}
+    chosen = from_design_points(pkg, final, c.names, ks)
+    cov = covariance(chosen, range(len(final)), dx)
+    sig = np.sqrt(np.diag(cov))
+    rng = np.random.default_rng(seed)
+    rand = []
+    for _ in range(20):
+        r = rng.choice(len(c.J), size=n_mrps, replace=False)
+        rand.append(predicted_mean_abs(covariance(c, r, dx))["p95"])
+    pred = predicted_mean_abs(cov)
+    out = {
+        "format": FORMAT, "robot": robot.name, "parameters": c.names, "dx": dx,
+        "criterion": kind, "seed": seed, "candidates": len(c.J), "mrps": len(final),
+        "noise_model": "every reading quantised: sigma = dx/sqrt(12), locked readings "
+                       "included; weight = 1 / (1 + sum_l (dtheta_i/dtheta_l)^2)",
+        "predicted_sigma": dict(zip(c.names, map(float, sig))),
+        "predicted_mean_abs_error": pred,
+        "random_designs_predicted_p95": {"median": float(np.median(rand)),
+                                         "min": float(np.min(rand))},
+        "refinement": refined, "seconds": time.perf_counter() - t0,
+        "points": [_point_json(robot, pkg, dp, k, w, dx)
+                   for dp, k, w in zip(final, ks, 1.0 / chosen.v / (1.0 / chosen.v).max())],
+    }
+    return out
+
+
+def _point_json(robot, pkg, dp, k, weight, dx) -> dict:
+    names = list(pkg.ACTUATORS)
+    sc = pkg.SCHEMES[dp.scheme]
+    span = dp.span(dx)
+    t = float(dp.theta[dp.driver])
+    return {
+        "scheme": dp.label, "scheme_index": int(dp.scheme), "passive": names[dp.passive],
+        "driver": names[dp.driver],
+        "locked": {names[q]: float(dp.theta[q]) for q in sc.locked},
+        "guess": [float(v) for v in dp.pose],
+        "expected": {n: float(v) for n, v in zip(names, dp.theta)},
+        "kind": dp.kind,
+        "driver_from": t - span, "driver_to": t + span, "driver_direction": "increasing",
+        "weight": float(weight), "curvature": float(dp.curvature),
+        "margin_scale": float(dp.margin_scale), "point": [float(v) for v in dp.P],
+        "driver_indicator": float(dp.driver_indicator), "clearance": float(dp.clearance),
+    }
+
+
+def write(out: dict, path) -> None:
+    Path(path).write_text(json.dumps(out, indent=1) + "\n", encoding="utf-8")
+
+
+def read(robot, pkg, path) -> tuple[list, list, list]:
+    """A plan file's points as design points (for the plant), passive index k and weights.
+    Validated by identify's design-file reader (scheme, passive, locked, guess); a plan needs
+    ``kind``, ``curvature`` and the pose ``guess`` too, which identify's minimal format leaves
+    optional."""
+    pts = ident.read_design(robot, pkg, path)
+    doc = json.loads(Path(path).read_text(encoding="utf-8"))
+    dps, ks, ws = [], [], []
+    p = np.asarray(pkg.NOMINAL, dtype=float)
+    for (s, k, theta, guess, j), raw in zip(pts, doc["points"]):
+        where = f"{path}: points[{j}]"
+        if guess is None:
+            raise MrpgenError(f"{where}.guess: a plan point needs the MRP pose")
+        res = pkg.mrp(s, theta, guess, p, k)
+        if res.status != pkg.OK:
+            raise MrpgenError(f"{where}: no model MRP from the guess "
+                              f"({pkg.STATUS[res.status]})")
+        sc = pkg.SCHEMES[s]
+        kappa = raw.get("curvature")
+        if not isinstance(kappa, (int, float)) or not math.isfinite(kappa) or kappa == 0:
+            kappa = D._curvature(pkg, sc, sc.passive[k], res.x, res.theta, p)
+        kind = "min" if kappa > 0 else "max"
+        w = raw.get("weight", 1.0)
+        if isinstance(w, bool) or not isinstance(w, (int, float)) or not w > 0:
+            raise MrpgenError(f"{where}.weight: must be a number > 0")
+        dps.append(D.DesignPoint(
+            P=np.asarray(raw.get("point", res.x[:robot.dim]), dtype=float), scheme=s,
+            label=sc.label, driver=sc.driver, passive=sc.passive[k], pose=res.x,
+            theta=res.theta, locked={q: float(theta[q]) for q in sc.locked}, kind=kind,
+            curvature=float(kappa), driver_indicator=float(raw.get("driver_indicator", 1.0)),
+            clearance=float(raw.get("clearance", math.inf)), clearance_limit="",
+            margin_scale=float(raw.get("margin_scale", 1.0))))
+        ks.append(k)
+        ws.append(float(w))
+    return dps, ks, ws
+
+
+def simulate(robot, pkg, true_params, path, encoder, method: str = "sweep"):
+    """``mrpgen simulate --design plan.json``: measure every planned MRP on the plant.
+    Returns (records, rejections, weights of the records)."""
+    dps, _, ws = read(robot, pkg, path)
+    records, rejected, weights = [], [], []
+    for dp, w in zip(dps, ws):  # one at a time: a rejection keeps the weights aligned
+        rec, rej = D.measure_designs(robot, pkg, true_params, [dp], encoder, method=method)
+        records += rec
+        rejected += rej
+        weights += [w] * len(rec)
+    return records, rejected, weights
+
+
+def write_csv(records, weights, path, robot) -> None:
+    """The measurement CSV (docs/data-format.md) with the plan's weight column."""
+    import csv
+
+    names = list(robot.actuator_names)
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["locked", "driver", "passive", *names, "dx", "weight"])
+        for r, wt in zip(records, weights):
+            w.writerow(["+".join(r.locked), r.driver, r.passive,
+                        *(repr(float(r.readings[n])) for n in names), repr(float(r.dx)),
+                        repr(float(wt))])
+
+
+def print_summary(out: dict) -> None:
+    dx = out["dx"]
+    pm = out["predicted_mean_abs_error"]
+    print(f"{out['robot']}: {out['mrps']} MRPs chosen from {out['candidates']} candidates "
+          f"({out['criterion']}-optimal, {len(out['parameters'])} parameters, dx = {dx:g})")
+    sch = sorted({p["scheme_index"] for p in out["points"]})
+    print(f"  schemes used: {len(sch)} ({', '.join(map(str, sch))})")
+    print("  predicted sigma: " + ", ".join(f"{n} {s:.3g}" for n, s in
+                                            out["predicted_sigma"].items()))
+    print(f"  predicted mean |pi - pi_true|: median {pm['median'] / dx:.3g} dx, "
+          f"p95 {pm['p95'] / dx:.3g} dx (random designs of the same size: p95 "
+          f"{out['random_designs_predicted_p95']['median'] / dx:.3g} dx)")
+    r = out["refinement"]
+    if r:
+        if "criterion_after" in r:
+            print(f"  casadi/IPOPT refinement: {r['ipopt_status']}, criterion "
+                  f"{r['criterion_before']:.5g} -> {r['criterion_after']:.5g} "
+                  f"({'used' if r['used'] else 'not used'}; "
+                  f"{r['points_kept_at_candidate']} points kept at their candidate)")
+        else:
+            print(f"  refinement skipped: {r.get('reason')}")
+    print(f"  time {out['seconds']:.1f} s")

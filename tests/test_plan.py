@@ -1,0 +1,112 @@
+"""`mrpgen plan` on the 4RPR: a feasible plan that beats the paper grid and random designs by
+its predicted sigma, readable by identify, runnable by `simulate --design`."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from conftest import ROOT
+
+import generated.fourrpr as pkg
+from mrpgen import description
+from mrpgen import identify as ident
+from mrpgen.cli import main
+from mrpgen.experiments import fig4
+from mrpgen.experiments import plan as PL
+
+ROBOT = ROOT / "robots" / "4rpr.yaml"
+DX = 1e-4
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return description.load(ROBOT)
+
+
+@pytest.fixture(scope="module")
+def planned(robot, tmp_path_factory):
+    pytest.importorskip("casadi")
+    out = PL.plan(robot, pkg, 32, dx=DX, grid=6, seed=0)
+    path = tmp_path_factory.mktemp("plan") / "plan.json"
+    PL.write(out, path)
+    return out, path
+
+
+def test_plan_is_feasible(robot, planned):
+    out, path = planned
+    assert out["format"] == PL.FORMAT and out["mrps"] == len(out["points"]) == 32
+    lo, hi = pkg.STROKES.T
+    labels = [s.label for s in pkg.SCHEMES]
+    for pt in out["points"]:
+        s = labels.index(pt["scheme"])
+        sc = pkg.SCHEMES[s]
+        theta = np.array([pt["expected"][n] for n in pkg.ACTUATORS])
+        res = pkg.mrp(s, theta, pt["guess"], pkg.NOMINAL, 0)
+        assert res.status == pkg.OK
+        assert np.abs(res.theta - theta).max() < 1e-9  # the generated code finds it again
+        assert np.all((res.theta >= lo) & (res.theta <= hi))
+        assert pt["driver_indicator"] >= 0.1 and pt["driver"] == pkg.ACTUATORS[sc.driver]
+        assert pt["driver_from"] < theta[sc.driver] < pt["driver_to"]
+        assert 0 < pt["weight"] <= 1
+    # distinct points
+    keys = {(p["scheme"], round(p["guess"][0], 9), round(p["guess"][1], 9)) for p in
+            out["points"]}
+    assert len(keys) == 32
+
+
+def test_predicted_sigma_beats_grid_and_random(robot, planned):
+    out, _ = planned
+    plan_p95 = out["predicted_mean_abs_error"]["p95"]
+    grid = fig4.designs(robot, pkg, "grid")
+    c = PL.from_design_points(pkg, grid)
+    grid_p95 = PL.predicted_mean_abs(PL.covariance(c, range(32), DX, weighted=False))["p95"]
+    assert plan_p95 < grid_p95 / 20  # ~0.3 dx against ~13 dx
+    assert plan_p95 < 0.75 * out["random_designs_predicted_p95"]["median"]  # 1.6x here
+    assert plan_p95 < out["random_designs_predicted_p95"]["min"]
+    assert plan_p95 < 0.5 * DX
+
+
+def test_identify_reads_the_plan_and_agrees(robot, planned):
+    out, path = planned
+    rec = ident.records_from_design(robot, pkg, path)
+    assert len(rec.schemes) == 32 and not rec.excluded
+    rec.weights = np.array([p["weight"] for p in out["points"]])
+    res = ident.analyse(robot, pkg, rec, dx=DX)
+    assert res["rank"] == 5
+    for n, s in out["predicted_sigma"].items():
+        assert res["sigma"][n] == pytest.approx(s, rel=1e-6)
+
+
+def test_selection_criteria_and_exchange(robot):
+    dps = fig4.all_scheme_designs(robot, pkg, per_scheme=3, dx=DX)
+    c = PL.from_design_points(pkg, dps)
+    A, scale = PL._rows(c)
+    rng = np.random.default_rng(0)
+    for kind in PL.CRITERIA:
+        idx = PL.select(c, 12, kind)
+        best = float(PL.criterion(A[idx].T @ A[idx], kind, scale))
+        assert len(set(idx)) == 12
+        for _ in range(20):  # no random design of the same size is better
+            r = rng.choice(len(A), 12, replace=False)
+            assert best <= float(PL.criterion(A[r].T @ A[r], kind, scale)) + 1e-12
+
+
+def test_simulate_design_runs_the_plan(planned, tmp_path, capsys):
+    _, path = planned
+    csv = tmp_path / "mrp.csv"
+    assert main(["simulate", str(ROBOT), "--design", str(path), "--dx", "1e-4",
+                 "--random-phase", "--method", "events", "-o", str(csv)]) == 0
+    assert "32 MRP records" in capsys.readouterr().out
+    assert main(["calibrate", str(ROBOT), str(csv), "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    true = [0.001, -0.001, 0.499, 0.499, 0.151]
+    err = np.mean(np.abs(np.array(list(res["parameters"].values())) - true))
+    assert err < 2 * DX
+
+
+def test_plan_cli_bad_input(tmp_path, capsys):
+    assert main(["plan", str(ROBOT), "--mrps", "100000", "--grid", "2", "--no-refine",
+                 "-o", str(tmp_path / "p.json")]) == 2
+    assert "feasible candidate" in capsys.readouterr().err
