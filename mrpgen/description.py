@@ -602,6 +602,11 @@ class _Loader:
                                f"pose: it needs {leg.actuator} = {theta:.6g}, outside the "
                                f"stroke [{leg.stroke[0]:g}, {leg.stroke[1]:g}]")
             centre = 0.5 * (leg.stroke[0] + leg.stroke[1]) if leg.stroke else theta
+            if leg.kind == "crank" and leg.stroke and leg.stroke[1] - leg.stroke[0] > 2 * math.pi:
+                # readings are angles reported in (centre - pi, centre + pi]: one turn at most
+                raise self.err(f"{place}.stroke", f"the stroke of crank leg {leg.name} spans "
+                               f"{leg.stroke[1] - leg.stroke[0]:.6g} rad, more than one turn "
+                               "(2 pi): its readings would be ambiguous")
             legs.append(replace(leg, branch=branch, centre=centre))
             thetas.append(theta)
         return replace(robot, legs=tuple(legs), home_theta=tuple(thetas))

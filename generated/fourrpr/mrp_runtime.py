@@ -1293,7 +1293,8 @@ def record_reason(code) -> str:
     if 0 < code < 1000:
         return "no model MRP near the readings"
     return {RECORD_NOT_FINITE: "reading not finite", RECORD_OUTSIDE_STROKE: "outside stroke",
-            RECORD_NEGATIVE_LENGTH: "negative leg length",
+            RECORD_NEGATIVE_LENGTH: "mirror branch (negative leg length, or a crank or slider "
+                                    "on its other branch)",
             RECORD_MODEL_OUTSIDE_STROKE: "model MRP outside stroke"}.get(
                 code // 1000 * 1000 if code > 0 else -1, "unknown")
 

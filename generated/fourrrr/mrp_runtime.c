@@ -777,7 +777,8 @@ static const char *mrp_record_reason(int code)
     switch (code / 1000 * 1000) {
     case MRP_RECORD_NOT_FINITE: return "reading not finite";
     case MRP_RECORD_OUTSIDE_STROKE: return "outside stroke";
-    case MRP_RECORD_NEGATIVE_LENGTH: return "negative leg length";
+    case MRP_RECORD_NEGATIVE_LENGTH:
+        return "mirror branch (negative leg length, or a crank or slider on its other branch)";
     case MRP_RECORD_MODEL_OUTSIDE_STROKE: return "model MRP outside stroke";
     default: return "unknown";
     }
