@@ -28,7 +28,9 @@ def _variant(tmp_path: Path, title: str) -> Path:
 
 
 def _snapshot(folder: Path) -> dict[str, bytes]:
-    return {p.name: p.read_bytes() for p in sorted(folder.iterdir())}
+    """The package's files; the casadi extras (*.casadi) are built, not kept in the repository."""
+    return {p.name: p.read_bytes() for p in sorted(folder.iterdir())
+            if not p.name.endswith(".casadi")}
 
 
 def _cli(*args, env=None):

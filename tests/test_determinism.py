@@ -63,5 +63,7 @@ def test_shipped_generated_code_is_what_every_seed_gives(hashes, robot):
     files = hashes["12345"][robot]
     name = {"robots/4rpr.yaml": "fourrpr", HEXAPOD: "hexapod7"}[robot]
     for fname, digest in files.items():
+        if fname.endswith(".casadi"):  # binary casadi extras are not kept in the repository
+            continue
         shipped = hashlib.sha256((ROOT / "generated" / name / fname).read_bytes()).hexdigest()
         assert shipped == digest, f"generated/{name}/{fname} differs from a fresh build"

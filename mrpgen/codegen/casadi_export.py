@@ -34,6 +34,12 @@ FILES = ("casadi_closure.casadi", "casadi_ik.casadi", "casadi_indicators.casadi"
          "casadi_mrp.casadi", "casadi_manifest.json")
 
 
+#: sympy function -> casadi function of one argument (the robot-file whitelist's functions and
+#: what sympy derives from them: Abs from sqrt(k**2), sign from its derivative)
+UNARY = {sp.sin: "sin", sp.cos: "cos", sp.tan: "tan", sp.asin: "asin", sp.acos: "acos",
+         sp.atan: "atan", sp.exp: "exp", sp.log: "log", sp.Abs: "fabs", sp.sign: "sign"}
+
+
 def _converter(ca, env: dict):
     """sympy expression -> SX over ``env`` (symbol -> SX), memoised per node."""
     memo: dict = {}
@@ -73,10 +79,10 @@ def _converter(ca, env: dict):
                 out = 1.0 / out
             else:
                 out = conv(b) ** conv(x)
-        elif isinstance(e, sp.sin):
-            out = ca.sin(conv(e.args[0]))
-        elif isinstance(e, sp.cos):
-            out = ca.cos(conv(e.args[0]))
+        elif type(e) in UNARY:  # the expression whitelist's functions, and what sympy makes
+            out = getattr(ca, UNARY[type(e)])(conv(e.args[0]))
+        elif e is sp.pi:
+            out = ca.SX(float(e))
         elif isinstance(e, sp.atan2):
             out = ca.atan2(conv(e.args[0]), conv(e.args[1]))
         elif e.is_Symbol:
@@ -170,7 +176,10 @@ def files(model, lowered) -> dict[str, str]:
         import casadi as ca
     except ImportError:
         return {}
-    funcs, manifest = build_functions(ca, model, lowered)
+    try:
+        funcs, manifest = build_functions(ca, model, lowered)
+    except ValueError as exc:  # an expression casadi has no counterpart for: no extras
+        return {"casadi_manifest.json": json.dumps({"skipped": str(exc)}, indent=1) + "\n"}
     out = {}
     with tempfile.TemporaryDirectory() as tmp:
         for key in ("closure", "ik", "indicators", "mrp"):
