@@ -69,7 +69,8 @@ def compare(robot: RobotDescription, pkg, samples: int = 100, seed: int = 0,
         th_closed = ref.ik(x)
         jref = ref.closure_jacobian_pose(x)
         fref = np.array([ref.indicator(x, s) for s in subsets])
-        scale_f = np.array([np.prod(np.linalg.norm(jref[list(s)], axis=1)) for s in subsets])
+        rows_ref = ref.indicator_rows(x)
+        scale_f = np.array([np.prod(np.linalg.norm(rows_ref[list(s)], axis=1)) for s in subsets])
         # FK from a guess near x (far guesses may reach another assembly mode, as they should)
         span = np.where(np.arange(len(x)) < robot.dim, 0.01, 0.05)
         guesses = [x + span * rng.uniform(-1, 1, len(x)) for _ in subsets]

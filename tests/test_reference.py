@@ -147,12 +147,18 @@ def test_closure_jacobians_vs_fd(case):
 
 
 def test_indicator_is_subset_determinant(case):
+    """F_S = det of the indicator rows, S sorted. Planar: the pose gradients. Spatial: the twist
+    rows, and det of the Euler-angle pose gradients is F_S times det of the Euler-rate map
+    omega = E(x) d(roll, pitch, yaw)/dt, cos(pitch) for R = Rz Ry Rx."""
     robot, ref, poses = case
     pose = poses[1]
     jac = ref.closure_jacobian_pose(pose)
+    rows = ref.indicator_rows(pose)
+    factor = math.cos(pose[4]) if robot.space == "spatial" else 1.0
     for subset in ref.subsets():
-        assert ref.indicator(pose, subset[::-1]) == pytest.approx(
-            np.linalg.det(jac[list(subset)]), rel=1e-12)
+        f = ref.indicator(pose, subset[::-1])
+        assert f == pytest.approx(np.linalg.det(rows[list(subset)]), rel=1e-12)
+        assert f * factor == pytest.approx(np.linalg.det(jac[list(subset)]), rel=1e-9)
 
 
 # ----------------------------------------------------------------------------- full chains

@@ -9,7 +9,10 @@ oriented so that dg_k/dtheta_k < 0 on the home assembly branch (prismatic: branc
 plain |B - A|^2 - (offset + theta)^2). Rows r_k = dg_k/dx form the pose Jacobian. The indicator
 of a delta-subset S of legs is F_S = det[r_k, k in S] (docs/method.md §3), with each r_k taken at
 the reading the pose implies (E_k from the inverse kinematics of x), so F_S is a function of the
-pose alone: theta_dot_i = (g_j,theta / g_i,theta) F_{l+i} / F_{l+j}.
+pose alone: theta_dot_i = (g_j,theta / g_i,theta) F_{l+i} / F_{l+j}. For a spatial platform the
+indicator rows are in twist coordinates, r_k = dg_k/d(v, omega) (twist_row): the Euler-angle
+rows dg_k/dx equal them times the Euler-rate map, whose determinant cos(pitch) would add a
+spurious zero to every indicator at pitch = +-pi/2.
 Determinants are Laplace expansions on shared minors (every minor of the first columns computed
 once for all subsets). Their gradients are not generated per subset: the model exports the
 derivatives of every leg's row (d r_k / dx, d r_k / dparams, reverse mode on the program), and
@@ -145,6 +148,17 @@ class MovingLeg:
         return sp.Float(centre) + sp.atan2(sq * cr - cq * sr, cq * cr + sq * sr)
 
 
+def twist_row(prog: Program, k: int, w: list, arm: list) -> list:
+    """The row of a spatial leg in twist coordinates: dg = w . dB with dB = v + omega x (R b),
+    so dg = [w, (R b) x w] . (v, omega) (v the platform origin's velocity, omega the angular
+    velocity, both in the base frame). Unlike dg/d(roll, pitch, yaw) it has no factor that
+    vanishes at pitch = +-pi/2: indicators from these rows have no spurious zeros there."""
+    w = [prog.assign(e, f"w{k}_{i}") for i, e in enumerate(w)]
+    cross = [arm[1] * w[2] - arm[2] * w[1], arm[2] * w[0] - arm[0] * w[2],
+             arm[0] * w[1] - arm[1] * w[0]]
+    return w + [prog.assign(e, f"q{k}_{3 + i}") for i, e in enumerate(cross)]
+
+
 def derive(robot: RobotDescription, check_samples: int = 20) -> SymbolicModel:
     """Derive the symbolic model of ``robot``; raises MrpgenError on architectural singularity."""
     t0 = time.perf_counter()
@@ -163,15 +177,19 @@ def derive(robot: RobotDescription, check_samples: int = 20) -> SymbolicModel:
     rot = rot.applyfunc(lambda e: prog.assign(e, None) if not e.is_Atom else e)
     g, jac_x, jac_p, jac_theta, ik, rows = [], [], [], [], [], []
     cache: dict = {}
+    twist = robot.space == "spatial" and robot.platform_type == "frame"
     for k, leg in enumerate(robot.legs):
         a = [ex.to_sympy(c, by_name) for c in robot.base_points[leg.base]]
         b = [ex.to_sympy(c, by_name) for c in robot.platform_points[leg.platform]]
         offset = ex.to_sympy(leg.offset, by_name)
-        end = [x[i] + sum(rot[i, j] * b[j] for j in range(d)) for i in range(d)]
+        arm = [sum(rot[i, j] * b[j] for j in range(d)) for i in range(d)]  # R b
+        end = [x[i] + arm[i] for i in range(d)]
         if leg.kind == "prismatic":
             vec = [prog.assign(end[i] - a[i], f"d{k}_{i}") for i in range(d)]
             g.append(sum(v * v for v in vec) - (offset + theta[k]) ** 2)
             ik.append(sp.sqrt(sum(v * v for v in vec)) - offset)
+            if twist:
+                rows.append((k, twist_row(prog, k, [2 * v for v in vec], arm)))
             continue
         moving = MovingLeg(prog, robot.space, leg, k, a, end, offset, by_name)
         vec = [prog.assign(end[i] - e, f"d{k}_{i}")
@@ -180,6 +198,9 @@ def derive(robot: RobotDescription, check_samples: int = 20) -> SymbolicModel:
         ik.append(moving.reading(leg.centre))
         # the indicator row: dg/dx at the anchor the pose implies (E from the pose, held fixed)
         held = [prog.assign(end[i] - e, f"h{k}_{i}") for i, e in enumerate(moving.implied())]
+        if twist:
+            rows.append((k, twist_row(prog, k, [-2 * leg.branch * h for h in held], arm)))
+            continue
         dend = [prog.gradient(end[i], x, cache, name=f"jb{k}{i}_") for i in range(d)]
         rows.append((k, [prog.assign(-2 * leg.branch * sum(held[i] * dend[i][j]
                                                              for i in range(d)), f"q{k}_{j}")

@@ -456,14 +456,34 @@ class PinocchioReference:
                 return x, "ok"
         return x, "no_convergence"
 
+    def indicator_rows(self, pose: Sequence[float], theta: Sequence[float] | None = None
+                       ) -> np.ndarray:
+        """The rows the indicators are determinants of. Planar and point platforms: the pose
+        gradients r_k (closure_jacobian_pose). A spatial frame: the gradients with respect to
+        the platform twist (v, omega) (origin velocity and angular velocity in the base
+        frame): with u_k = -2 beta_k (B_k - E_k), dg_k = u_k . (v + omega x (B_k - O)), so the
+        row is [u_k, (B_k - O) x u_k]; B_k, E_k and the platform origin O are Pinocchio's frame
+        placements. No factor of the Euler-rate map: no zero at pitch = +-pi/2."""
+        if self.robot.space != "spatial" or self.robot.platform_type == "point":
+            return self.closure_jacobian_pose(pose, theta)
+        th = None if all(e is None for e in self._elbow) else self._theta_or_ik(pose, theta)
+        v, _, beta = self._ends(pose, th)
+        origin = self.data.oMi[self._platform_joint].translation
+        out = np.empty((self.m, 6))
+        for k, fb in enumerate(self._fid_platform):
+            u = -2.0 * beta[k] * v[k]
+            out[k, :3] = u
+            out[k, 3:] = np.cross(self.data.oMf[fb].translation - origin, u)
+        return out
+
     def indicator(self, pose: Sequence[float], subset: Sequence[int],
                   theta: Sequence[float] | None = None) -> float:
-        """F_S(x) = det of the rows r_k, k in S ascending (S a delta-subset of legs), with the
-        elbows at ``theta`` (default: the closed readings ``ik(pose)``)."""
+        """F_S(x) = det of the indicator rows k in S ascending (S a delta-subset of legs), with
+        the elbows at ``theta`` (default: the closed readings ``ik(pose)``)."""
         sel = sorted(subset)
         if len(sel) != self.dof:
             raise ValueError(f"an indicator needs {self.dof} legs, got {sel}")
-        return float(np.linalg.det(self.closure_jacobian_pose(pose, theta)[sel]))
+        return float(np.linalg.det(self.indicator_rows(pose, theta)[sel]))
 
     # ------------------------------------------------------------------ full chains
     def leg_joint_configuration(self, pose: Sequence[float],
