@@ -133,7 +133,9 @@ def cmd_calibrate(args) -> int:
     pkg = _generated(robot, args.generated)
     names = args.calibrate.split(",") if args.calibrate else None
     out = cal.run(robot, pkg, args.data, args.use_driver, names, args.engine, args.max_iter,
-                  args.dx, not args.no_gauge_fix)
+                  args.dx, not args.no_gauge_fix, noise=args.noise,
+                  outlier_threshold=args.outlier_threshold,
+                  outlier_test=not args.no_outlier_test, validate=args.validate)
     if args.plot:
         cal.plot(out, args.plot)
     if args.json:
@@ -346,7 +348,19 @@ def parser() -> argparse.ArgumentParser:
     c.add_argument("--max-iter", type=_int_in(0, 1000), default=20,
                    help="Gauss-Newton iterations at most (0..1000)")
     c.add_argument("--dx", type=_finite(0.0), help="encoder resolution [m]: per-record "
-                   "residuals in units of dx (default: metres)")
+                   "residuals in units of dx (default: metres); without --noise also the "
+                   "noise model, sigma = dx/sqrt(12) on every reading")
+    c.add_argument("--noise", metavar="SIGMA|KIND=SIGMA,...", help="reading noise [m]: one "
+                   "value, or per kind locked=,driver=,passive= (a plain value: the default "
+                   "of the others); sigma of the estimate propagated from it, and the outlier "
+                   "test")
+    c.add_argument("--outlier-threshold", type=_finite(0.0), metavar="T", help="exclude the "
+                   "record of the largest |normalised residual| beyond T and re-fit, repeated "
+                   "(default 4 with a noise model; without one the residuals are normalised "
+                   "by a robust scale and the test runs only when T is given)")
+    c.add_argument("--no-outlier-test", action="store_true", help="use every record")
+    c.add_argument("--validate", metavar="CSV", help="held-out measurement file: predict "
+                   "every record with the estimate, per-record and rms errors")
     c.add_argument("--no-gauge-fix", action="store_true", help="on a rank-deficient set stop "
                    "(no estimate) instead of holding the parameters outside the base set")
     c.add_argument("--plot", metavar="PNG")

@@ -311,18 +311,19 @@ def random_candidates(robot, pkg, per_scheme=4, seed=0, tries=100) -> Records:
     return out
 
 
-def locked_sensitivity(pkg, rec: Records, params=None) -> np.ndarray:
+def locked_sensitivity(pkg, rec: Records, params=None, driver: bool = False) -> np.ndarray:
     """(n, M) at ``params`` (default: where the records were located): d theta0_i / d theta_a
     of each record's model MRP reading with respect to its locked readings a (0 for the
     others), by implicit differentiation of {g_l = 0, F = 0}:
-    dx/dtheta_l = -A^-1 [dg_l/dtheta_l; 0], A = [dg_l/dx; dF/dx]; theta_i from g_i = 0."""
+    dx/dtheta_l = -A^-1 [dg_l/dtheta_l; 0], A = [dg_l/dx; dF/dx]; theta_i from g_i = 0.
+    ``driver``: the same for the driver's model reading theta0_j (``calibrate --use-driver``)."""
     if params is None:
         params = rec.params
     p = np.array(pkg.NOMINAL if params is None else params, dtype=float)
     out = np.zeros((len(rec.schemes), pkg.M))
     for r, (s, k, x) in enumerate(zip(rec.schemes, rec.passive, rec.poses)):
         sc = pkg.SCHEMES[s]
-        i, locked = sc.passive[k], list(sc.locked)
+        i, locked = (sc.driver if driver else sc.passive[k]), list(sc.locked)
         theta = pkg.ik(x, p)  # the model readings there (locked: as given)
         jx = pkg.jacobian_pose(x, theta, p).reshape(pkg.M, pkg.NPOSE)
         jt = np.asarray(pkg.jacobian_theta(x, theta, p)).reshape(pkg.M, pkg.M)
