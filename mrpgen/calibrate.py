@@ -347,6 +347,7 @@ def _propagate(robot, pkg, meas, out, model, use_driver) -> dict | None:
         med = np.median(np.abs(t))
         robust = MAD_SCALE * med if med > 0 else 1.0
     return {"t": t / robust, "lines": lines, "schemes": schemes, "names": names,
+            "sd": robust * np.sqrt(np.maximum(var_e, 0.0) / w),
             "sigma": sigma, "cov": cov / np.outer(scale, scale), "robust": robust, "sig": sig,
             "est": est}
 

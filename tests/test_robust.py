@@ -1,0 +1,287 @@
+"""Robust estimation in mrpgen calibrate (docs/calibration.md, "Noise model", "Outliers",
+"Held-out validation"), checked by value.
+
+* outliers: the paper's 32-record grid simulated on the Pinocchio plant (Δx = 1e-4), 1, 2 and 5
+  records corrupted by 5·Δx .. 5 cm: every corrupted CSV line flagged (outlier test or
+  screening), no clean line flagged, the estimate's error within 2x of the clean fit's; both
+  engines; the clean file flags nothing;
+* sigma propagated from a per-kind noise model against a seeded Monte Carlo of calibrations
+  (C driver, noise on every reading, locked and passive of different size): ratio 0.8..1.25
+  for the 5 parameters of the 4RPR and the 14 base parameters of fourrpr20 (gauge-fixed); the
+  predicted standard deviation of every residual (hat matrix, locked propagation) against the
+  Monte Carlo spread of the driver's residuals;
+* --validate: the prediction errors of the training file are its residuals; exact fourrpr20
+  records held out are predicted to 1e-10 by a gauge-fixed estimate that differs from the
+  plant by a rigid motion (gauge-invariant);
+* bad --noise / --validate input: one-line errors.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from conftest import ROOT
+from test_identify import _exact_records, f20, f20_records  # noqa: F401 (fixtures)
+
+from mrpgen import calibrate as C
+from mrpgen import identify as I
+from mrpgen.data import write_measurements
+from mrpgen.description import load
+from mrpgen.experiments.plant import paper_plant_params
+from mrpgen.package import load_package
+
+DX = 1e-4
+TRIALS = 300
+
+
+@pytest.fixture(scope="module")
+def rpr():
+    return load(ROOT / "robots" / "4rpr.yaml"), load_package(ROOT / "generated" / "fourrpr")
+
+
+@pytest.fixture(scope="module")
+def grid_csv(tmp_path_factory):
+    """The paper's grid on the plant, quantised to Δx (the command of docs/calibration.md)."""
+    path = tmp_path_factory.mktemp("robust") / "mrp.csv"
+    subprocess.run([sys.executable, "-m", "mrpgen.cli", "simulate", "robots/4rpr.yaml",
+                    "--points", "grid", "--dx", str(DX), "--seed", "0", "-o", str(path)],
+                   cwd=ROOT, check=True, capture_output=True)
+    return path
+
+
+def _error(out, pkg, true):
+    """Mean |pi - pi_true| in Δx (as fig4)."""
+    est = np.array([out["parameters"][q] for q in pkg.PARAMETERS])
+    return float(np.mean(np.abs(est - true))) / DX
+
+
+def _corrupt(src, dst, lines, offsets):
+    """Add offsets [m] to the passive reading of the records at CSV ``lines``."""
+    text = src.read_text().splitlines()
+    head = text[0].split(",")
+    for ln, off in zip(lines, offsets):
+        f = text[ln - 1].split(",")
+        col = head.index(f[head.index("passive")])
+        f[col] = repr(float(f[col]) + off)
+        text[ln - 1] = ",".join(f)
+    dst.write_text("\n".join(text) + "\n")
+
+
+@pytest.fixture(scope="module")
+def clean(rpr, grid_csv):
+    robot, pkg = rpr
+    out = C.run(robot, pkg, str(grid_csv), engine="c", dx=DX)
+    return out, _error(out, pkg, paper_plant_params(robot))
+
+
+def test_clean_file_flags_nothing(clean):
+    out, err = clean
+    assert out["status"] == "converged" and out["outliers"] == [] and out["records_used"] == 32
+    assert out["outlier_threshold"] == C.OUTLIER_THRESHOLD
+    assert max(abs(r["normalised"]) for r in out["record_residuals"]) < 3.0
+    assert 1.0 < err < 6.0  # the paper's grid: ~3.2 dx (docs/calibration.md)
+
+
+CASES = [
+    ([5], [5 * DX]),
+    ([17], [0.03]),
+    ([5, 20], [5 * DX, 0.05]),
+    ([3, 9, 14, 22, 30], [5 * DX] * 5),
+    ([3, 9, 14, 22, 30], [5 * DX, -50 * DX, 1e-3, -0.01, 0.05]),
+]
+
+
+@pytest.mark.parametrize("engine", ["python", "c"])
+@pytest.mark.parametrize("lines, offsets", CASES)
+def test_corrupted_records_are_flagged_and_the_estimate_holds(rpr, grid_csv, clean, tmp_path,
+                                                              lines, offsets, engine):
+    if engine == "python" and len(lines) < 5 and offsets[-1] < 0.01:
+        pytest.skip("the two engines agree bit for bit; python on the heavy cases only")
+    robot, pkg = rpr
+    path = tmp_path / "bad.csv"
+    _corrupt(grid_csv, path, lines, offsets)
+    out = C.run(robot, pkg, str(path), engine=engine, dx=DX)
+    assert out["status"] == "converged", out["message"]
+    flagged = {f["line"] for f in out["outliers"]}
+    screened = {e["line"] for e in out["records_excluded"]}
+    assert flagged | screened == set(lines), (flagged, screened)
+    assert out["records_used"] == 32 - len(lines)
+    err = _error(out, pkg, paper_plant_params(robot))
+    assert err <= 2 * clean[1], (err, clean[1])
+    for f in out["outliers"]:  # reported at the final estimate, in dx, with its scheme
+        off = offsets[lines.index(f["line"])] / DX
+        assert f["scheme"].startswith("lock theta1+theta4") and f["reason"]
+        if np.isfinite(f["residual"]):
+            assert abs(f["residual"] - off) < 0.5 * abs(off) + 2
+    # nothing left beyond the threshold
+    assert max(abs(r["normalised"]) for r in out["record_residuals"]) <= C.OUTLIER_THRESHOLD
+
+
+def test_outlier_test_off_keeps_the_bad_record(rpr, grid_csv, clean, tmp_path):
+    """The same 50 dx record with the test off: used, and the estimate ruined (the issue's
+    85 dx case; this is what the test prevents)."""
+    robot, pkg = rpr
+    path = tmp_path / "bad.csv"
+    _corrupt(grid_csv, path, [5], [50 * DX])
+    out = C.run(robot, pkg, str(path), engine="c", dx=DX, outlier_test=False)
+    assert out["outliers"] == [] and out["records_used"] == 32
+    assert _error(out, pkg, paper_plant_params(robot)) > 10 * clean[1]
+    # without a noise model the test runs on request, normalised by a robust scale
+    out = C.run(robot, pkg, str(path), engine="c", outlier_threshold=4.0)
+    assert [f["line"] for f in out["outliers"]] == [5] and out["residual_unit"] == "m"
+
+
+# ----------------------------------------------------------------------------- sigma
+
+
+def _monte_carlo(pkg, schemes, passive, exact, names, sig, trials, seed):
+    """Calibrations (C driver) of ``exact`` readings with Gaussian noise per kind: the spread
+    of the estimate of ``names`` and of every record's residual."""
+    lib = pkg.c_library()
+    rng = np.random.default_rng(seed)
+    cols = [list(pkg.PARAMETERS).index(q) for q in names]
+    s = np.zeros_like(exact)
+    for r, sc in enumerate(pkg.SCHEMES[j] for j in schemes):
+        s[r, list(sc.locked)] = sig["locked"]
+        s[r, sc.passive[passive[r]]] = sig["passive"]
+        s[r, sc.driver] = sig["driver"]
+    est, res = [], []
+    for _ in range(trials):
+        noisy = exact + s * rng.standard_normal(exact.shape)
+        c = lib.calibrate(schemes, noisy, passive, calibrate=names)
+        assert c["status"] == "ok" and c["records_used"] == len(exact), c["status"]
+        est.append(c["parameters"][cols])
+        res.append(np.asarray(c["residuals"])[:, 0])
+    return np.array(est).std(axis=0, ddof=1), np.array(res).std(axis=0, ddof=1)
+
+
+def _exact_csv(robot, pkg, rec, true, path):
+    rec, exact = _exact_records(pkg, rec, true)
+    write_measurements(path, robot, rec.schemes, rec.passive, exact)
+    return rec, exact
+
+
+SIG = {"locked": 1e-5, "driver": 0.0, "passive": 2e-5}
+
+
+@pytest.mark.parametrize("which", ["fourrpr", "fourrpr20"])
+def test_propagated_sigma_matches_a_monte_carlo(which, rpr, f20, f20_records,  # noqa: F811
+                                                tmp_path):
+    if which == "fourrpr":
+        robot, pkg = rpr
+        rec = I.random_candidates(robot, pkg, per_scheme=6, seed=0)
+        names, offset = None, 1e-3
+    else:
+        (robot, pkg), rec = f20, f20_records
+        names, offset = list(pkg.PARAMETERS), 1e-3
+    rng = np.random.default_rng(5)
+    true = pkg.NOMINAL + offset * rng.uniform(-1, 1, pkg.NPARAMS)
+    path = tmp_path / "exact.csv"
+    rec, exact = _exact_csv(robot, pkg, rec, true, path)
+    noise = ",".join(f"{k}={v}" for k, v in SIG.items())
+    out = C.run(robot, pkg, str(path), names=names, engine="c", noise=noise)
+    assert out["status"] == "converged" and out["records_used"] == len(exact)
+    assert out["sigma_source"].startswith("noise model")
+    base = list(out["sigma"])
+    assert len(base) == (5 if which == "fourrpr" else 14)
+    sd_est, sd_res = _monte_carlo(pkg, rec.schemes, rec.passive, exact, base, SIG, TRIALS, 11)
+    ratio = np.array([out["sigma"][q] for q in base]) / sd_est
+    assert np.all((ratio > 0.8) & (ratio < 1.25)), dict(zip(base, ratio.round(3)))
+    # the predicted sd of every residual (1 - h_kk and the locked propagation)
+    stats = C._propagate(robot, pkg, C._subset(_meas(rec, exact), range(len(exact))),
+                         dict(out, _residuals=[{"line": ln} for ln in range(2, 2 + len(exact))]),
+                         C.noise_model(SIG), False)
+    rr = stats["sd"] / sd_res
+    assert np.all((rr > 0.8) & (rr < 1.25)), rr.round(3)
+    # the passive-only figure (the driver's old assumption) misses
+    passive_only = C.run(robot, pkg, str(path), names=names, engine="c",
+                         noise={"locked": 0.0, "driver": 0.0, "passive": SIG["passive"]})
+    assert max(sd_est[j] / passive_only["sigma"][q] for j, q in enumerate(base)) > 1.3
+
+
+def _meas(rec, readings):
+    from types import SimpleNamespace
+
+    n = len(rec.schemes)
+    return SimpleNamespace(schemes=rec.schemes, passive=rec.passive, readings=readings,
+                           weights=np.ones(n), rows=list(range(2, 2 + n)))
+
+
+# ----------------------------------------------------------------------------- validate
+
+
+def test_validate_on_the_training_file_gives_its_residuals(rpr, grid_csv):
+    robot, pkg = rpr
+    out = C.run(robot, pkg, str(grid_csv), engine="c", dx=DX, validate=str(grid_csv))
+    v = out["validation"]
+    res = {r["line"]: r["residual"] for r in out["record_residuals"]}
+    assert [r["line"] for r in v["records"]] == list(res)
+    assert max(abs(r["error"] - res[r["line"]]) for r in v["records"]) < 1e-8
+    rms = np.sqrt(np.mean([r["error"] ** 2 for r in v["records"]]))
+    assert v["rms"] == pytest.approx(rms) and 0.2 < v["rms"] < 1.0  # in dx
+
+
+def test_validate_is_gauge_invariant(f20, f20_records, tmp_path):  # noqa: F811
+    """fourrpr20, all 20 parameters (6 held): exact held-out records predicted to 1e-10 by
+    an estimate that differs from the plant by a rigid motion."""
+    robot, pkg = f20
+    rng = np.random.default_rng(9)
+    true = pkg.NOMINAL + 1e-3 * rng.uniform(-1, 1, pkg.NPARAMS)
+    rec, exact = _exact_records(pkg, f20_records, true)
+    train, val = tmp_path / "train.csv", tmp_path / "val.csv"
+    write_measurements(train, robot, rec.schemes[::2], rec.passive[::2], exact[::2])
+    write_measurements(val, robot, rec.schemes[1::2], rec.passive[1::2], exact[1::2])
+    out = C.run(robot, pkg, str(train), names=list(pkg.PARAMETERS), engine="c",
+                validate=str(val))
+    assert out["held"] and len(out["held"]["parameters"]) == 6
+    est = np.array([out["parameters"][q] for q in pkg.PARAMETERS])
+    assert np.abs(est - true).max() > 1e-4  # not the plant's parameters ...
+    v = out["validation"]
+    assert len(v["records"]) == len(exact[1::2]) and v["rms"] < 1e-10  # ... its readings
+    nominal = C.predict(robot, pkg, C._subset(_meas(I.subset(rec, range(1, len(exact), 2)),
+                                                    exact[1::2]), range(len(exact[1::2]))),
+                        pkg.NOMINAL)
+    assert nominal["rms"] > 1e-4  # the check has teeth: the nominal model misses
+
+
+# ----------------------------------------------------------------------------- CLI
+
+
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "mrpgen.cli", *args], cwd=ROOT,
+                          capture_output=True, text=True)
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["--noise", "foo=1e-5"], "--noise: unknown reading kind 'foo'"),
+    (["--noise", "locked=1e-5"], "--noise: no value for the passive readings"),
+    (["--noise", "locked=-1,passive=1"], "expected a finite number >= 0"),
+    (["--noise", "1e-5,2e-5"], "more than one plain value"),
+    (["--noise", "passive=1,passive=2"], "passive given twice"),
+    (["--validate", "/nonexistent.csv"], "/nonexistent.csv"),
+])
+def test_bad_input_is_one_line(grid_csv, args, needle):
+    p = _cli("calibrate", "robots/4rpr.yaml", str(grid_csv), *args)
+    assert p.returncode == 2 and needle in p.stderr and len(p.stderr.splitlines()) == 1, \
+        p.stderr
+    assert "Traceback" not in p.stderr
+
+
+def test_cli_table_and_json(grid_csv, tmp_path):
+    bad = tmp_path / "bad.csv"
+    _corrupt(grid_csv, bad, [5], [50 * DX])
+    p = _cli("calibrate", "robots/4rpr.yaml", str(bad), "--dx", str(DX), "--validate",
+             str(grid_csv), "--json")
+    assert p.returncode == 0, p.stderr
+    d = json.loads(p.stdout)
+    assert [f["line"] for f in d["outliers"]] == [5]
+    assert d["outliers"][0]["residual"] == pytest.approx(50, abs=5)
+    assert d["validation"]["rms"] < 2 * 8  # line 5 of the validation file is the clean one
+    t = _cli("calibrate", "robots/4rpr.yaml", str(bad), "--noise", "3e-5")
+    assert t.returncode == 0, t.stderr
+    assert "outlier test (|normalised residual| > 4, re-fit): 1 record(s) excluded" in t.stdout
+    assert "    line      5  residual +0.00497" in t.stdout
