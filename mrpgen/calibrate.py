@@ -470,6 +470,8 @@ def summary(out: dict) -> str:
             else f"{out['status']}: {len(out['sigma'])} parameters NOT estimated")
     if out.get("held"):
         head += f" ({len(out['held']['parameters'])} held)"
+    if out.get("outliers"):
+        head += f" ({len(out['outliers'])} outlier(s) excluded)"
     return (f"{head} from {out['records_used']} MRPs, rms residual before {rms0:.3g} after "
             f"{rms1:.3g}, condition {out['condition']:.3g}")
 
