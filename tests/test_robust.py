@@ -7,7 +7,8 @@
   engines; the clean file flags nothing;
 * sigma propagated from a per-kind noise model against a seeded Monte Carlo of calibrations
   (C driver, noise on every reading, locked and passive of different size): ratio 0.8..1.25
-  for the 5 parameters of the 4RPR and the 14 base parameters of fourrpr20 (gauge-fixed); the
+  for the 5 parameters of the 4RPR (also with --use-driver: correlated rows) and the 14 base
+  parameters of fourrpr20 (gauge-fixed); the
   predicted standard deviation of every residual (hat matrix, locked propagation) against the
   Monte Carlo spread of the driver's residuals;
 * --validate: the prediction errors of the training file are its residuals; exact fourrpr20
@@ -45,10 +46,12 @@ def rpr():
 
 @pytest.fixture(scope="module")
 def grid_csv(tmp_path_factory):
-    """The paper's grid on the plant, quantised to Δx (the command of docs/calibration.md)."""
+    """The paper's grid on the plant, quantised to Δx (the command of docs/calibration.md,
+    with the sweep's exact limit, 2.5x faster; the same calibration figures)."""
     path = tmp_path_factory.mktemp("robust") / "mrp.csv"
     subprocess.run([sys.executable, "-m", "mrpgen.cli", "simulate", "robots/4rpr.yaml",
-                    "--points", "grid", "--dx", str(DX), "--seed", "0", "-o", str(path)],
+                    "--points", "grid", "--dx", str(DX), "--seed", "0", "--method", "events",
+                    "-o", str(path)],
                    cwd=ROOT, check=True, capture_output=True)
     return path
 
@@ -138,7 +141,7 @@ def test_outlier_test_off_keeps_the_bad_record(rpr, grid_csv, clean, tmp_path):
 # ----------------------------------------------------------------------------- sigma
 
 
-def _monte_carlo(pkg, schemes, passive, exact, names, sig, trials, seed):
+def _monte_carlo(pkg, schemes, passive, exact, names, sig, trials, seed, use_driver=False):
     """Calibrations (C driver) of ``exact`` readings with Gaussian noise per kind: the spread
     of the estimate of ``names`` and of every record's residual."""
     lib = pkg.c_library()
@@ -152,7 +155,7 @@ def _monte_carlo(pkg, schemes, passive, exact, names, sig, trials, seed):
     est, res = [], []
     for _ in range(trials):
         noisy = exact + s * rng.standard_normal(exact.shape)
-        c = lib.calibrate(schemes, noisy, passive, calibrate=names)
+        c = lib.calibrate(schemes, noisy, passive, calibrate=names, use_driver=use_driver)
         assert c["status"] == "ok" and c["records_used"] == len(exact), c["status"]
         est.append(c["parameters"][cols])
         res.append(np.asarray(c["residuals"])[:, 0])
@@ -165,13 +168,16 @@ def _exact_csv(robot, pkg, rec, true, path):
     return rec, exact
 
 
-SIG = {"locked": 1e-5, "driver": 0.0, "passive": 2e-5}
+SIG = {"locked": 1e-5, "driver": 1.5e-5, "passive": 2e-5}
 
 
-@pytest.mark.parametrize("which", ["fourrpr", "fourrpr20"])
+@pytest.mark.parametrize("which", ["fourrpr", "fourrpr-driver", "fourrpr20"])
 def test_propagated_sigma_matches_a_monte_carlo(which, rpr, f20, f20_records,  # noqa: F811
                                                 tmp_path):
-    if which == "fourrpr":
+    """--use-driver (fourrpr-driver): two residual rows per record, correlated through the
+    shared locked readings (the pair covariance)."""
+    drv = which == "fourrpr-driver"
+    if which.startswith("fourrpr") and which != "fourrpr20":
         robot, pkg = rpr
         rec = I.random_candidates(robot, pkg, per_scheme=6, seed=0)
         names, offset = None, 1e-3
@@ -183,23 +189,25 @@ def test_propagated_sigma_matches_a_monte_carlo(which, rpr, f20, f20_records,  #
     path = tmp_path / "exact.csv"
     rec, exact = _exact_csv(robot, pkg, rec, true, path)
     noise = ",".join(f"{k}={v}" for k, v in SIG.items())
-    out = C.run(robot, pkg, str(path), names=names, engine="c", noise=noise)
+    out = C.run(robot, pkg, str(path), names=names, engine="c", noise=noise, use_driver=drv)
     assert out["status"] == "converged" and out["records_used"] == len(exact)
     assert out["sigma_source"].startswith("noise model")
     base = list(out["sigma"])
-    assert len(base) == (5 if which == "fourrpr" else 14)
-    sd_est, sd_res = _monte_carlo(pkg, rec.schemes, rec.passive, exact, base, SIG, TRIALS, 11)
+    assert len(base) == (14 if which == "fourrpr20" else 5)
+    sd_est, sd_res = _monte_carlo(pkg, rec.schemes, rec.passive, exact, base, SIG, TRIALS, 11,
+                                  drv)
     ratio = np.array([out["sigma"][q] for q in base]) / sd_est
     assert np.all((ratio > 0.8) & (ratio < 1.25)), dict(zip(base, ratio.round(3)))
     # the predicted sd of every residual (1 - h_kk and the locked propagation)
     stats = C._propagate(robot, pkg, C._subset(_meas(rec, exact), range(len(exact))),
                          dict(out, _residuals=[{"line": ln} for ln in range(2, 2 + len(exact))]),
-                         C.noise_model(SIG), False)
-    rr = stats["sd"] / sd_res
+                         C.noise_model(SIG), drv)
+    rr = stats["sd"][: len(exact)] / sd_res
     assert np.all((rr > 0.8) & (rr < 1.25)), rr.round(3)
     # the passive-only figure (the driver's old assumption) misses
-    passive_only = C.run(robot, pkg, str(path), names=names, engine="c",
-                         noise={"locked": 0.0, "driver": 0.0, "passive": SIG["passive"]})
+    passive_only = C.run(robot, pkg, str(path), names=names, engine="c", use_driver=drv,
+                         noise={"locked": 0.0, "driver": SIG["driver"],
+                                "passive": SIG["passive"]})
     assert max(sd_est[j] / passive_only["sigma"][q] for j, q in enumerate(base)) > 1.3
 
 
