@@ -140,7 +140,7 @@ def run(robot, pkg, csv_path: str, use_driver: bool = False, names: list[str] | 
             line, scheme, t = worst["line"], worst["scheme"], float("nan")
         if line is None:
             # held-out test of the excluded records at this estimate: re-admit those that fit
-            back = [] if readmitted or not flagged else [
+            back = [] if readmitted or not flagged or stats is None else [
                 f for f, th in zip(flagged, _held_out(robot, pkg, meas, flagged, out, stats,
                                                       model, use_driver))
                 if np.isfinite(th) and abs(th) <= threshold]
@@ -209,12 +209,17 @@ def run(robot, pkg, csv_path: str, use_driver: bool = False, names: list[str] | 
     out["validation"] = None
     if validate is not None:
         vm = read_measurements(validate, robot)
-        v = predict(robot, pkg, vm, est, use_driver)
+        v = predict(robot, pkg, vm, est, use_driver,
+                    stats if model and out["status"] == "converged" else None)
         for r in v["records"]:
             r["error"] /= unit
+            if "expected_sd" in r:
+                r["expected_sd"] /= unit
             if "driver_error" in r:
                 r["driver_error"] /= unit
         v["rms"] = v["rms"] / unit
+        if v["expected_rms"] is not None:
+            v["expected_rms"] /= unit
         v["max"] = v["max"] / unit
         v["file"] = str(validate)
         out["validation"] = v
@@ -260,15 +265,21 @@ def _model_readings(pkg, rec, params) -> np.ndarray:
     return np.array([pkg.ik(x, params) for x in rec.poses]).reshape(len(rec.poses), pkg.M)
 
 
-def predict(robot, pkg, meas, params, use_driver=False) -> dict:
+def predict(robot, pkg, meas, params, use_driver=False, stats=None) -> dict:
     """Every record of ``meas`` predicted at ``params``: the model MRP located from its
     locked readings (the driver's screening and fit_pose guess), the predicted passive reading
-    against the measured one. Gauge-invariant (readings only). Errors in metres."""
+    against the measured one. Gauge-invariant (readings only). Errors in metres. With the
+    ``stats`` of a fit under a noise model (``_propagate``) also the expected standard
+    deviation of each error, sqrt(var(e) + J C J^T) (the record held out), and its rms."""
     from . import identify
 
     p = np.asarray(params, dtype=float)
     rec = identify.records_from_measurements(robot, pkg, meas, params=p)
     theta0 = _model_readings(pkg, rec, p)
+    sd = None
+    if stats is not None and len(rec.schemes):
+        J, _, a, _, _, _ = _rows(pkg, rec, p, stats["names"], stats["sig"], False)
+        sd = np.sqrt(a + np.einsum("ij,jk,ik->i", J, stats["cov"], J)) * stats["robust"]
     rows = []
     for j, (s, k, t) in enumerate(zip(rec.schemes, rec.passive, rec.readings)):
         sc = pkg.SCHEMES[s]
@@ -278,9 +289,13 @@ def predict(robot, pkg, meas, params, use_driver=False) -> dict:
                 "error": float(t[i] - theta0[j, i])}
         if use_driver:
             item["driver_error"] = float(t[sc.driver] - theta0[j, sc.driver])
+        if sd is not None:
+            item["expected_sd"] = float(sd[j])
         rows.append(item)
     err = np.array([r["error"] for r in rows])
     return {"records": rows, "records_total": len(meas.rows),
+            "expected_rms": (float(np.sqrt(np.mean(sd**2))) if sd is not None and len(sd)
+                             else None),
             "records_excluded": [{"line": ln, "reason": why} for ln, why in rec.excluded],
             "rms": float(np.sqrt(np.mean(err**2))) if len(err) else float("nan"),
             "max": float(np.abs(err).max()) if len(err) else float("nan")}
@@ -488,8 +503,7 @@ def print_report(out: dict) -> None:
               + f" {h['rms']:14.3e}")
     print("  sigma" + " ".join(f"{out['sigma'][n]:14.2e}" for n in names)
           + f"  ({out.get('noise_model') or 'from the residuals'})")
-    if out.get("noise_model") and out.get("sigma_residual") and out["sigma"] is not \
-            out["sigma_residual"] and out.get("sigma_source", "").startswith("noise"):
+    if out.get("sigma_source", "").startswith("noise"):
         print("  s.res" + " ".join(f"{out['sigma_residual'].get(n, float('nan')):14.2e}"
                                    for n in names) + "  (from the residuals, s^2 = SSR/(n-p))")
     if out.get("record_lost"):
@@ -537,8 +551,10 @@ def _print_validation(out: dict) -> None:
         rows, key=lambda r: -abs(r["error"]))[:20]
     for r in shown:
         print(f"    line {r['line']:>6}  {fmt.format(r['error'])}  {r['scheme']}")
+    exp = (f"; expected from the noise model {v['expected_rms']:.4g} {unit}"
+           if v.get("expected_rms") is not None else "")
     print(f"  validation rms {v['rms']:.4g} {unit}, max {v['max']:.4g} {unit} "
-          f"({len(rows)} records)")
+          f"({len(rows)} records{exp})")
 
 
 RESIDUAL_ROWS = 100  # the table lists every record up to this many, else the largest 20

@@ -11,7 +11,8 @@
   parameters of fourrpr20 (gauge-fixed); the
   predicted standard deviation of every residual (hat matrix, locked propagation) against the
   Monte Carlo spread of the driver's residuals;
-* --validate: the prediction errors of the training file are its residuals; exact fourrpr20
+* --validate: the expected sd of every held-out prediction error against a Monte Carlo; the
+  prediction errors of the training file are its residuals; exact fourrpr20
   records held out are predicted to 1e-10 by a gauge-fixed estimate that differs from the
   plant by a rigid motion (gauge-invariant);
 * bad --noise / --validate input: one-line errors.
@@ -209,6 +210,46 @@ def test_propagated_sigma_matches_a_monte_carlo(which, rpr, f20, f20_records,  #
                          noise={"locked": 0.0, "driver": SIG["driver"],
                                 "passive": SIG["passive"]})
     assert max(sd_est[j] / passive_only["sigma"][q] for j, q in enumerate(base)) > 1.3
+
+
+def test_expected_validation_error_matches_a_monte_carlo(rpr, tmp_path):
+    """--validate under a noise model: the expected sd of every held-out prediction error,
+    sqrt(var(e) + J C J^T), against calibrations on noisy training records (C driver) that
+    predict noisy held-out records (C mrp from their locked readings)."""
+    robot, pkg = rpr
+    rec = I.random_candidates(robot, pkg, per_scheme=6, seed=0)
+    true = pkg.NOMINAL + 1e-3 * np.random.default_rng(5).uniform(-1, 1, pkg.NPARAMS)
+    rec, exact = _exact_records(pkg, rec, true)
+    tr, va = np.arange(0, len(exact), 2), np.arange(1, len(exact), 2)
+    train, val = tmp_path / "train.csv", tmp_path / "val.csv"
+    write_measurements(train, robot, rec.schemes[tr], rec.passive[tr], exact[tr])
+    write_measurements(val, robot, rec.schemes[va], rec.passive[va], exact[va])
+    out = C.run(robot, pkg, str(train), engine="c", noise=SIG, validate=str(val))
+    v = out["validation"]
+    assert len(v["records"]) == len(va) and v["rms"] < 1e-12  # exact data
+    expected = np.array([r["expected_sd"] for r in v["records"]])
+    lib = pkg.c_library()
+    rng = np.random.default_rng(3)
+    s = np.zeros_like(exact)
+    for r, j in enumerate(rec.schemes):
+        sc = pkg.SCHEMES[j]
+        s[r, list(sc.locked)] = SIG["locked"]
+        s[r, sc.passive[rec.passive[r]]] = SIG["passive"]
+    err = []
+    for _ in range(TRIALS):
+        noisy = exact + s * rng.standard_normal(exact.shape)
+        c = lib.calibrate(rec.schemes[tr], noisy[tr], rec.passive[tr])
+        assert c["status"] == "ok"
+        row = []
+        for r in va:
+            sc, k = pkg.SCHEMES[rec.schemes[r]], int(rec.passive[r])
+            m = lib.mrp(int(rec.schemes[r]), noisy[r], rec.poses[r], c["parameters"], k)
+            assert m.status == pkg.OK
+            row.append(noisy[r, sc.passive[k]] - m.theta[sc.passive[k]])
+        err.append(row)
+    ratio = expected / np.array(err).std(axis=0, ddof=1)
+    assert np.all((ratio > 0.8) & (ratio < 1.25)), ratio.round(3)
+    assert v["expected_rms"] == pytest.approx(np.sqrt(np.mean(expected**2)))
 
 
 def _meas(rec, readings):
