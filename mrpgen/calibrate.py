@@ -123,6 +123,8 @@ def run(robot, pkg, csv_path: str, use_driver: bool = False, names: list[str] | 
     stats = None
     readmitted = False
     for _ in range(4 * most + 4):  # bounded: each pass excludes one record or re-admits
+        if model is None and threshold is None:
+            break  # nothing to propagate (and no per-record cost for the plain driver)
         stats = _propagate(robot, pkg, _subset(meas, keep), out, model, use_driver)
         if threshold is None:
             break
@@ -134,10 +136,13 @@ def run(robot, pkg, csv_path: str, use_driver: bool = False, names: list[str] | 
                 line, scheme = stats["lines"][worst], stats["schemes"][worst]
         elif out["status"] != "rank_deficient" and out.get("_residuals"):
             # no usable fit (not converged, or its model MRPs not found from the readings at
-            # the estimate): the record of the largest residual is excluded provisionally;
-            # it is re-tested, held out, at the final estimate
-            worst = max(out["_residuals"], key=lambda r: abs(r["residual"]))
-            line, scheme, t = worst["line"], worst["scheme"], float("nan")
+            # the estimate): the record of the largest residual, when it stands out of the
+            # others' (beyond the threshold times their robust scale), is excluded
+            # provisionally; kept only if the fit then converges, and re-tested held out
+            res = np.abs([r["residual"] for r in out["_residuals"]])
+            worst = out["_residuals"][int(np.argmax(res))]
+            if res.max() > threshold * MAD_SCALE * np.median(res):
+                line, scheme, t = worst["line"], worst["scheme"], float("nan")
         if line is None:
             # held-out test of the excluded records at this estimate: re-admit those that fit
             back = [] if readmitted or not flagged or stats is None else [
@@ -165,6 +170,17 @@ def run(robot, pkg, csv_path: str, use_driver: bool = False, names: list[str] | 
                         "fit": "converged" if np.isfinite(t) else out["status"]})
         keep.remove(meas.rows.index(line))
         out = _fit(robot, pkg, meas, keep, use_driver, names, engine, max_iter, gauge_fix)
+    provisional = [f for f in flagged if not np.isfinite(f["normalised"])]
+    if provisional and out["status"] != "converged":
+        # excluding the records of largest residual did not give a converged fit: keep them
+        flagged = [f for f in flagged if f not in provisional]
+        keep = sorted(keep + [meas.rows.index(f["line"]) for f in provisional])
+        out = _fit(robot, pkg, meas, keep, use_driver, names, engine, max_iter, gauge_fix)
+        stats = _propagate(robot, pkg, _subset(meas, keep), out, model, use_driver)
+        out["outlier_message"] = (f"the fit does not converge; excluding the record(s) of "
+                                  f"largest residual (line(s) "
+                                  f"{', '.join(str(f['line']) for f in provisional)}) did not "
+                                  f"help: kept")
     if flagged and stats is not None:
         for f, th in zip(flagged, _held_out(robot, pkg, meas, flagged, out, stats, model,
                                             use_driver)):
@@ -337,6 +353,7 @@ def _propagate(robot, pkg, meas, out, model, use_driver) -> dict | None:
         w = np.concatenate([w, w])
     if not np.all(np.isfinite(J)):
         return None
+    a_own = a  # unweighted
     a = w * a
     Jw = J * np.sqrt(w)[:, None]
     scale = np.linalg.norm(Jw, axis=0)
@@ -352,7 +369,13 @@ def _propagate(robot, pkg, meas, out, model, use_driver) -> dict | None:
         hkk2 = np.sum(U[:n] * U[n:], axis=1) * c  # H_kk' V_k'k
         hv = hv + np.concatenate([hkk2, hkk2])
     var_e = a - 2 * hv + np.einsum("ij,jk,ik->i", U, M, U)
-    t = np.sqrt(w) * e / np.sqrt(np.maximum(var_e, 1e-300))
+    # sd of the unweighted residual; a row of weight 0 (underflow of weight / largest) has no
+    # leverage: its own variance
+    pos = w > 0
+    sd = np.sqrt(a_own)
+    sd[pos] = np.sqrt(np.maximum(var_e[pos], 0.0) / w[pos])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(sd > 0, e / np.where(sd > 0, sd, 1.0), 0.0)
     cov = (Vt.T / sv) @ M @ (Vt / sv[:, None])
     sigma = np.sqrt(np.maximum(np.diag(cov), 0.0)) / scale
     if use_driver:  # a record is as bad as the worse of its two residuals
@@ -362,7 +385,7 @@ def _propagate(robot, pkg, meas, out, model, use_driver) -> dict | None:
         med = np.median(np.abs(t))
         robust = MAD_SCALE * med if med > 0 else 1.0
     return {"t": t / robust, "lines": lines, "schemes": schemes, "names": names,
-            "sd": robust * np.sqrt(np.maximum(var_e, 0.0) / w),
+            "sd": robust * sd,
             "sigma": sigma, "cov": cov / np.outer(scale, scale), "robust": robust, "sig": sig,
             "est": est}
 

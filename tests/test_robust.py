@@ -139,6 +139,14 @@ def test_outlier_test_off_keeps_the_bad_record(rpr, grid_csv, clean, tmp_path):
     assert [f["line"] for f in out["outliers"]] == [5] and out["residual_unit"] == "m"
 
 
+def test_a_fit_that_does_not_converge_excludes_nothing_without_an_outlier(rpr, grid_csv):
+    """One iteration only: not converged, no residual stands out: every record kept."""
+    robot, pkg = rpr
+    out = C.run(robot, pkg, str(grid_csv), engine="c", dx=DX, max_iter=1)
+    assert out["status"] == "no_convergence" and out["outliers"] == []
+    assert out["records_used"] == 32
+
+
 # ----------------------------------------------------------------------------- sigma
 
 
