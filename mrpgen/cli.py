@@ -17,6 +17,8 @@ def cmd_build(args) -> int:
 
     res = build(args.robot, args.output, compile=not args.no_compile, closures=args.closures)
     r = res.robot
+    for w in r.warnings:
+        print(f"mrpgen: warning: {r.path}: {w}", file=sys.stderr)
     print(f"{r.name}: m = {r.m} actuators, dof = {r.dof}, rho = {r.rho}, "
           f"{len(res.model.schemes)} schemes, {len(res.model.subsets)} distinct indicators, "
           f"{len(r.parameters)} parameters")

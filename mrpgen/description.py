@@ -13,7 +13,7 @@ import math
 import re
 import unicodedata
 from collections.abc import Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -104,6 +104,9 @@ class RobotDescription:
     source_hash: str
     platform_type: str = "frame"  # "frame" (position and orientation) or "point"
     home_theta: tuple[float, ...] = ()  # actuator readings at the home pose
+    #: one-line warnings of the loader (nearly singular delta-subsets at home), printed by
+    #: ``mrpgen build`` and ``mrpgen verify``; not part of the model (not hashed)
+    warnings: tuple[str, ...] = field(default=(), compare=False)
 
     @property
     def m(self) -> int:
@@ -230,9 +233,9 @@ def distance_residuals(robot: RobotDescription, pose, theta, params=None) -> np.
     return np.array(out)
 
 
-def mobility_rank(robot: RobotDescription, pose, theta, params=None) -> tuple[int, np.ndarray]:
-    """Rank of the closure rows dg/dx at (pose, theta) (central differences, each row scaled by
-    its leg's distance) and their singular values."""
+def closure_rows(robot: RobotDescription, pose, theta, params=None) -> np.ndarray:
+    """The closure rows dg_k/dx at (pose, theta) by central differences, each row divided by
+    twice its leg's distance (a prismatic leg's row is then its unit direction and moment)."""
     pose = np.asarray(pose, dtype=float)
     h = 1e-6
     ends = leg_ends(robot, pose, params)
@@ -245,8 +248,68 @@ def mobility_rank(robot: RobotDescription, pose, theta, params=None) -> tuple[in
         gp = distance_residuals(robot, pose + e, theta, params)
         gm = distance_residuals(robot, pose - e, theta, params)
         cols.append((gp - gm) / (2 * h) / (2 * scale))
-    sv = np.linalg.svd(np.array(cols).T, compute_uv=False)
+    return np.array(cols).T
+
+
+def mobility_rank(robot: RobotDescription, pose, theta, params=None) -> tuple[int, np.ndarray]:
+    """Rank of the closure rows dg/dx at (pose, theta) (central differences, each row scaled by
+    its leg's distance) and their singular values."""
+    sv = np.linalg.svd(closure_rows(robot, pose, theta, params), compute_uv=False)
     return int(np.sum(sv > 1e-7 * max(sv[0], 1e-300))), sv
+
+
+#: A delta-subset of legs whose normalised smallest singular value at the home pose is below
+#: this is reported as nearly singular (docs/robot-format.md §9): its indicator and its forward
+#: kinematics are ill conditioned there (robots/ and tests/data/: >= 0.0128, fivebar3).
+NEAR_SINGULAR = 0.01
+#: At most this many nearly singular subsets are named one per line; the rest are counted.
+MAX_SUBSET_WARNINGS = 5
+
+
+def characteristic_length(robot: RobotDescription, params=None) -> float:
+    """Length that makes angular pose columns comparable with positions: the rms distance of
+    the platform points from the platform origin (1 when they all sit at the origin)."""
+    pts = np.array([robot.platform_point(leg.platform, params) for leg in robot.legs])
+    r = float(np.sqrt(np.mean(np.sum(pts * pts, axis=1))))
+    return r if math.isfinite(r) and r > 1e-9 else 1.0
+
+
+def subset_conditioning(robot: RobotDescription, pose=None, theta=None,
+                        params=None) -> list[tuple[tuple[int, ...], float]]:
+    """(legs, normalised sigma_min) of every delta-subset of legs at ``pose`` (default home):
+    the closure rows with angular columns divided by the characteristic length, each row scaled
+    to unit length, smallest singular value of the subset's delta x delta block (1: orthogonal
+    rows; 0: singular). Only for robots whose pose dimension is delta (all of format 1)."""
+    from itertools import combinations
+
+    pose = robot.home_pose if pose is None else pose
+    theta = robot.home_theta if theta is None else theta
+    rows = closure_rows(robot, pose, theta, params)
+    if robot.platform_type == "frame":
+        rows[:, robot.dim:] /= characteristic_length(robot, params)
+    norms = np.linalg.norm(rows, axis=1, keepdims=True)
+    rows = rows / np.where(norms > 0, norms, 1.0)
+    out = []
+    for s in combinations(range(robot.m), robot.dof):
+        sv = np.linalg.svd(rows[list(s)], compute_uv=False)
+        out.append((s, float(sv[-1]) if np.all(np.isfinite(sv)) else 0.0))
+    return out
+
+
+def subset_warnings(robot: RobotDescription, threshold: float = NEAR_SINGULAR) -> tuple[str, ...]:
+    """One line per nearly singular delta-subset at home (worst first, at most
+    MAX_SUBSET_WARNINGS, then one line counting the rest)."""
+    bad = sorted(((sig, s) for s, sig in subset_conditioning(robot) if sig < threshold))
+    names = robot.actuator_names
+    lines = [f"legs: the {robot.dof}-subset {'+'.join(names[i] for i in s)} is nearly singular "
+             f"at the home pose (normalised sigma_min {sig:.3g} < {threshold:g}): its indicator "
+             "and forward kinematics are ill conditioned there" for sig, s in bad]
+    if len(lines) > MAX_SUBSET_WARNINGS:
+        rest = len(lines) - MAX_SUBSET_WARNINGS
+        lines = lines[:MAX_SUBSET_WARNINGS] + [
+            f"legs: {rest} more nearly singular {robot.dof}-subsets at the home pose "
+            f"(normalised sigma_min < {threshold:g}; `mrpgen schemes` lists the subsets)"]
+    return tuple(lines)
 
 
 # ----------------------------------------------------------------------------- loading
@@ -428,8 +491,7 @@ class _Loader:
         robot = RobotDescription(self.src.path, name, title, space, dof, params, base,
                                  platform, legs, pose_v, digest, ptype)
         robot = self.check_home(robot, home)
-        self.check_mobility(robot)
-        return robot
+        return self.check_mobility(robot)
 
     def parameters(self, value, taken) -> tuple[Parameter, ...]:
         if not isinstance(value, dict) or not value:
@@ -644,7 +706,9 @@ class _Loader:
                            "reading does not fix the leg")
         return given, 1 if slope > 0 else -1
 
-    def check_mobility(self, robot: RobotDescription) -> None:
+    def check_mobility(self, robot: RobotDescription) -> RobotDescription:
+        """Full rank at home (errors); nearly singular delta-subsets there (warnings, returned
+        on the description)."""
         npose = len(robot.pose_names)
         rank, sv = mobility_rank(robot, robot.home_pose, robot.home_theta)
         if rank != robot.dof:
@@ -657,6 +721,7 @@ class _Loader:
         if robot.m <= robot.dof:
             raise self.err("legs", f"not redundantly actuated: m = {robot.m} actuators for "
                            f"dof = {robot.dof} (need m > dof)")
+        return replace(robot, warnings=subset_warnings(robot))
 
 
 def _join(place: str, key: str) -> str:

@@ -373,8 +373,7 @@ class _Sidecar(desc._Loader):
         robot = desc.RobotDescription(self.src.path, name, title, space, dof, params,
                                       base_pts, plat_pts, legs_t, pose_v, digest, ptype)
         robot = self.check_home(robot, home)
-        self.check_mobility(robot)
-        return robot
+        return self.check_mobility(robot)
 
     # sidecar pieces ---------------------------------------------------------------------
     def geometry(self, value, env) -> dict:

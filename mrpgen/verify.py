@@ -11,11 +11,13 @@ and the compiled C library.
 
 from __future__ import annotations
 
+import math
+import sys
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from .description import RobotDescription, load
+from .description import RobotDescription, load, rotation
 from .errors import MrpgenError
 from .package import c_library, load_generated
 
@@ -34,15 +36,53 @@ class Report:
     errors: dict[str, dict[str, float]] = field(default_factory=dict)  # impl -> quantity -> err
     samples: int = 0
     notes: list[str] = field(default_factory=list)
+    #: impl -> quantity -> where the largest error was seen ("sample 3, subset theta1+...")
+    worst: dict[str, dict[str, str]] = field(default_factory=dict)
 
-    def add(self, impl: str, quantity: str, err: float) -> None:
+    def add(self, impl: str, quantity: str, err: float, where: str = "") -> None:
         d = self.errors.setdefault(impl, {})
-        d[quantity] = max(d.get(quantity, 0.0), float(err))
+        err = float(err)
+        old = d.get(quantity)
+        # NaN counts as the worst error (max() would drop it)
+        if old is None or err > old or (math.isnan(err) and not math.isnan(old)):
+            d[quantity] = err
+            self.worst.setdefault(impl, {})[quantity] = where
 
     def failures(self) -> list[str]:
-        return [f"{impl}: {q} error {e:.3g} > {TOLERANCES[q]:g}"
-                for impl, qs in self.errors.items() for q, e in qs.items()
-                if not e <= TOLERANCES[q]]
+        out = []
+        for impl, qs in self.errors.items():
+            for q, e in qs.items():
+                if not e <= TOLERANCES[q]:
+                    where = self.worst.get(impl, {}).get(q, "")
+                    out.append(f"{impl}: {q} error {e:.3g} > {TOLERANCES[q]:g}"
+                               + (f" (worst at {where})" if where else ""))
+        return out
+
+
+def subset_name(robot: RobotDescription, s) -> str:
+    """``theta1+theta2+theta3`` for the legs of a subset."""
+    return "+".join(robot.actuator_names[i] for i in s)
+
+
+def pose_error(robot: RobotDescription, a, b) -> float:
+    """Distance of two poses as placements: positions in max-norm, orientations by the angle of
+    the relative rotation, so angles that differ by 2 pi k, and roll/pitch/yaw triples of the
+    same rotation, are the same pose."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    d = robot.dim
+    pos = float(np.abs(a[:d] - b[:d]).max())
+    if robot.platform_type == "point" or len(a) == d:
+        return pos
+    if robot.space == "planar":
+        ang = abs(math.remainder(float(a[d] - b[d]), 2 * math.pi))
+    else:
+        rel = rotation(robot.space, a).T @ rotation(robot.space, b)
+        # the rotation angle from the skew part (accurate at small angles) and the trace
+        s = 0.5 * np.linalg.norm([rel[2, 1] - rel[1, 2], rel[0, 2] - rel[2, 0],
+                                  rel[1, 0] - rel[0, 1]])
+        c = 0.5 * (np.trace(rel) - 1.0)
+        ang = math.atan2(s, c)
+    return max(pos, ang) if math.isfinite(pos) and math.isfinite(ang) else math.inf
 
 
 def _signed_det_sign(locked: tuple[int, ...], i: int) -> int:
@@ -76,45 +116,53 @@ def compare(robot: RobotDescription, pkg, samples: int = 100, seed: int = 0,
         # well-conditioned subsets must return x itself; every subset must match Pinocchio
         regular = [is_regular(jref[list(s)]) for s in subsets]
         ref_fk = [ref.fk(th_closed, list(s), g) for s, g in zip(subsets, guesses)]
-        for (xr, status), ok in zip(ref_fk, regular):
-            if ok:
-                rep.add("reference", "fk", np.abs(xr - x).max() if status == "ok" else np.inf)
         fd = k % group == 0  # finite differences on a subset of samples (rebuilt models)
+        at = f"sample {k}"
+        names = [f"{at}, subset {si} ({subset_name(robot, s)})" for si, s in enumerate(subsets)]
+        for (xr, status), ok, where in zip(ref_fk, regular, names):
+            if ok:
+                rep.add("reference", "fk", pose_error(robot, xr, x) if status == "ok"
+                        else np.inf, where)
         if fd:
             dp = param_fd(robot, params, x, theta, subsets)
             dx = pose_fd(ref, x, subsets)
         for name, impl in impls.items():
             rep.add(name, "closure", np.abs(impl.closure(x, theta, params)
-                                            - ref.closure_residual(x, theta)).max())
+                                            - ref.closure_residual(x, theta)).max(), at)
             jx = impl.jacobian_pose(x, theta, params).reshape(robot.m, -1)
             # crank and slider rows depend on theta (the elbow E(theta)): compare at theta
-            rep.add(name, "jacobian_pose", np.abs(jx - ref.closure_jacobian_pose(x, theta)).max())
+            rep.add(name, "jacobian_pose",
+                    np.abs(jx - ref.closure_jacobian_pose(x, theta)).max(), at)
             jt = impl.jacobian_theta(x, theta, params).reshape(robot.m, robot.m)
-            rep.add(name, "jacobian_theta", np.abs(jt - ref.closure_jacobian_theta(x, theta)).max())
-            rep.add(name, "ik", np.abs(impl.ik(x, params) - th_closed).max())
+            rep.add(name, "jacobian_theta",
+                    np.abs(jt - ref.closure_jacobian_theta(x, theta)).max(), at)
+            rep.add(name, "ik", np.abs(impl.ik(x, params) - th_closed).max(), at)
             f = impl.indicators(x, params)
-            rep.add(name, "indicators (relative)", np.max(np.abs(f - fref) / scale_f))
-            for s, guess, ok, (xr, st) in zip(subsets, guesses, regular, ref_fk):
+            rel = np.abs(f - fref) / scale_f
+            worst = int(np.argmax(np.where(np.isnan(rel), np.inf, rel)))
+            rep.add(name, "indicators (relative)", rel[worst], names[worst])
+            for s, guess, ok, (xr, st), where in zip(subsets, guesses, regular, ref_fk, names):
                 res = impl.fk(th_closed, list(s), guess, params)
                 if ok:
-                    rep.add(name, "fk", np.abs(res.x - x).max() if res.status == 0 else np.inf)
+                    rep.add(name, "fk", pose_error(robot, res.x, x) if res.status == 0
+                            else np.inf, where)
                 if st == "ok" and (ok or res.status == 0):
-                    rep.add(name, "fk vs pinocchio fk", np.abs(res.x - xr).max()
-                            if res.status == 0 else np.inf)
+                    rep.add(name, "fk vs pinocchio fk", pose_error(robot, res.x, xr)
+                            if res.status == 0 else np.inf, where)
                 elif st == "ok":  # a nearly singular subset: an honest failure, not an error
-                    rep.notes.append(f"sample {k}, subset {s}: nearly singular, generated FK "
+                    rep.notes.append(f"{where}: nearly singular, generated FK "
                                      f"{pkg.STATUS.get(res.status, res.status)} where "
                                      f"Pinocchio's converged ({name})")
             if fd:
                 jp = impl.jacobian_params(x, theta, params).reshape(robot.m, -1)
-                rep.add(name, "jacobian_params vs FD", np.abs(jp - dp["closure"]).max())
+                rep.add(name, "jacobian_params vs FD", np.abs(jp - dp["closure"]).max(), at)
                 for si in range(len(subsets)):
                     _, gx, gp = impl.indicators_gradient(si, x, params)
                     rep.add(name, "indicator dF/dx vs FD (relative)",
-                            np.abs(gx - dx[si]).max() / scale_f[si])
+                            np.abs(gx - dx[si]).max() / scale_f[si], names[si])
                     rep.add(name, "indicator dF/dp vs FD (relative)",
-                            np.abs(gp - dp["indicator"][si]).max() / scale_f[si])
-        check_rates(rep, robot, impls, ref, x, params)
+                            np.abs(gp - dp["indicator"][si]).max() / scale_f[si], names[si])
+        check_rates(rep, robot, impls, ref, x, params, at)
     for k in range(min(samples, 10)):
         check_rate_at_zero(rep, robot, impls, nominal_ref, poses[k], k)
     return rep
@@ -126,7 +174,7 @@ def is_regular(rows: np.ndarray, threshold: float = 0.02) -> bool:
     return bool(np.linalg.svd(unit, compute_uv=False)[-1] >= threshold)
 
 
-def check_rates(rep: Report, robot, impls, ref, x, params) -> None:
+def check_rates(rep: Report, robot, impls, ref, x, params, at: str = "") -> None:
     """theta_dot_i = (g_theta,j / g_theta,i) det[r_l; r_i] / det[r_l; r_j] with F from the
     generated code (``impls``: name -> the Python module or the C library), rates and
     g_theta,k = dg_k/dtheta_k from the reference (prismatic legs: -2 l_k, so the ratio is
@@ -142,7 +190,9 @@ def check_rates(rep: Report, robot, impls, ref, x, params) -> None:
                 fi = _signed_det_sign(sc.locked, i) * f[si]
                 predicted = gtheta[sc.driver] / gtheta[i] * fi / fj
                 rep.add(name, "scheme rates (relative)",
-                        abs(predicted - rate[i]) / max(1.0, abs(rate[i])))
+                        abs(predicted - rate[i]) / max(1.0, abs(rate[i])),
+                        f"{at}, scheme {sc.index}, subset {si} "
+                        f"({subset_name(robot, impls['python'].SUBSETS[si])})")
 
 
 def check_rate_at_zero(rep: Report, robot, impls, ref, x0, k) -> None:
@@ -174,7 +224,9 @@ def check_rate_at_zero(rep: Report, robot, impls, ref, x0, k) -> None:
                 except Exception:  # driver singular there too: not a regular MRP
                     continue
                 rep.add(name, "rate at indicator zero (relative)",
-                        abs(rates[i]) / max(1.0, np.abs(rates).max()))
+                        abs(rates[i]) / max(1.0, np.abs(rates).max()),
+                        f"zero of subset {si} ({subset_name(robot, pkg.SUBSETS[si])}) from "
+                        f"sample {k}, scheme {sc.index}")
 
 
 def param_fd(robot, params, x, theta, subsets, h: float = 1e-6) -> dict[str, np.ndarray]:
@@ -207,6 +259,8 @@ def pose_fd(ref, x, subsets, h: float = 1e-6) -> np.ndarray:
 def verify(robot_path: str, generated: str | None, samples: int, seed: int) -> int:
     """CLI entry: print the maximum error per quantity; non-zero exit on any mismatch."""
     robot = load(robot_path)
+    for w in robot.warnings:
+        print(f"mrpgen: warning: {robot.path}: {w}", file=sys.stderr)
     try:
         pkg = load_generated(robot, generated)
     except MrpgenError as exc:
@@ -223,6 +277,9 @@ def verify(robot_path: str, generated: str | None, samples: int, seed: int) -> i
     zeros = sum(1 for n in rep.notes if n.startswith("no indicator zero"))
     if zeros:
         print(f"  note: {zeros} indicator-zero searches did not converge (not checked)")
+    for n in rep.notes:
+        if not n.startswith("no indicator zero"):
+            print(f"  note: {n}")
     fails = rep.failures()
     for f in fails:
         print(f"  FAIL {f}")
