@@ -86,6 +86,34 @@ SCRIPT = textwrap.dedent('''
     for steps in (-1, 10**9, 2**40, 1.5):
         attempt(lib.trace, 0, th0, n_steps=steps)
     attempt(lib.trace, len(pkg.SCHEMES), th0, n_steps=3)
+    # batched entry points: wrong widths, wrong row counts, bad selects are refused
+    bad_rows = lambda n: [[[0.1] * (n - 1)] * 3, [0.1] * (3 * n + 1), [[[0.1] * n]] * 2, "abc",
+                          [[1j] * n] * 2, [[None] * n]]
+    for name in ("ik_many", "indicators_many"):
+        for bad in bad_rows(NP):
+            attempt(getattr(lib, name), bad, p0)
+        for bad in bad_vectors(NQ):
+            attempt(getattr(lib, name), [x0] * 2, bad)
+    sel0 = list(range(pkg.DOF))
+    for bad in bad_rows(M):
+        attempt(lib.fk_many, bad, sel0)
+        attempt(lib.mrp_many, [0, 0, 0], bad)
+    for bad in ([x0], [x0] * 3, [x0[:-1]] * 2):
+        attempt(lib.fk_many, [th0] * 2, sel0, guess=bad)
+        attempt(lib.mrp_many, [0, 0], [th0] * 2, guess=bad)
+    for sel in ([0] * (pkg.DOF + 1), [], [1.5] * pkg.DOF, [2**40] * pkg.DOF):
+        attempt(lib.fk_many, [th0] * 2, sel)
+    for scheme, k in (([0], [0, 0]), ([0, 0, 0], [0, 0]), ([0, 0], [0]), (["a", 0], [0, 0]),
+                      ([2**40, 0], [0, 0])):
+        attempt(lib.mrp_many, scheme, [th0] * 2, k=k)
+    # out-of-range schemes, k and selects: a status per item, never a read out of bounds
+    out = lib.mrp_many([-1, len(pkg.SCHEMES), 0, 0], [th0] * 4, k=[0, 0, -1, 99])
+    assert np.all(out.status == pkg.BAD_ARGUMENT), out.status
+    out = lib.fk_many([th0] * 2, [-1] * pkg.DOF)
+    assert np.all(out.status == pkg.BAD_ARGUMENT), out.status
+    assert lib._fn["ik_many"](-1, None, None, None, None) == pkg.BAD_ARGUMENT
+    assert lib._fn["mrp_many"](2, None, None, None, None, None, 0.1, None, None, None, None,
+                               None) == pkg.BAD_ARGUMENT
     readings = np.array([th0] * 4)
     good = dict(schemes=[0] * 4, readings=readings)
     for change in (dict(schemes=[0] * 3), dict(schemes=[0] * 5), dict(passive=[0]),

@@ -116,6 +116,13 @@ def check_against_python(robot, pkg, cases, results):
             assert np.all(np.isfinite(got)), key
             scale = max(1.0, float(np.abs(value).max()))
             assert np.abs(got - value).max() <= 1e-12 * scale, key
+        ik2, f2 = res["ik_many"][1], res["indicators_many"][1]
+        assert np.array_equal(ik2, np.concatenate([res["ik"][1]] * 2)), "ik_many"
+        assert np.array_equal(f2, np.concatenate([res["indicators"][1]] * 2)), "indicators_many"
+        first, second = res["mrp_many_status"][0], int(res["mrp_many_status"][1][0])
+        assert second == pkg.BAD_ARGUMENT  # the second record's scheme
+        assert res["mrp_many"][0] == (first if first != pkg.OK else second)
+        assert res["bad_many"][0] == pkg.BAD_ARGUMENT
         assert res["bad_subset"][0] == pkg.BAD_ARGUMENT
         assert res["fk_bad_select"][0] == pkg.BAD_ARGUMENT
         for s in range(len(pkg.SUBSETS)):

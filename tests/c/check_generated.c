@@ -44,6 +44,22 @@ int main(void)
         put("jacobian_params", ROBOT(jacobian_params)(x, theta, params, jp), jp, M * NPAR);
         put("ik", ROBOT(ik)(x, params, th), th, M);
         put("indicators", ROBOT(indicators)(x, params, F), F, NSUB);
+        {   /* batched entry points: two items each (the second mrp record has a bad scheme) */
+            double x2[2 * NP], th2[2 * M], F2[2 * NSUB], xo[2 * NP], tm[2 * M], dtp[2 * M * NPAR];
+            int st2[2], it2[2], sc2[2], k2[2], i;
+            for (i = 0; i < NP; ++i) x2[i] = x2[NP + i] = x[i];
+            put("ik_many", ROBOT(ik_many)(2, x2, params, th2, st2), th2, 2 * M);
+            put("indicators_many", ROBOT(indicators_many)(2, x2, params, F2, st2), F2, 2 * NSUB);
+            ROBOT(subset)(0, sel);
+            put("fk_many", ROBOT(fk_many)(2, th2, sel, params, 0, xo, it2, st2), xo, 0);
+            sc2[0] = 0;
+            sc2[1] = CAT(PREFIX_UPPER, NSCHEMES);
+            k2[0] = k2[1] = 0;
+            put("mrp_many", ROBOT(mrp_many)(2, sc2, k2, th2, params, 0, 0.1, xo, tm, dtp, it2, st2),
+                xo, 0);
+            printf("mrp_many_status %d %d\n", st2[0], st2[1]);
+            put("bad_many", ROBOT(ik_many)(-1, x2, params, th2, st2), th2, 0);
+        }
         for (s = 0; s < NSUB; ++s) {
             printf("subset %d\n", s);
             put("indicators_gradient.F", ROBOT(indicators_gradient)(s, x, params, F, dFdx, dFdp), F, NSUB);
