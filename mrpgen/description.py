@@ -24,11 +24,15 @@ from .yamlsource import Source, read
 
 FORMAT_VERSION = 1
 MAX_LINE_TEXT = 200
-#: Size limits of a robot this version builds in bounded time and memory (measured: 12 planar
-#: legs, 220 subsets, 2 min; 9 spatial legs, 84 subsets, 7 min and 1 GB).
+#: Size limits of a robot this version builds in bounded time and memory. Since the indicator
+#: gradients are formed at run time (one leg_rows kernel, the adjugate of the subset's rows),
+#: only the shared-minor indicators grow with the subsets. Measured on 2 shared cores (load
+#: 6-8), mrpgen build with compile: 16 planar legs, 560 subsets: 12 s, 0.15 GB; 10 spatial
+#: legs, 210 subsets: 15 s, 0.2 GB; 11 spatial legs, 462 subsets: 54 s, 0.3 GB, its C file 21 s
+#: to compile; 12 spatial legs, 924 subsets: 110 s, 0.7 GB, but 89 s of gcc (refused).
 MAX_LEGS = 16
 MAX_PARAMETERS = 256
-MAX_SUBSETS = {"planar": 256, "spatial": 84}
+MAX_SUBSETS = {"planar": 560, "spatial": 462}
 SPACES = {"planar": 2, "spatial": 3}
 POSE_NAMES = {("planar", "frame"): ("x", "y", "phi"),
               ("spatial", "frame"): ("x", "y", "z", "roll", "pitch", "yaw"),
@@ -259,7 +263,7 @@ def mobility_rank(robot: RobotDescription, pose, theta, params=None) -> tuple[in
 
 
 #: A delta-subset of legs whose normalised smallest singular value at the home pose is below
-#: this is reported as nearly singular (docs/robot-format.md §9): its indicator and its forward
+#: this is reported as nearly singular (docs/robot-format.md §10): its indicator and its forward
 #: kinematics are ill conditioned there (robots/ and tests/data/: >= 0.0128, fivebar3).
 NEAR_SINGULAR = 0.01
 #: At most this many nearly singular subsets are named one per line; the rest are counted.

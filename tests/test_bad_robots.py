@@ -29,6 +29,8 @@ CASES = [
     ("crank_planar_axis.yaml", "legs[3].axis", "a planar crank turns about the z axis"),
     ("crank_wrong_actuated.yaml", "legs[2]", "unsupported planar chain R-R-R with joint 2"),
     ("crank_zero_vector.yaml", "legs[4].crank", "is the zero vector"),
+    # size: more delta-subsets than this version builds in bounded time (MAX_SUBSETS)
+    ("too_many_subsets.yaml", "legs", "12 legs with dof 6 give 924 6-subsets of legs"),
     # unknown keys
     ("unknown_key_top.yaml", "titel", "unknown key 'titel'"),
     ("huge_coordinate.yaml", None, "outside the admissible range"),

@@ -27,7 +27,7 @@ def write(tmp_path, text, name="robot.yaml"):
 
 
 def test_library_robots_load_without_warnings():
-    for path in ROBOT_FILES:
+    for path in [*ROBOT_FILES, ROOT / "tests" / "data" / "decapod10.yaml"]:
         robot = D.load(path)
         assert robot.warnings == (), (path.name, robot.warnings)
         worst = min(s for _, s in D.subset_conditioning(robot))
