@@ -9,7 +9,9 @@ gradient, all indicators plus one full gradient; and the same quantities from th
 reference in the same process, with the ratio Pinocchio / generated C; the lines of generated
 C and Python; and with --baseline REV (a git revision of this repository, e.g. the commit before
 a change), the same C timings and sizes of the code that revision generates, built and timed in
-this run, with the ratio new / baseline.
+this run, with the ratio new / baseline; and the per-item cost from Python of the batched C
+entry points (ik_many, indicators_many, mrp_many) for batches of 1, 100 and 10 000 items beside
+one ctypes call per item.
 """
 
 from __future__ import annotations
@@ -59,6 +61,44 @@ def generated_lines(folder: Path) -> tuple[int, int]:
     count = lambda pattern: sum(len(p.read_text().splitlines())  # noqa: E731
                                 for p in folder.glob(pattern) if p.name not in RUNTIME)
     return count("*.[ch]"), count("*.py")
+
+
+BATCHES = (1, 100, 10_000)
+
+
+def batched(pkg, lib) -> None:
+    """us per item from Python: one ctypes call per item, and the *_many entry points."""
+    rng = np.random.default_rng(0)
+    span = np.where(np.arange(len(pkg.HOME)) < (3 if len(pkg.HOME) == 6 else 2), 0.01, 0.03)
+    xs = np.array(pkg.HOME) + span * rng.uniform(-1, 1, (max(BATCHES), len(pkg.HOME)))
+    rec = None
+    theta = lib.ik(pkg.HOME)
+    for s in range(len(pkg.SCHEMES)):  # an MRP of the curve through HOME, as a record
+        curve = lib.trace(s, theta, pkg.HOME, step=0.002, n_steps=750)
+        f = curve.indicators[:, 0]
+        j = np.flatnonzero(f[:-1] * f[1:] < 0)
+        if len(j) and lib.mrp(s, theta, curve.poses[j[0]], radius=0.008).status == 0:
+            rec = (s, curve.poses[j[0]])
+            break
+    print(f"  batched C from Python, us per item ({' / '.join(map(str, BATCHES))} items per "
+          "call; 'single': one ctypes call per item)")
+    items = {
+        "ik": (lambda i: lib.ik(xs[i]), lambda n: lib.ik_many(xs[:n])),
+        "indicators": (lambda i: lib.indicators(xs[i]), lambda n: lib.indicators_many(xs[:n])),
+    }
+    if rec is not None:
+        s, g = rec
+        n_max = max(BATCHES)
+        sch, ths, gs = np.full(n_max, s), np.tile(theta, (n_max, 1)), np.tile(g, (n_max, 1))
+        items["mrp"] = (lambda i: lib.mrp(s, theta, g, radius=0.008),
+                        lambda n: lib.mrp_many(sch[:n], ths[:n], gs[:n], radius=0.008))
+    for q, (single, many) in items.items():
+        t1 = median_time(lambda f=single: f(0), 200 if q != "mrp" else 50)
+        per = [median_time(lambda n=n, f=many: f(n), max(1, 2000 // n), repeat=5) / n
+               for n in BATCHES]
+        print(f"  {q + '_many':26s} single {t1 * 1e6:8.2f}   "
+              + "   ".join(f"{n:>6d}: {t * 1e6:8.3f}" for n, t in zip(BATCHES, per))
+              + f"   (single / 10000-batch: {t1 / per[-1]:.0f}x)")
 
 
 def baseline_package(rev: str, robot_file: str, name: str) -> Path:
@@ -139,6 +179,7 @@ def bench(robot_file: str, baseline: str | None = None) -> None:
               f"{t_pin * 1e3 / c[q]:9.0f} {t_pin / t_py:7.1f}")
     print("  (indicator_gradient on Pinocchio = indicator + central differences, parameters on "
           "rebuilt models)")
+    batched(pkg, lib)
     lines_c, lines_py = generated_lines(pkg_dir)
     runtime = sum(len(q.read_text().splitlines()) for q in pkg_dir.iterdir() if q.name in RUNTIME)
     print(f"  generated lines: C {lines_c}, Python {lines_py} (plus {runtime} lines of runtime "

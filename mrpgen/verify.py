@@ -7,6 +7,12 @@ central differences of the reference (parameters: on rebuilt Pinocchio models), 
 indicators against the passive actuators' rates along every scheme's 1-DOF motion, including at
 zeros of the indicator (the model's MRPs). Every comparison is made for both the Python module
 and the compiled C library.
+
+FK poses are compared as placements (:func:`pose_error`): positions in max-norm, orientations by
+the angle of the relative rotation, so a Newton run that ends at the same placement with angles
+shifted by 2 pi k or at the other roll/pitch/yaw triple of the same rotation is not an error.
+Each failure names the implementation, the quantity, and where its largest error was seen (the
+sample, the subset by index and legs, the scheme).
 """
 
 from __future__ import annotations
@@ -277,9 +283,11 @@ def verify(robot_path: str, generated: str | None, samples: int, seed: int) -> i
     zeros = sum(1 for n in rep.notes if n.startswith("no indicator zero"))
     if zeros:
         print(f"  note: {zeros} indicator-zero searches did not converge (not checked)")
-    for n in rep.notes:
-        if not n.startswith("no indicator zero"):
-            print(f"  note: {n}")
+    others = [n for n in rep.notes if not n.startswith("no indicator zero")]
+    for n in others[:5]:
+        print(f"  note: {n}")
+    if len(others) > 5:
+        print(f"  note: and {len(others) - 5} more")
     fails = rep.failures()
     for f in fails:
         print(f"  FAIL {f}")
