@@ -29,8 +29,6 @@ CASES = [
     ("crank_planar_axis.yaml", "legs[3].axis", "a planar crank turns about the z axis"),
     ("crank_wrong_actuated.yaml", "legs[2]", "unsupported planar chain R-R-R with joint 2"),
     ("crank_zero_vector.yaml", "legs[4].crank", "is the zero vector"),
-    # size: more delta-subsets than this version builds in bounded time (MAX_SUBSETS)
-    ("too_many_subsets.yaml", "legs", "12 legs with dof 6 give 924 6-subsets of legs"),
     # unknown keys
     ("unknown_key_top.yaml", "titel", "unknown key 'titel'"),
     ("huge_coordinate.yaml", None, "outside the admissible range"),
@@ -82,6 +80,8 @@ CASES = [
     ("not_finite.yaml", "parameters.k.nominal", "is not finite"),
     # mechanism checks
     ("not_redundant.yaml", "legs", "not redundantly actuated: m = 3 actuators for dof = 3"),
+    # size: more delta-subsets than this version builds in bounded time (MAX_SUBSETS)
+    ("too_many_subsets.yaml", "legs", "12 legs with dof 6 give 924 6-subsets of legs"),
     ("home_theta_mismatch.yaml", "home.theta.theta2",
      "leg leg2 does not close at the home pose: |B - A| = 0.25 but offset + theta2 = 0.3"),
     ("home_theta_unknown.yaml", "home.theta.theta9", "no actuator named 'theta9'"),
