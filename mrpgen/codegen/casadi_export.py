@@ -40,6 +40,15 @@ UNARY = {sp.sin: "sin", sp.cos: "cos", sp.tan: "tan", sp.asin: "asin", sp.acos: 
          sp.atan: "atan", sp.exp: "exp", sp.log: "log", sp.Abs: "fabs", sp.sign: "sign"}
 
 
+#: the MRP function is one casadi conditional over the (scheme, passive) branches; beyond this
+#: many it is not written (its file grows with the branches: 1260 for a 10-leg Stewart platform)
+MAX_MRP_BRANCHES = 64
+#: the indicators' dense symbolic Jacobians grow with the subsets (5.6 MB at 28, 25 MB at 210):
+#: beyond this many subsets the written indicators Function returns F only (casadi's AD gives
+#: the derivatives at load: casadi.jacobian on a call of it)
+MAX_INDICATOR_JACOBIAN_SUBSETS = 8
+
+
 def _converter(ca, env: dict):
     """sympy expression -> SX over ``env`` (symbol -> SX), memoised per node."""
     memo: dict = {}
@@ -166,8 +175,14 @@ def build_functions(ca, model, lowered) -> tuple[dict, dict]:
         },
         "MRP_BRANCHES": branches,
     }
+    written = indicators
+    if len(model.subsets) > MAX_INDICATOR_JACOBIAN_SUBSETS:
+        written = ca.Function("indicators", [x, pa], [F], ["x", "params"], ["F"])
+        manifest["functions"]["casadi_indicators.casadi"] = (
+            f"indicators(x, params) -> F (no dF_dx, dF_dparams: {len(model.subsets)} subsets > "
+            f"{MAX_INDICATOR_JACOBIAN_SUBSETS}; use casadi.jacobian)")
     return {"closure": closure, "ik": ik, "indicators": indicators, "mrp": mrp,
-            "_branches": funcs}, manifest
+            "_branches": funcs, "_written_indicators": written}, manifest
 
 
 def files(model, lowered) -> dict[str, str]:
@@ -182,9 +197,16 @@ def files(model, lowered) -> dict[str, str]:
         return {"casadi_manifest.json": json.dumps({"skipped": str(exc)}, indent=1) + "\n"}
     out = {}
     with tempfile.TemporaryDirectory() as tmp:
-        for key in ("closure", "ik", "indicators", "mrp"):
+        keys = ["closure", "ik", "indicators"]
+        if len(manifest["MRP_BRANCHES"]) <= MAX_MRP_BRANCHES:
+            keys.append("mrp")
+        else:
+            manifest["functions"]["casadi_mrp.casadi"] = (
+                f"not written: {len(manifest['MRP_BRANCHES'])} branches > {MAX_MRP_BRANCHES} "
+                "(casadi_export.build_functions builds it in memory)")
+        for key in keys:
             path = os.path.join(tmp, f"casadi_{key}.casadi")
-            funcs[key].save(path)
+            (funcs["_written_indicators"] if key == "indicators" else funcs[key]).save(path)
             with open(path, encoding="ascii") as fh:
                 out[f"casadi_{key}.casadi"] = fh.read()
     out["casadi_manifest.json"] = json.dumps(manifest, indent=1) + "\n"
@@ -202,7 +224,8 @@ def load(folder) -> dict:
     with open(os.path.join(folder, "casadi_manifest.json"), encoding="utf-8") as fh:
         manifest = json.load(fh)
     out = {k: ca.Function.load(os.path.join(folder, f"casadi_{k}.casadi"))
-           for k in ("closure", "ik", "indicators", "mrp")}
+           for k in ("closure", "ik", "indicators", "mrp")
+           if os.path.exists(os.path.join(folder, f"casadi_{k}.casadi"))}
     out["manifest"] = manifest
     return out
 
