@@ -52,7 +52,9 @@ def c_times(folder: Path, name: str) -> dict[str, float]:
     return {k: float(v) for k, v in (line.split() for line in out.splitlines())}
 
 
-RUNTIME = {"mrp_runtime.c", "mrp_runtime.h", "mrp_csv.c", "mrp_runtime.py"}
+#: the runtime copied verbatim into every package (not counted as generated code)
+RUNTIME = {"mrp_runtime.c", "mrp_runtime.h", "mrp_csv.c", "mrp_calibrate_main.c",
+           "mrp_runtime.py"}
 
 
 def generated_lines(folder: Path) -> tuple[int, int]:
