@@ -246,15 +246,16 @@ def scheme_index(pkg: ModuleType, scheme: int | str) -> int:
 def design_point(pkg: ModuleType, robot: d.RobotDescription, scheme: int | str,
                  P: Sequence[float], params: Sequence[float] | None = None,
                  guess: Sequence[float] | None = None, *, k: int = 0, dx: float = DESIGN_DX,
-                 margin: float = MARGIN, min_driver_indicator: float = MIN_DRIVER_INDICATOR
-                 ) -> DesignPoint | Rejected:
+                 margin: float = MARGIN, min_driver_indicator: float = MIN_DRIVER_INDICATOR,
+                 max_length: float = 4.0) -> DesignPoint | Rejected:
     """The locked values for which the model at ``params`` (default nominal) has an MRP of
     passive actuator ``SCHEMES[scheme].passive[k]`` with its platform point at ``P``.
 
     ``guess`` (default ``pkg.HOME``) selects the assembly branch: the MRP pose nearest to it,
     which must have the platform inside the base polygon. ``dx`` (the encoder resolution the
     point must serve), ``margin`` and ``min_driver_indicator`` set the acceptance tests (module
-    docstring). Returns a :class:`DesignPoint` or a :class:`Rejected`.
+    docstring); ``max_length`` bounds the platform motion traced for the clearance (m).
+    Returns a :class:`DesignPoint` or a :class:`Rejected`.
     """
     idx = scheme_index(pkg, scheme)
     sc = pkg.SCHEMES[idx]
@@ -313,7 +314,8 @@ def design_point(pkg: ModuleType, robot: d.RobotDescription, scheme: int | str,
     if not abs(kappa) > 1e-6:
         return reject(f"not a simple MRP: d2 {robot.actuator_names[passive]} / d "
                       f"{robot.actuator_names[driver]}^2 = {kappa:.3g}")
-    clearance, limit = _clearance(pkg, sc, passive, subset, x, p, geo.scale)
+    clearance, limit = _clearance(pkg, sc, passive, subset, x, p, geo.scale,
+                                  max_length=max_length)
     scale, unit = _driver_scale(robot, driver, p)
     need = math.sqrt(2.0 * dx / abs(kappa)) + 2.0 * margin * scale
     if clearance < need:
@@ -438,7 +440,7 @@ def _poses_at(pkg: ModuleType, subset: int, P: np.ndarray, b: np.ndarray, p: np.
         if fa == 0.0:
             roots.append(a)
             continue
-        if fa * fc >= 0.0:
+        if not fa * fc < 0.0:  # no sign change (or a leg cannot reach: NaN)
             continue
         for _ in range(60):
             mid = 0.5 * (a + c)
@@ -604,6 +606,137 @@ def _clearance(pkg: ModuleType, sc, passive: int, subset: int, x0: np.ndarray, p
     return best
 
 
+# ----------------------------------------------------------------------------- any robot
+
+#: Defaults of :func:`designs_near_home` (docs/experiment-design.md, "mrpgen simulate").
+HOME_POSITION_BOX = 0.25  # +- this fraction of the base size R_b around HOME (positions)
+HOME_ANGLE_BOX = 0.3  # +- rad around HOME (orientation coordinates)
+SPATIAL_MIN_DRIVER_INDICATOR = 0.05  # 6 rows: as identify's spatial candidates
+HOME_TRIES = 40  # random poses tried per requested MRP before giving up on a scheme
+HOME_MAX_LENGTH = 0.25  # m of platform motion traced for the clearance
+
+
+class _FastPackage:
+    """``pkg`` with its kinematic functions taken from the compiled C library (the same
+    functions; 10-50x faster from numpy), the Python module's behaviour kept: a C status
+    (e.g. a crank leg that cannot reach) gives NaN outputs where Python gives NaN."""
+
+    _NAN_ON_ERROR = ("ik", "indicators", "closure", "jacobian_pose", "indicators_gradient")
+
+    def __init__(self, pkg: ModuleType, lib):
+        self._pkg, self._lib = pkg, lib
+
+    def __getattr__(self, name: str):
+        if name in ("mrp", "fk"):
+            return getattr(self._lib, name)
+        if name not in self._NAN_ON_ERROR:
+            return getattr(self._pkg, name)
+        c_fn, pkg = getattr(self._lib, name), self._pkg
+
+        def call(*args, **kwargs):
+            try:
+                return c_fn(*args, **kwargs)
+            except RuntimeError:
+                nan = np.full(len(pkg.SUBSETS) if name.startswith("indicators") else pkg.M,
+                              np.nan)
+                if name == "jacobian_pose":
+                    return np.full(pkg.M * pkg.NPOSE, np.nan)
+                if name == "indicators_gradient":
+                    return nan, np.full(pkg.NPOSE, np.nan), np.full(pkg.NPARAMS, np.nan)
+                return nan
+        return call
+
+
+def fast_package(pkg: ModuleType) -> ModuleType:
+    """``pkg`` backed by its compiled C library when that builds (else ``pkg`` itself)."""
+    try:
+        return _FastPackage(pkg, pkg.c_library())  # type: ignore[return-value]
+    except (RuntimeError, OSError):
+        return pkg
+
+
+def base_size(robot: d.RobotDescription) -> float:
+    """R_b: the largest distance of a base point from the base points' centroid (m)."""
+    base = np.array([robot.base_point(n) for n in robot.base_points])
+    return float(max(np.linalg.norm(base - base.mean(axis=0), axis=1).max(), 1e-9))
+
+
+def designs_near_home(pkg: ModuleType, robot: d.RobotDescription,
+                      pairs: Sequence[tuple[int, int]], n: int, seed: int = 0, *,
+                      dx: float = DESIGN_DX, margin: float = MARGIN,
+                      min_driver_indicator: float | None = None, tries: int = HOME_TRIES
+                      ) -> tuple[list[DesignPoint], list[str]]:
+    """``n`` design points for any robot, spread round robin over ``pairs`` (scheme index,
+    k: the k-th watched actuator), at the nominal parameters: the default point set of
+    ``mrpgen simulate``.
+
+    Each try draws a pose uniformly in HOME +- (HOME_POSITION_BOX R_b in position,
+    HOME_ANGLE_BOX rad in every orientation coordinate) from ``default_rng([seed, scheme, k])``
+    and designs the point P = the watched leg's platform point at that pose with that pose as
+    the guess (:func:`design_point`: every acceptance test, the clearance traced over at most
+    HOME_MAX_LENGTH of platform motion; spatial robots accept a normalised driver indicator
+    >= 0.05 by default, planar ones 0.1). An accepted MRP must also be found again from its
+    readings alone, as the calibration driver does (``calibration.fit_pose`` then ``mrp``: the
+    same pose), and differ from the MRPs already taken. A pair with no accepted point after
+    ``tries`` draws for one MRP is dropped (named in the returned notes); the others go on
+    until ``n`` MRPs are designed or every pair is dropped. Returns (designs, notes)."""
+    if min_driver_indicator is None:
+        min_driver_indicator = (SPATIAL_MIN_DRIVER_INDICATOR if robot.space == "spatial"
+                                else MIN_DRIVER_INDICATOR)
+    fast = fast_package(pkg)
+    home = np.asarray(pkg.HOME, dtype=float)
+    dim, npose = robot.dim, len(home)
+    box = np.r_[np.full(dim, HOME_POSITION_BOX * base_size(robot)),
+                np.full(npose - dim, HOME_ANGLE_BOX)]
+    rngs = {pair: np.random.default_rng([seed, *pair]) for pair in pairs}
+    live = list(pairs)
+    designs: list[DesignPoint] = []
+    notes: list[str] = []
+    while len(designs) < n and live:
+        for pair in list(live):
+            if len(designs) >= n:
+                break
+            s, k = pair
+            got = None
+            for _ in range(tries):
+                x = home + rngs[pair].uniform(-1.0, 1.0, npose) * box
+                P = _platform_point(robot, pkg.SCHEMES[s].passive[k], x)
+                dp = design_point(fast, robot, s, P, guess=x, k=k, dx=dx, margin=margin,
+                                  min_driver_indicator=min_driver_indicator,
+                                  max_length=HOME_MAX_LENGTH)
+                if dp.ok and _found_again(fast, pkg, dp, k) and not any(
+                        o.scheme == s and o.passive == dp.passive
+                        and np.abs(o.pose - dp.pose).max() < 1e-6 for o in designs):
+                    got = dp
+                    break
+            if got is None:
+                live.remove(pair)
+                sc = pkg.SCHEMES[s]
+                notes.append(f"scheme {s} ({sc.label}), watched {pkg.ACTUATORS[sc.passive[k]]}: "
+                             f"no design point accepted in {tries} poses near home")
+            else:
+                designs.append(got)
+    return designs, notes
+
+
+def _platform_point(robot: d.RobotDescription, leg: int, x: np.ndarray) -> np.ndarray:
+    """Position of leg ``leg``'s platform point at pose x (the pose itself for a point
+    platform)."""
+    if robot.platform_type == "point":
+        return np.array(x[:robot.dim], dtype=float)
+    b = robot.platform_point(robot.legs[leg].platform)
+    return x[:robot.dim] + d.platform_rotation(robot, x) @ b
+
+
+def _found_again(fast, pkg: ModuleType, dp: DesignPoint, k: int) -> bool:
+    """The calibration driver's way to the MRP from the readings alone (fit_pose, then mrp)
+    ends at the design pose."""
+    cal = __import__(pkg.__name__ + ".calibration", fromlist=["fit_pose"])
+    guess, _ = cal.fit_pose(dp.theta)
+    res = fast.mrp(dp.scheme, dp.theta, guess, None, k)
+    return bool(res.status == pkg.OK and np.abs(res.x - dp.pose).max() <= 1e-9)
+
+
 # ----------------------------------------------------------------------------- plant data
 
 def default_step(dx: float) -> float:
@@ -618,7 +751,8 @@ def simulate_dataset(robot: d.RobotDescription, pkg: ModuleType, true_params: Se
                      params: Sequence[float] | None = None, span: float | None = None,
                      step: float | None = None, margin: float = MARGIN,
                      min_driver_indicator: float = MIN_DRIVER_INDICATOR, method: str = "sweep",
-                     snap_locked: bool = False) -> tuple[list[MrpRecord], list[Rejected]]:
+                     snap_locked: bool = False, k: int = 0
+                     ) -> tuple[list[MrpRecord], list[Rejected]]:
     """Design every point with the model at ``params`` (default nominal) and measure its MRP
     on the plant (Pinocchio at ``true_params``, readings through ``encoder``).
 
@@ -629,7 +763,8 @@ def simulate_dataset(robot: d.RobotDescription, pkg: ModuleType, true_params: Se
     sweep, ~200 fk solves a record; noise-free encoders only; ``step`` unused). Points are
     designed for ``dx = encoder.dx``. ``snap_locked`` locks at the nearest encoder count
     instead (as a controller holding a count would; the locked readings are then exact rather
-    than quantised). ``rng``, when given, replaces the encoder's noise generator.
+    than quantised). ``rng``, when given, replaces the encoder's noise generator. ``k``: which
+    watched actuator of the scheme (rho >= 2).
     Returns (records, rejections): every point gives exactly one of the two; a rejection says
     whether the design or the plant measurement failed, and why.
     """
@@ -644,7 +779,7 @@ def simulate_dataset(robot: d.RobotDescription, pkg: ModuleType, true_params: Se
                           + (" (give a column z)" if robot.dim == 3 else ""))
     designs, rejections = [], []
     for P in pts:
-        dp = design_point(pkg, robot, scheme, P, params, dx=enc.dx, margin=margin,
+        dp = design_point(pkg, robot, scheme, P, params, k=k, dx=enc.dx, margin=margin,
                           min_driver_indicator=min_driver_indicator)
         (designs if dp.ok else rejections).append(dp)
     records, failed = measure_designs(robot, pkg, true_params, designs, enc, method=method,
@@ -660,7 +795,9 @@ def measure_designs(robot: d.RobotDescription, pkg: ModuleType, true_params: Seq
                     ) -> tuple[list[MrpRecord], list[Rejected]]:
     """Measure accepted design points on the plant (Pinocchio at ``true_params``); the
     measurement half of :func:`simulate_dataset` (same options), for designs made once and
-    measured many times. A record whose kind (min/max) differs from the design is rejected."""
+    measured many times. A record whose kind (min/max) differs from the design is rejected.
+    A sweep of the default span that finds no reversal (the true MRP farther from the nominal
+    one than the margin) is repeated once over the design's clearance less the margin."""
     if method not in ("sweep", "events"):
         raise ValueError(f"method must be 'sweep' or 'events', got {method!r}")
     enc = encoder
@@ -675,11 +812,18 @@ def measure_designs(robot: d.RobotDescription, pkg: ModuleType, true_params: Seq
             locked = {q: round((v + phase[q]) / enc.dx) * enc.dx - phase[q]
                       for q, v in locked.items()}
         half = span if span is not None else dp.span(enc.dx, margin)
-        if method == "events":
-            res = plant.mrp_events(locked, dp.driver, dp.passive, dp.pose, half)
-        else:
-            res = plant.sweep_mrp(locked, dp.driver, dp.passive, dp.pose, half,
-                                  step if step is not None else default_step(enc.dx))
+
+        def measure(half, dp=dp, locked=locked):
+            if method == "events":
+                return plant.mrp_events(locked, dp.driver, dp.passive, dp.pose, half)
+            return plant.sweep_mrp(locked, dp.driver, dp.passive, dp.pose, half,
+                                   step if step is not None else default_step(enc.dx))
+        res = measure(half)
+        wide = dp.clearance - margin * dp.margin_scale
+        if span is None and not res.ok and res.status == "no_reversal" and wide > half:
+            # the true MRP is farther from the nominal one than the margin: sweep up to the
+            # design's clearance (no other reversal nor a stroke limit within it, nominally)
+            res = measure(wide)
         here = f"{pkg.ACTUATORS[dp.passive]} at P = {_point_text(P)}"
         if not res.ok:
             rejections.append(Rejected(P, f"{here}: plant {res.status}: {res.reason}", "plant"))
