@@ -107,14 +107,22 @@ def cmd_mrp(args) -> int:
             pkg.mrp(s, theta, None, params, k)]
     res = found[0]
     status = pkg.STATUS[res.status]
+    lo, hi = np.asarray(pkg.STROKES, dtype=float).T
+    outside = [n for n, t, a, b in zip(names, res.theta, lo, hi)
+               if res.status == pkg.OK and not a <= t <= b]
+    if outside:  # a model MRP the machine cannot reach
+        status = pkg.STATUS[pkg.OUTSIDE_STROKE]
     out = {"scheme": scheme_label(sc, names), "status": status,
            "theta": dict(zip(names, map(float, res.theta))),
            "pose": [float(v) for v in res.x], "pose_names": list(robot.pose_names),
-           "others_on_curve": len(found) - 1}
+           "others_on_curve": len(found) - 1, "outside_stroke": outside}
     if args.json:
         print(json.dumps(out, indent=2))
     else:
         print(f"{robot.name}: {out['scheme']}: {status}")
+        for n in outside:
+            q = names.index(n)
+            print(f"  {n} = {res.theta[q]:.12g} outside its stroke [{lo[q]:g}, {hi[q]:g}]")
         if res.status == pkg.OK:
             readings = out["theta"].items()
             print("  MRP readings: " + ", ".join(f"{n} = {v:.12g}" for n, v in readings))
@@ -122,7 +130,7 @@ def cmd_mrp(args) -> int:
                                          zip(robot.pose_names, out["pose"])))
             if len(found) > 1:
                 print(f"  ({len(found) - 1} more MRP(s) of {args.passive} on this curve)")
-    return 0 if res.status == pkg.OK else 1
+    return 0 if res.status == pkg.OK and not outside else 1
 
 
 def cmd_calibrate(args) -> int:
@@ -182,51 +190,37 @@ def cmd_simulate(args) -> int:
     import numpy as np
 
     from .description import load
-    from .experiments import design
-    from .experiments.fig4 import SCHEMES as PAPER_SCHEMES
-    from .experiments.plant import Encoder, paper_plant_params, write_csv
+    from .experiments import simulate as sim
+    from .experiments.plant import Encoder
 
     robot = load(args.robot)
     pkg = _generated(robot, args.generated)
-    true = _assignments(args.true, "--true", robot.parameter_names)
-    if robot.name == "fourrpr" and not true:
-        params = paper_plant_params(robot)  # docs/method.md §8
-    else:
-        params = np.array([true.get(n, p) for n, p in zip(robot.parameter_names, pkg.NOMINAL)])
-    schemes = args.scheme or (list(PAPER_SCHEMES.values()) if robot.name == "fourrpr" else [])
-    if not schemes:
-        raise MrpgenError("--scheme: name the scheme(s) to measure (see `mrpgen schemes`)")
+    plant = sim.plant(robot, pkg, _assignments(args.true, "--true", robot.parameter_names),
+                      args.seed)
+    todo = sim.pairs(robot, pkg, args.scheme, args.watch)
+    points = args.points or sim.default_points(robot, args.scheme, args.mrps)
     rng = np.random.default_rng(args.seed)
     offsets = np.zeros(robot.m)
     for n, v in _assignments(args.offset, "--offset", robot.actuator_names).items():
         offsets[robot.actuator_names.index(n)] = v
     enc = Encoder(dx=args.dx, offsets=offsets, sigma=args.noise, rng=rng,
                   phase=rng.uniform(0.0, args.dx, robot.m) if args.random_phase else 0.0)
-    records, rejected = [], []
-    for label in schemes:
-        try:
-            s = design.scheme_index(pkg, label)
-        except (KeyError, ValueError, IndexError) as exc:
-            raise MrpgenError(f"--scheme {label!r}: {exc}") from None
-        passive = robot.actuator_names[pkg.SCHEMES[s].passive[0]]
-        if args.points in ("grid", "circle"):
-            if robot.name != "fourrpr":
-                raise MrpgenError("--points grid/circle are the 4RPR paper sets; give a CSV "
-                                  "file of points (x,y) for other robots")
-            pts = design.paper_points(args.points, passive)
-        else:
-            pts = design.read_points(args.points)  # one-line MrpgenError on bad files
-        rec, rej = design.simulate_dataset(robot, pkg, params, pts, s, enc,
-                                           method=args.method)
-        records += rec
-        rejected += rej
-    write_csv(records, args.output, robot)
-    for r in rejected:
-        print(f"  rejected: {r.reason}", file=sys.stderr)
-    print(f"{len(records)} MRP records written to {args.output}"
-          f" ({len(rejected)} points rejected); plant parameters "
-          + ", ".join(f"{n} = {v:.6g}" for n, v in zip(robot.parameter_names, params)))
-    return 0 if records else 1
+    res = sim.run(robot, pkg, plant.params, points, todo, enc, mrps=args.mrps,
+                  seed=args.seed, method=args.method)
+    sim.write_csv(res.records, args.output, robot)
+    side = f"{args.output}.plant.json"
+    sim.write_plant(robot, pkg, plant, side)
+    for line in res.notes:
+        print(f"  dropped: {line}", file=sys.stderr)
+    for r in res.rejected:
+        print(f"  rejected: {r}", file=sys.stderr)
+    schemes = len({s for s, _ in todo})
+    print(f"{len(res.records)} MRP records written to {args.output} ({len(res.rejected)} "
+          f"points rejected; points {points}, {schemes} scheme(s), {len(todo)} watched "
+          "actuator(s)); plant parameters "
+          + ", ".join(f"{n} = {v:.6g}" for n, v in zip(robot.parameter_names, plant.params))
+          + f" ({plant.describe()}; also in {side})")
+    return 0 if res.records else 1
 
 
 def cmd_fig4(args) -> int:
@@ -384,10 +378,16 @@ def parser() -> argparse.ArgumentParser:
     sm = sub.add_parser("simulate", help="measure MRPs on the simulated plant (Pinocchio) "
                         "and write a measurement CSV")
     sm.add_argument("robot")
-    sm.add_argument("--points", default="grid", help="grid, circle (the paper's 4RPR sets) or "
-                    "a CSV file of platform points x,y")
-    sm.add_argument("--scheme", action="append", help="scheme label or index (default: the "
-                    "paper's two 4RPR schemes)")
+    sm.add_argument("--points", help="design (MRPs designed near home, any robot), grid, "
+                    "circle (the paper's 4RPR sets) or a CSV file of points x,y[,z] (default: "
+                    "grid for the 4RPR with its default schemes, else design)")
+    sm.add_argument("--scheme", action="append", help="scheme label or index, repeatable "
+                    "(default: the paper's two schemes for the 4RPR, every scheme otherwise)")
+    sm.add_argument("--watch", action="append", metavar="NAME", help="measure only this "
+                    "watched actuator of each scheme, repeatable (default: every watched one, "
+                    "one record each)")
+    sm.add_argument("--mrps", type=_int_in(1, 100_000), help="--points design: MRPs in all, "
+                    "round robin over the schemes and watched actuators (default 4 each)")
     sm.add_argument("--dx", type=_finite(0.0), default=0.0, help="encoder resolution [m]")
     sm.add_argument("--noise", type=_finite(0.0), default=0.0, help="Gaussian encoder noise sigma")
     sm.add_argument("--offset", action="append", metavar="NAME=VALUE",
@@ -395,11 +395,14 @@ def parser() -> argparse.ArgumentParser:
     sm.add_argument("--random-phase", action="store_true",
                     help="random sub-count encoder phases (seeded)")
     sm.add_argument("--true", action="append", metavar="NAME=VALUE", help="a plant parameter "
-                    "(default for the 4RPR: pi0 + (dL, -dL, -dL, -dL, dL), dL = 1 mm)")
+                    "(default for the 4RPR: pi0 + (dL, -dL, -dL, -dL, dL), dL = 1 mm; other "
+                    "robots: nominal + 1 mm / 1 mrad of seeded sign on every calibrated one)")
     sm.add_argument("--method", choices=("sweep", "events"), default="sweep",
                     help="dense driver sweep, or its exact limit (faster)")
-    sm.add_argument("--seed", type=_int_in(0, 2**32 - 1), default=0)
-    sm.add_argument("-o", "--output", required=True)
+    sm.add_argument("--seed", type=_int_in(0, 2**32 - 1), default=0, help="seed of the "
+                    "plant's signs, the design sampler and the encoder phases")
+    sm.add_argument("-o", "--output", required=True, help="measurement CSV (the plant goes "
+                    "to OUTPUT.plant.json)")
     sm.add_argument("-g", "--generated", help="generated folder (default generated/<robot>)")
     sm.set_defaults(func=cmd_simulate)
     f4 = sub.add_parser("fig4", help="the paper's experiment (Fig. 4) and the offset study")
