@@ -142,6 +142,11 @@ def check_against_plant(robot, pkg, true, held, out):
     assert np.all(miss <= own + 2 * DX), np.c_[miss, own].round(7)
     assert np.sqrt(np.mean(miss**2)) <= np.sqrt(np.mean(own**2)), (miss / DX).round(2)
     assert np.median(nominal[np.isfinite(nominal)]) > 10 * DX  # the plant is not nominal
+    print(f"\n{robot.name}: {out['records_used']} MRPs calibrated, rank {out['rank']}, "
+          f"{len((out.get('held') or {}).get('parameters', []))} held; {len(miss)} held out: "
+          f"max {miss.max() / DX:.2f} dx, rms {np.sqrt(np.mean(miss**2)) / DX:.2f} dx (own "
+          f"quantisation rms bound {np.sqrt(np.mean(own**2)) / DX:.2f} dx), nominal model "
+          f"median {np.median(nominal[np.isfinite(nominal)]) / DX:.0f} dx")
     if not out.get("held"):
         sigma = np.array([out["sigma"].get(n, 0.0) for n in robot.parameter_names])
         err = np.abs(est - true)

@@ -712,8 +712,10 @@ def designs_near_home(pkg: ModuleType, robot: d.RobotDescription,
             if got is None:
                 live.remove(pair)
                 sc = pkg.SCHEMES[s]
+                taken = sum(o.scheme == s and o.passive == sc.passive[k] for o in designs)
                 notes.append(f"scheme {s} ({sc.label}), watched {pkg.ACTUATORS[sc.passive[k]]}: "
-                             f"no design point accepted in {tries} poses near home")
+                             f"after {taken} MRP(s), no further design point accepted in "
+                             f"{tries} poses near home")
             else:
                 designs.append(got)
     return designs, notes
