@@ -139,10 +139,12 @@ class CRuntime:
     def det_gradient(self, n, legs, nparams, R, dRdx, row_dp, dRdp):
         fn = self.lib.toy_det_gradient
         fn.restype = ctypes.c_int
-        fn.argtypes = [ctypes.c_int, _I, ctypes.c_int, _D, _D, ctypes.c_int, _I, _D, _D, _D, _D]
+        fn.argtypes = [ctypes.c_int, ctypes.c_int, _I, ctypes.c_int, _D, _D, ctypes.c_int, _I, _D,
+                       _D, _D, _D]
         F, dx, dp = np.zeros(1), np.zeros(n), np.zeros(nparams)
         R, dRdx, dRdp = _f(R), _f(dRdx), _f(dRdp)
-        status = fn(n, _ip(_i(legs)), nparams, _dp(R), _dp(dRdx), len(dRdp), _ip(_i(row_dp)),
+        m = R.size // n
+        status = fn(n, m, _ip(_i(legs)), nparams, _dp(R), _dp(dRdx), len(dRdp), _ip(_i(row_dp)),
                     _dp(dRdp), _dp(F), _dp(dx), _dp(dp))
         return status, F, dx, dp
 

@@ -238,12 +238,14 @@ static double mrp_adjugate(int n, double *a, double *adj, double *work, int *iwo
 /* F = det of the rows `legs[0..n-1]` of R (m x n, row-major) and its gradient, from the
  * derivatives of the rows: dF/dx_t = sum_ab adj_ba dR[legs a][b]/dx_t (dRdx: m x n x n),
  * dF/dp = the same over the non-zero dR/dp (nnz values dRdp, triplets (k, b, p) in dp_index).
- * work: 4 n^2 doubles; iwork: 2 n ints. BAD_ARGUMENT on non-finite input. */
-static int mrp_det_gradient(int n, const int *legs, int nparams, const double *R,
+ * m: the number of legs (rows of R). work: 4 n^2 doubles; iwork: 2 n + m ints. BAD_ARGUMENT on
+ * non-finite input. */
+static int mrp_det_gradient(int n, int m, const int *legs, int nparams, const double *R,
     const double *dRdx, int nnz, const int *dp_index, const double *dRdp, double *work,
     int *iwork, double *F, double *dFdx, double *dFdp)
 {
     double *a = work, *adj = work + (long)n * n;
+    int *pos = iwork + 2 * n; /* pos[k]: row of leg k in the subset, -1 if not in it */
     int i, b, t, z;
     for (i = 0; i < n; ++i) {
         for (b = 0; b < n; ++b) a[i * n + b] = R[legs[i] * n + b];
@@ -263,11 +265,11 @@ static int mrp_det_gradient(int n, const int *legs, int nparams, const double *R
         dFdx[t] = acc;
     }
     for (z = 0; z < nparams; ++z) dFdp[z] = 0.0;
-    for (z = 0; z < nnz; ++z) {
+    for (i = 0; i < m; ++i) pos[i] = -1;
+    for (i = 0; i < n; ++i) pos[legs[i]] = i;
+    for (z = 0; z < nnz; ++z) {  /* sorted by leg: the branch is predictable */
         const int k = dp_index[3 * z], col = dp_index[3 * z + 1], p = dp_index[3 * z + 2];
-        for (i = 0; i < n; ++i) {
-            if (legs[i] == k) dFdp[p] += adj[col * n + i] * dRdp[z];
-        }
+        if (pos[k] >= 0) dFdp[p] += adj[col * n + pos[k]] * dRdp[z];
     }
     return mrp_all_finite(F, 1) && mrp_all_finite(dFdx, n) && mrp_all_finite(dFdp, nparams)
         ? MRP_OK : MRP_BAD_ARGUMENT;

@@ -52,7 +52,7 @@ static void test_adjugate(void)
     double a[9] = { 4, 1, 2, 1, 3, 1, 0, 1, 2 }, c[9], adj[9], work[4 * 9];
     double r1[9] = { 1, 2, 3, 2, 4, 6, 1, 0, 1 }; /* rank 2 */
     double r2[9] = { 1, 2, 3, 2, 4, 6, 3, 6, 9 }; /* rank 1 */
-    int iwork[6], i, j;
+    int iwork[16], i, j;
     double det;
     memcpy(c, a, sizeof c);
     det = mrp_adjugate(3, c, adj, work, iwork);
@@ -99,7 +99,7 @@ static void test_adjugate(void)
             dRdx[k * 2] = D0[k];
             dRdx[k * 2 + 1] = D1[k];
         }
-        CHECK(mrp_det_gradient(2, legs, 1, R, dRdx, 1, dp_index, dRdp, wk, iwork, &F, dFdx,
+        CHECK(mrp_det_gradient(2, 3, legs, 1, R, dRdx, 1, dp_index, dRdp, wk, iwork, &F, dFdx,
                                dFdp) == MRP_OK);
         NEAR(F, R[4] * R[1] - R[5] * R[0], 1e-15);
         for (t = 0; t < 3; ++t) {
@@ -118,7 +118,7 @@ static void test_adjugate(void)
             NEAR(t < 2 ? dFdx[t] : dFdp[0], (fs[1] - fs[0]) / (2 * h), 1e-9);
         }
         R[4] = NAN;
-        CHECK(mrp_det_gradient(2, legs, 1, R, dRdx, 1, dp_index, dRdp, wk, iwork, &F, dFdx,
+        CHECK(mrp_det_gradient(2, 3, legs, 1, R, dRdx, 1, dp_index, dRdp, wk, iwork, &F, dFdx,
                                dFdp) == MRP_BAD_ARGUMENT);
         CHECK(F != F && dFdx[0] != dFdx[0] && dFdp[0] != dFdp[0]);
     }
