@@ -27,8 +27,16 @@ def function_specs(model: SymbolicModel) -> list[FunctionSpec]:
         FunctionSpec("indicators", "All distinct indicators F_S = det[r_k, k in S].", pose_in,
                      (Output("F", tuple(model.indicators), "one per delta-subset S"),)),
     ]
-    # one kernel for every subset's gradient: the rows and their derivatives, which the runtime
-    # contracts with the adjugate of the subset's rows (mrp_det_gradient)
+    if model.indicator_gradients:  # few subsets: one straight-line gradient kernel each
+        for s, (dfdx, dfdp) in enumerate(model.indicator_gradients):
+            specs.append(FunctionSpec(
+                f"indicator_gradient_{s}", f"Indicator of subset {s} and its full gradient.",
+                pose_in, (Output("F", (model.indicators[s],), f"F_{s}"),
+                          Output("dFdx", tuple(dfdx), f"dF_{s}/dx"),
+                          Output("dFdp", tuple(dfdp), f"dF_{s}/dparams")), static=True))
+        return specs
+    # many subsets: one kernel for every subset's gradient, the rows and their derivatives,
+    # which the runtime contracts with the adjugate of the subset's rows (mrp_det_gradient)
     specs.append(FunctionSpec(
         "leg_rows", "Indicator rows r_k of every leg and their derivatives.", pose_in,
         (Output("R", flat(model.indicator_rows), "r_k at the readings x implies, m x n_pose"),

@@ -89,6 +89,7 @@ def context(model: SymbolicModel, lowered: list[Lowered], model_hash: str) -> di
                     if leg.stroke else ("-HUGE_VAL", "HUGE_VAL") for leg in robot.legs],
         "max_passive": max(len(s.passive) for s in model.schemes),
         "row_dp": [(k, b, p) for k, b, p, _ in model.row_dp],
+        "symbolic_gradients": bool(model.indicator_gradients),
         "orientation": robot.dim,  # the pose is (position[dim], orientation...)
     }
     ctx["banner"] = env_banner().render(ctx).strip().splitlines()

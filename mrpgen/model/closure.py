@@ -56,6 +56,10 @@ class SymbolicModel:
     row_dx: list[list[list[sp.Expr]]]
     #: the non-zero d(r_kb)/dparams_p as (k, b, p, expression), sorted
     row_dp: list[tuple[int, int, int, sp.Expr]]
+    #: per subset (dF/dx, dF/dp), reverse mode on the minor program, for robots with at most
+    #: SYMBOLIC_GRADIENT_SUBSETS subsets (a straight-line gradient is faster than the runtime's
+    #: adjugate contraction there); empty beyond: the runtime forms the gradient from the rows
+    indicator_gradients: list[tuple[list[sp.Expr], list[sp.Expr]]] = field(default_factory=list)
     timings: dict[str, float] = field(default_factory=dict)
 
 
@@ -148,6 +152,11 @@ class MovingLeg:
         return sp.Float(centre) + sp.atan2(sq * cr - cq * sr, cq * cr + sq * sr)
 
 
+#: up to this many delta-subsets each gets a generated gradient kernel (4RPR 4, hexapod7 7);
+#: beyond, the runtime contracts the rows' derivatives with an adjugate (nothing per subset)
+SYMBOLIC_GRADIENT_SUBSETS = 8
+
+
 def twist_row(prog: Program, k: int, w: list, arm: list) -> list:
     """The row of a spatial leg in twist coordinates: dg = w . dB with dB = v + omega x (R b),
     so dg = [w, (R b) x w] . (v, omega) (v the platform origin's velocity, omega the angular
@@ -218,15 +227,17 @@ def derive(robot: RobotDescription, check_samples: int = 20) -> SymbolicModel:
     ind_rows = [list(row) for row in jac_x]
     for k, row in rows:
         ind_rows[k] = row
-    # derivatives of every row entry: m * n small reverse passes (one leg's program each)
+    # derivatives of every row entry: m * n small reverse passes (one leg's program each); not
+    # needed where every subset gets its own gradient kernel
+    symbolic = len(subsets(m, delta)) <= SYMBOLIC_GRADIENT_SUBSETS
     row_dx, row_dp = [], []
-    for k in range(m):
+    for k in range(0 if symbolic else m):
         row_dx.append([])
         for b in range(n):
             grad = prog.gradient(ind_rows[k][b], x + params, cache, name=f"dr{k}_{b}_")
             row_dx[k].append(grad[:n])
             row_dp += [(k, b, p, e) for p, e in enumerate(grad[n:]) if e != 0]
-    if not row_dp:  # rows that no parameter moves: one explicit zero keeps the arrays non-empty
+    if not row_dp and not symbolic:  # no parameter moves the rows: keep the arrays non-empty
         row_dp.append((0, 0, 0, sp.Integer(0)))
     t1 = time.perf_counter()
 
@@ -243,10 +254,16 @@ def derive(robot: RobotDescription, check_samples: int = 20) -> SymbolicModel:
                      for t, r in enumerate(rows)]
             minors[rows] = prog.assign(sp.Add(*terms), "M" + "_".join(map(str, rows)))
     indicators = [minors[s] for s in subs]
+    grads = []
+    if symbolic:
+        for si in range(len(subs)):
+            dfx = prog.gradient(indicators[si], x + params, cache, name=f"g{si}_")
+            grads.append((dfx[:n], dfx[n:]))
     t2 = time.perf_counter()
 
     model = SymbolicModel(robot, x, theta, params, g, jac_x, jac_theta, jac_p, ik, prog, subs,
-                          enumerate_schemes(m, delta), indicators, ind_rows, row_dx, row_dp)
+                          enumerate_schemes(m, delta), indicators, ind_rows, row_dx, row_dp,
+                          grads)
     model.timings = {"closure": t1 - t0, "indicators": t2 - t1}
     check_architecture(model, check_samples)
     model.timings["check"] = time.perf_counter() - t2
