@@ -14,9 +14,11 @@ indicator rows are in twist coordinates, r_k = dg_k/d(v, omega) (twist_row): the
 rows dg_k/dx equal them times the Euler-rate map, whose determinant cos(pitch) would add a
 spurious zero to every indicator at pitch = +-pi/2.
 Determinants are Laplace expansions on shared minors (every minor of the first columns computed
-once for all subsets). Their gradients are not generated per subset: the model exports the
-derivatives of every leg's row (d r_k / dx, d r_k / dparams, reverse mode on the program), and
-the runtime contracts them with the adjugate of the subset's rows, dF = tr(adj(R_S) dR_S).
+once for all subsets). Their gradients: for robots with at most SYMBOLIC_GRADIENT_SUBSETS
+subsets, reverse mode on that program, one straight-line kernel per subset (fastest); beyond,
+nothing per subset: the model exports the derivatives of every leg's row (d r_k / dx,
+d r_k / dparams) and the runtime contracts them with the adjugate of the subset's rows,
+dF = tr(adj(R_S) dR_S).
 """
 
 from __future__ import annotations
