@@ -191,11 +191,8 @@ def cmd_identify(args) -> int:
 
 
 def cmd_simulate(args) -> int:
-    import numpy as np
-
     from .description import load
     from .experiments import simulate as sim
-    from .experiments.plant import Encoder
 
     robot = load(args.robot)
     pkg = _generated(robot, args.generated)
@@ -205,12 +202,7 @@ def cmd_simulate(args) -> int:
         return _simulate_design(args, robot, pkg, plant.params)
     todo = sim.pairs(robot, pkg, args.scheme, args.watch)
     points = args.points or sim.default_points(robot, args.scheme, args.mrps)
-    rng = np.random.default_rng(args.seed)
-    offsets = np.zeros(robot.m)
-    for n, v in _assignments(args.offset, "--offset", robot.actuator_names).items():
-        offsets[robot.actuator_names.index(n)] = v
-    enc = Encoder(dx=args.dx, offsets=offsets, sigma=args.noise, rng=rng,
-                  phase=rng.uniform(0.0, args.dx, robot.m) if args.random_phase else 0.0)
+    enc = _encoder(args, robot)
     res = sim.run(robot, pkg, plant.params, points, todo, enc, mrps=args.mrps,
                   seed=args.seed, method=args.method)
     sim.write_csv(res.records, args.output, robot)
@@ -229,21 +221,27 @@ def cmd_simulate(args) -> int:
     return 0 if res.records else 1
 
 
-def _simulate_design(args, robot, pkg, params) -> int:
-    """``simulate --design plan.json`` (mrpgen.experiments.plan.simulate)."""
+def _encoder(args, robot):
+    """The simulated encoders of `simulate`: --dx, --noise, --offset, --random-phase, --seed."""
     import numpy as np
 
-    from .experiments import plan
     from .experiments.plant import Encoder
 
-    if args.scheme:
-        raise MrpgenError("simulate: give --design or --scheme, not both")
     rng = np.random.default_rng(args.seed)
     offsets = np.zeros(robot.m)
     for n, v in _assignments(args.offset, "--offset", robot.actuator_names).items():
         offsets[robot.actuator_names.index(n)] = v
-    enc = Encoder(dx=args.dx, offsets=offsets, sigma=args.noise, rng=rng,
-                  phase=rng.uniform(0.0, args.dx, robot.m) if args.random_phase else 0.0)
+    return Encoder(dx=args.dx, offsets=offsets, sigma=args.noise, rng=rng,
+                   phase=rng.uniform(0.0, args.dx, robot.m) if args.random_phase else 0.0)
+
+
+def _simulate_design(args, robot, pkg, params) -> int:
+    """``simulate --design plan.json`` (mrpgen.experiments.plan.simulate)."""
+    from .experiments import plan
+
+    if args.scheme:
+        raise MrpgenError("simulate: give --design or --scheme, not both")
+    enc = _encoder(args, robot)
     records, rejected, weights = plan.simulate(robot, pkg, params, args.design, enc,
                                                method=args.method)
     plan.write_csv(records, weights, args.output, robot)

@@ -18,6 +18,16 @@ def closed_form_4rpr(params, t1, t4):
     return np.linalg.norm(c - [LH, 0.0]) - k
 
 
+def is_simple(pkg, sc, rows, x) -> bool:
+    """A simple, well-conditioned MRP: its Newton system {g_locked, F} has a normalised
+    condition <= 30. Near a degenerate one (two MRPs merging) the readings' third parameter
+    derivatives blow up and central differences are off by C h^2 (seen: 3e-3 at h = 1e-6),
+    whatever the generated code does."""
+    dFdx = pkg.indicators_gradient(sc.indicators[0], x)[1]
+    system = np.vstack([rows[list(sc.locked)], dFdx])
+    return np.linalg.cond(system / np.linalg.norm(system, axis=1)[:, None]) <= 30
+
+
 def on_indicator_zero(pkg, subset, x0):
     """A zero of the indicator near x0 (gradient steps); nan where the steps leave the
     reach of a crank or slider leg (the C binding raises on its bad_argument status)."""
@@ -83,11 +93,7 @@ def test_mrp_is_a_reversal_of_the_pinocchio_model(shipped):
             legs = list(sc.locked) + [sc.driver]
             if not is_regular(rows[legs]):
                 continue
-            # and simple: near two merging MRPs the central differences below are off by
-            # C h^2 with a large C, whatever the generated code does
-            dFdx = pkg.indicators_gradient(sc.indicators[0], res.x)[1]
-            system = np.vstack([rows[list(sc.locked)], dFdx])
-            if np.linalg.cond(system / np.linalg.norm(system, axis=1)[:, None]) > 30:
+            if not is_simple(pkg, sc, rows, res.x):
                 continue
             cres = lib.mrp(sc_index, theta, guess)
             assert cres.status == pkg.OK
@@ -149,12 +155,7 @@ def test_sensitivities_match_the_pinocchio_reference(shipped):
             rows = pkg.jacobian_pose(res.x, res.theta).reshape(robot.m, -1)
             if not is_regular(rows[list(sc.locked) + [sc.driver]]):
                 continue
-            # a simple, well-conditioned MRP: near a degenerate one (two MRPs merging) the
-            # readings' third parameter derivatives blow up and central differences with
-            # h = 1e-6 are off by C h^2 (seen: 3e-3), whatever the generated code does
-            dFdx = pkg.indicators_gradient(sc.indicators[0], res.x)[1]
-            system = np.vstack([rows[list(sc.locked)], dFdx])
-            if np.linalg.cond(system / np.linalg.norm(system, axis=1)[:, None]) > 30:
+            if not is_simple(pkg, sc, rows, res.x):
                 continue
             cres = lib.mrp(sc_index, theta, xz)
             assert cres.status == pkg.OK

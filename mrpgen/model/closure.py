@@ -221,11 +221,9 @@ def derive(robot: RobotDescription, check_samples: int = 20) -> SymbolicModel:
         row_x = prog.gradient(g[k], x, cache, name=f"jx{k}_")
         jac_x.append([prog.assign(e, f"r{k}_{j}") for j, e in enumerate(row_x)])
         jac_p.append(prog.gradient(g[k], params, cache, name=f"jp{k}_"))
-        if robot.legs[k].kind == "prismatic":
-            jac_theta.append([sp.diff(g[k], theta[i]) for i in range(m)])
-        else:
-            jt = prog.gradient(g[k], [theta[k]], cache, name=f"jt{k}_")[0]
-            jac_theta.append([jt if i == k else sp.Integer(0) for i in range(m)])
+        # leg k reads only its own actuator: dg/dtheta is diagonal
+        jt = prog.gradient(g[k], [theta[k]], cache, name=f"jt{k}_")[0]
+        jac_theta.append([jt if i == k else sp.Integer(0) for i in range(m)])
     ind_rows = [list(row) for row in jac_x]
     for k, row in rows:
         ind_rows[k] = row
