@@ -25,11 +25,12 @@ from .yamlsource import Source, read
 FORMAT_VERSION = 1
 MAX_LINE_TEXT = 200
 #: Size limits of a robot this version builds in bounded time and memory. Since the indicator
-#: gradients are formed at run time (one leg_rows kernel, the adjugate of the subset's rows),
-#: only the shared-minor indicators grow with the subsets. Measured on 2 shared cores (load
-#: 6-8), mrpgen build with compile: 16 planar legs, 560 subsets: 12 s, 0.15 GB; 10 spatial
-#: legs, 210 subsets: 15 s, 0.2 GB; 11 spatial legs, 462 subsets: 54 s, 0.3 GB, its C file 21 s
-#: to compile; 12 spatial legs, 924 subsets: 110 s, 0.7 GB, but 89 s of gcc (refused).
+#: gradients come from kernels shared by all subsets (cofactors, the rows' vector-Jacobian
+#: product), only the shared-minor indicators grow with the subsets. Measured on 2 shared
+#: cores (load 6-8), mrpgen build with compile (with the previous, costlier gradient path):
+#: 16 planar legs, 560 subsets: 12 s, 0.15 GB; 10 spatial legs, 210 subsets: 15 s, 0.2 GB;
+#: 11 spatial legs, 462 subsets: 54 s, 0.3 GB, its C file 21 s to compile; 12 spatial legs,
+#: 924 subsets: 110 s, 0.7 GB, but 89 s of gcc (refused).
 MAX_LEGS = 16
 MAX_PARAMETERS = 256
 MAX_SUBSETS = {"planar": 560, "spatial": 462}

@@ -128,26 +128,6 @@ class CRuntime:
         a = _f(a)
         return self.lib.toy_det(a.shape[0], _dp(a))
 
-    def adjugate(self, a):
-        a = _f(a)
-        n = a.shape[0]
-        adj = np.zeros((n, n))
-        self.lib.toy_adjugate.restype = ctypes.c_double
-        self.lib.toy_adjugate.argtypes = [ctypes.c_int, _D, _D]
-        return self.lib.toy_adjugate(n, _dp(a.copy()), _dp(adj)), adj
-
-    def det_gradient(self, n, legs, nparams, R, dRdx, row_dp, dRdp):
-        fn = self.lib.toy_det_gradient
-        fn.restype = ctypes.c_int
-        fn.argtypes = [ctypes.c_int, ctypes.c_int, _I, ctypes.c_int, _D, _D, ctypes.c_int, _I, _D,
-                       _D, _D, _D]
-        F, dx, dp = np.zeros(1), np.zeros(n), np.zeros(nparams)
-        R, dRdx, dRdp = _f(R), _f(dRdx), _f(dRdp)
-        m = R.size // n
-        status = fn(n, m, _ip(_i(legs)), nparams, _dp(R), _dp(dRdx), len(dRdp), _ip(_i(row_dp)),
-                    _dp(dRdp), _dp(F), _dp(dx), _dp(dp))
-        return status, F, dx, dp
-
     def jacobi_svd(self, a):
         A = _f(a)
         n = A.shape[1]
@@ -320,66 +300,6 @@ def test_linear_algebra(clib):
                 diff.close(f"svd {rows}x{n} {name}", c, p)
     diff.check()
     _status_mix(statuses, rt.OK, rt.SINGULAR)
-
-
-def test_adjugate_and_det_gradient(clib):
-    """mrp_adjugate / mrp_det_gradient: C = Python scalar = Python batch, bit for bit, on
-    regular, rank n - 1, rank n - 2, badly scaled and non-finite matrices; the adjugate is
-    det * inverse where that exists and satisfies a adj(a) = det I everywhere."""
-    rng = np.random.default_rng(7)
-    diff = Diff()
-
-    def same(what, c, p):  # bit for bit, nan where nan
-        if not np.array_equal(np.asarray(c, float), np.asarray(p, float), equal_nan=True):
-            diff.bad.append(f"{what}: {c} vs {p}")
-    for j, a in enumerate(_matrices(rng)):
-        n = a.shape[0]
-        if n == 0:
-            continue
-        dc, ac = clib.adjugate(a)
-        dp, ap = rt.adjugate(n, a.ravel().tolist())
-        db, ab = rt._adjugate_batch(n, a[None])
-        diff.cases += 1
-        if np.all(np.isfinite(a)):
-            same(f"adj {j} det", dc, dp)
-            same(f"adj {j}", ac.ravel().tolist(), ap)
-            same(f"adj {j} batch det", dp, float(db[0]))
-            same(f"adj {j} batch", ap, ab[0].ravel().tolist())
-            scale = max(1.0, np.abs(a).max()) ** n
-            assert np.abs(a @ ac - dc * np.eye(n)).max() <= 1e-12 * scale, j
-    m, nparams = 5, 4
-    for trial in range(40):
-        n = 1 + trial % 4
-        R = rng.standard_normal((m, n))
-        if trial % 5 == 0 and n > 1:
-            R[1] = R[0] * 2.0  # a singular subset when legs 0 and 1 are both in it
-        if trial % 7 == 0:
-            R[2, 0] = NAN
-        dRdx = rng.standard_normal((m, n, n))
-        row_dp = [(k, b, p) for k in range(m) for b in range(n) for p in range(nparams)
-                  if rng.random() < 0.4]
-        dRdp = rng.standard_normal(len(row_dp))
-        legs = sorted(rng.choice(m, n, replace=False).tolist())
-        flat = [v for t in row_dp for v in t]
-        sc, *c = clib.det_gradient(n, legs, nparams, R.ravel(), dRdx.ravel(), flat, dRdp)
-        py = rt.det_gradient(n, legs, nparams, R.ravel().tolist(), dRdx.ravel().tolist(),
-                             flat, dRdp.tolist())
-        bt = rt.det_gradient_batch(n, legs, nparams, R.ravel()[None], dRdx.ravel()[None],
-                                   flat, dRdp[None])
-        diff.cases += 1
-        for name, cv, pv, bv in zip(("F", "dFdx", "dFdp"), c, py, bt):
-            same(f"det_gradient {trial} {name}", np.asarray(cv).tolist(), list(pv))
-            same(f"det_gradient {trial} {name} batch", list(pv), bv[0].tolist())
-        assert (sc == rt.OK) == bool(np.all(np.isfinite(c[0]))), trial
-        if sc == rt.OK:  # against central differences of det on rows linear in x and params
-            h = 1e-6
-            for t in range(n):
-                fs = [np.linalg.det((R + s * h * dRdx[:, :, t])[legs]) for s in (-1, 1)]
-                assert abs(c[1][t] - (fs[1] - fs[0]) / (2 * h)) < 1e-7, (trial, t)
-    diff.check()
-
-
-# ---------------------------------------------------------------- fk, mrp
 
 
 def _params(rng):

@@ -54,10 +54,16 @@ static const char *mrp_status_name(int status)
  * (an integer AND reduction the compiler may vectorise): the kernels check every output. */
 static int mrp_all_finite(const double *v, long n)
 {
+    /* v - v is +0 exactly for finite v and NaN otherwise; two sums keep the loop short (the
+     * kernels check every output with it) */
+    double a = 0.0, b = 0.0;
     long i;
-    int ok = 1;
-    for (i = 0; i < n; ++i) ok &= v[i] - v[i] == 0.0;
-    return ok;
+    for (i = 0; i + 1 < n; i += 2) {
+        a += v[i] - v[i];
+        b += v[i + 1] - v[i + 1];
+    }
+    if (i < n) a += v[i] - v[i];
+    return a + b == 0.0;
 }
 
 /* ---------------------------------------------------------------- linear algebra */
@@ -143,136 +149,6 @@ static double mrp_det(int n, double *a)
         }
     }
     return det;
-}
-
-/* The adjugate of a square n x n matrix a (row-major, destroyed), stable where a is singular:
- * complete-pivoting LU P a Q = L U, adj(a) = det(P) det(Q) Q adj(U) L^-1 P, where adj(U) is
- * built by back substitution that never divides by the last pivot (the small one where a has
- * rank n - 1). Rank <= n - 2 (a zero pivot before the last): adj = 0. Returns det(a).
- * work: 2 n^2 doubles; iwork: 2 n ints. */
-static double mrp_adjugate(int n, double *a, double *adj, double *work, int *iwork)
-{
-    double *V = work, *W = work + (long)n * n;
-    int *pr = iwork, *pc = iwork + n;
-    int i, j, k, sign = 1;
-    double det = 1.0;
-    for (i = 0; i < n; ++i) pr[i] = pc[i] = i;
-    for (k = 0; k < n; ++k) {
-        int bi = k, bj = k;
-        double best = -1.0;
-        for (i = k; i < n; ++i) {
-            for (j = k; j < n; ++j) {
-                if (fabs(a[i * n + j]) > best) {
-                    best = fabs(a[i * n + j]);
-                    bi = i;
-                    bj = j;
-                }
-            }
-        }
-        if (bi != k) {
-            for (j = 0; j < n; ++j) {
-                const double t = a[k * n + j];
-                a[k * n + j] = a[bi * n + j];
-                a[bi * n + j] = t;
-            }
-            i = pr[k]; pr[k] = pr[bi]; pr[bi] = i;
-            sign = -sign;
-        }
-        if (bj != k) {
-            for (i = 0; i < n; ++i) {
-                const double t = a[i * n + k];
-                a[i * n + k] = a[i * n + bj];
-                a[i * n + bj] = t;
-            }
-            j = pc[k]; pc[k] = pc[bj]; pc[bj] = j;
-            sign = -sign;
-        }
-        det *= a[k * n + k];
-        if (a[k * n + k] == 0.0) {
-            if (k < n - 1) {  /* rank <= n - 2: every (n-1)-minor vanishes */
-                for (i = 0; i < n * n; ++i) adj[i] = 0.0;
-                return 0.0;
-            }
-            break;
-        }
-        for (i = k + 1; i < n; ++i) {
-            const double f = a[i * n + k] / a[k * n + k];
-            a[i * n + k] = f;
-            for (j = k + 1; j < n; ++j) a[i * n + j] -= f * a[k * n + j];
-        }
-    }
-    /* V = adj(U): V_jj = prod_{k != j} u_kk, V_ij = -(sum_{k=i+1..j} u_ik V_kj) / u_ii */
-    for (j = 0; j < n; ++j) {
-        double prod = 1.0;
-        for (k = 0; k < n; ++k) {
-            if (k != j) prod *= a[k * n + k];
-        }
-        for (i = 0; i < n; ++i) V[i * n + j] = 0.0;
-        V[j * n + j] = prod;
-        for (i = j - 1; i >= 0; --i) {
-            double acc = 0.0;
-            for (k = i + 1; k <= j; ++k) acc += a[i * n + k] * V[k * n + j];
-            V[i * n + j] = -acc / a[i * n + i];
-        }
-    }
-    /* W = L^-1 (unit lower triangular) */
-    for (j = 0; j < n; ++j) {
-        for (i = 0; i < n; ++i) W[i * n + j] = i == j ? 1.0 : 0.0;
-        for (i = j + 1; i < n; ++i) {
-            double acc = 0.0;
-            for (k = j; k < i; ++k) acc += a[i * n + k] * W[k * n + j];
-            W[i * n + j] = -acc;
-        }
-    }
-    /* adj(a)[pc[r]][pr[c]] = sign (V W)[r][c] */
-    for (i = 0; i < n; ++i) {
-        for (j = 0; j < n; ++j) {
-            double acc = 0.0;
-            for (k = 0; k < n; ++k) acc += V[i * n + k] * W[k * n + j];
-            adj[pc[i] * n + pr[j]] = sign * acc;
-        }
-    }
-    return sign * det;
-}
-
-/* F = det of the rows `legs[0..n-1]` of R (m x n, row-major) and its gradient, from the
- * derivatives of the rows: dF/dx_t = sum_ab adj_ba dR[legs a][b]/dx_t (dRdx: m x n x n),
- * dF/dp = the same over the non-zero dR/dp (nnz values dRdp, triplets (k, b, p) in dp_index).
- * m: the number of legs (rows of R). work: 4 n^2 doubles; iwork: 2 n + m ints. BAD_ARGUMENT on
- * non-finite input. */
-static int mrp_det_gradient(int n, int m, const int *legs, int nparams, const double *R,
-    const double *dRdx, int nnz, const int *dp_index, const double *dRdp, double *work,
-    int *iwork, double *F, double *dFdx, double *dFdp)
-{
-    double *a = work, *adj = work + (long)n * n;
-    int *pos = iwork + 2 * n; /* pos[k]: row of leg k in the subset, -1 if not in it */
-    int i, b, t, z;
-    for (i = 0; i < n; ++i) {
-        for (b = 0; b < n; ++b) a[i * n + b] = R[legs[i] * n + b];
-    }
-    if (!mrp_all_finite(a, (long)n * n)) {  /* a leg that cannot reach x: no numbers */
-        *F = NAN;
-        for (t = 0; t < n; ++t) dFdx[t] = NAN;
-        for (z = 0; z < nparams; ++z) dFdp[z] = NAN;
-        return MRP_BAD_ARGUMENT;
-    }
-    *F = mrp_adjugate(n, a, adj, work + 2L * n * n, iwork);
-    for (t = 0; t < n; ++t) {
-        double acc = 0.0;
-        for (i = 0; i < n; ++i) {
-            for (b = 0; b < n; ++b) acc += adj[b * n + i] * dRdx[((long)legs[i] * n + b) * n + t];
-        }
-        dFdx[t] = acc;
-    }
-    for (z = 0; z < nparams; ++z) dFdp[z] = 0.0;
-    for (i = 0; i < m; ++i) pos[i] = -1;
-    for (i = 0; i < n; ++i) pos[legs[i]] = i;
-    for (z = 0; z < nnz; ++z) {  /* sorted by leg: the branch is predictable */
-        const int k = dp_index[3 * z], col = dp_index[3 * z + 1], p = dp_index[3 * z + 2];
-        if (pos[k] >= 0) dFdp[p] += adj[col * n + pos[k]] * dRdp[z];
-    }
-    return mrp_all_finite(F, 1) && mrp_all_finite(dFdx, n) && mrp_all_finite(dFdp, nparams)
-        ? MRP_OK : MRP_BAD_ARGUMENT;
 }
 
 /* One-sided Jacobi SVD of A (rows x n, row-major, overwritten by U * diag(sv)): V (n x n) and

@@ -24,10 +24,14 @@ def function_specs(model: SymbolicModel) -> list[FunctionSpec]:
                      closure_in, (g, jx)),
         FunctionSpec("ik", "Inverse kinematics: all actuator readings at pose x.", pose_in,
                      (Output("theta", tuple(model.ik), "actuator readings"),)),
-        FunctionSpec("indicators", "All distinct indicators F_S = det[r_k, k in S].", pose_in,
-                     (Output("F", tuple(model.indicators), "one per delta-subset S"),)),
     ]
-    if model.indicator_gradients:  # few subsets: one straight-line gradient kernel each
+    glue = model.glue
+    rows = Output("R", flat(model.indicator_rows), "r_k at the readings x implies, m x n_pose",
+                  checked=False)
+    if glue is None:  # few subsets: one straight-line gradient kernel each
+        specs.append(FunctionSpec("indicators_rows", "All indicators F_S = det[r_k, k in S].",
+                                  pose_in, (Output("F", tuple(model.indicators), "one per "
+                                                   "delta-subset S"), rows), static=True))
         for s, (dfdx, dfdp) in enumerate(model.indicator_gradients):
             specs.append(FunctionSpec(
                 f"indicator_gradient_{s}", f"Indicator of subset {s} and its full gradient.",
@@ -35,13 +39,24 @@ def function_specs(model: SymbolicModel) -> list[FunctionSpec]:
                           Output("dFdx", tuple(dfdx), f"dF_{s}/dx"),
                           Output("dFdp", tuple(dfdp), f"dF_{s}/dparams")), static=True))
         return specs
-    # many subsets: one kernel for every subset's gradient, the rows and their derivatives,
-    # which the runtime contracts with the adjugate of the subset's rows (mrp_det_gradient)
-    specs.append(FunctionSpec(
-        "leg_rows", "Indicator rows r_k of every leg and their derivatives.", pose_in,
-        (Output("R", flat(model.indicator_rows), "r_k at the readings x implies, m x n_pose"),
-         Output("dRdx", tuple(e for leg in model.row_dx for row in leg for e in row),
-                "d r_kb / dx_j, m x n_pose x n_pose"),
-         Output("dRdp", tuple(e for *_, e in model.row_dp),
-                "non-zero d r_kb / dparams_p, in the order of ROW_DP")), static=True))
+    # many subsets: any subset's gradient from three shared kernels (model.GradientGlue), glued
+    # in the templates; nothing per subset is generated
+    specs += [
+        FunctionSpec("indicators_rows", "All indicators F_S = det[r_k, k in S], the rows, the "
+                     "first-column minors and the rows' tape.", pose_in,
+                     (Output("F", tuple(model.indicators), "one per delta-subset S"), rows,
+                      Output("K", tuple(glue.minors), "minors of sizes 2..delta-1", checked=False),
+                      Output("T", tuple(glue.tape), "forward values of the rows", checked=False)),
+                     static=True),
+        FunctionSpec("cofactors", "Determinant and cofactors of a delta x delta matrix from its "
+                     "first-column minors.",
+                     (("A", flat(glue.cofactor_inputs)), ("K", tuple(glue.minor_inputs))),
+                     (Output("det", (glue.determinant,), "det A"),
+                      Output("C", flat(glue.cofactors), "dDet/dA_ij, row-major",
+                             checked=False)), static=True),
+        FunctionSpec("rows_vjp", "sum_kb W_kb d r_kb / dx and / dparams (W m x n_pose).",
+                     pose_in + (("W", flat(glue.weights)), ("T", tuple(glue.tape))),
+                     (Output("dFdx", tuple(glue.vjp[0]), "sum W dR/dx"),
+                      Output("dFdp", tuple(glue.vjp[1]), "sum W dR/dparams")), static=True),
+    ]
     return specs

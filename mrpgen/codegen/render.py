@@ -64,8 +64,8 @@ def context(model: SymbolicModel, lowered: list[Lowered], model_hash: str) -> di
         funcs.append({
             "name": f.spec.name, "doc": f.spec.doc, "static": f.spec.static, "ops": f.ops,
             "inputs": [a for a, _ in f.spec.inputs],
-            "outputs": [{"name": o.name, "size": len(o.exprs), "doc": o.doc}
-                        for o in f.spec.outputs],
+            "outputs": [{"name": o.name, "size": len(o.exprs), "doc": o.doc,
+                         "checked": o.checked} for o in f.spec.outputs],
             "unused": [a for a, _ in f.spec.inputs if a not in {r[0] for r in f.reads}],
             "c_body": c_lines(f, c),
             "c_loop": any(e == 0 for _, _, e in f.writes),
@@ -88,8 +88,11 @@ def context(model: SymbolicModel, lowered: list[Lowered], model_hash: str) -> di
         "strokes": [(repr(float(leg.stroke[0])), repr(float(leg.stroke[1])))
                     if leg.stroke else ("-HUGE_VAL", "HUGE_VAL") for leg in robot.legs],
         "max_passive": max(len(s.passive) for s in model.schemes),
-        "row_dp": [(k, b, p) for k, b, p, _ in model.row_dp],
-        "symbolic_gradients": bool(model.indicator_gradients),
+        "glue": model.glue is not None,
+        "nminors": len(model.glue.minor_inputs) if model.glue else 0,
+        "subset_minors": model.glue.subset_minors if model.glue else [],
+        "ntape": len(model.glue.tape) if model.glue else 0,
+        "nk": len(model.glue.minors) if model.glue else 0,
         "orientation": robot.dim,  # the pose is (position[dim], orientation...)
     }
     ctx["banner"] = env_banner().render(ctx).strip().splitlines()

@@ -22,6 +22,9 @@ class Output:
     name: str
     exprs: tuple[sp.Expr, ...]
     doc: str
+    #: checked for finiteness before the function returns OK; intermediate arrays another
+    #: kernel consumes are not (a non-finite entry reaches that kernel's checked outputs)
+    checked: bool = True
 
 
 @dataclass(frozen=True)
@@ -48,13 +51,17 @@ def lower(spec: FunctionSpec, program: Program) -> Lowered:
     defs = dict(program.statements)
     order = {sym: i for i, (sym, _) in enumerate(program.statements)}
     outputs = [e for o in spec.outputs for e in o.exprs]
+    # program symbols among the inputs (a tape of values another kernel computed) are read,
+    # not recomputed
+    given = {sym for _, syms in spec.inputs for sym in syms}
     needed: set[sp.Symbol] = set()
-    stack = [s for e in outputs for s in e.free_symbols if s in defs]
+    stack = [s for e in outputs for s in e.free_symbols if s in defs and s not in given]
     while stack:
         s = stack.pop()
         if s not in needed:
             needed.add(s)
-            stack.extend(u for u in defs[s].free_symbols if u in defs and u not in needed)
+            stack.extend(u for u in defs[s].free_symbols
+                         if u in defs and u not in needed and u not in given)
     stmts = sorted(needed, key=order.__getitem__)
 
     exprs = [defs[s] for s in stmts] + outputs

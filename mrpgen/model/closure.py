@@ -14,11 +14,9 @@ indicator rows are in twist coordinates, r_k = dg_k/d(v, omega) (twist_row): the
 rows dg_k/dx equal them times the Euler-rate map, whose determinant cos(pitch) would add a
 spurious zero to every indicator at pitch = +-pi/2.
 Determinants are Laplace expansions on shared minors (every minor of the first columns computed
-once for all subsets). Their gradients: for robots with at most SYMBOLIC_GRADIENT_SUBSETS
-subsets, reverse mode on that program, one straight-line kernel per subset (fastest); beyond,
-nothing per subset: the model exports the derivatives of every leg's row (d r_k / dx,
-d r_k / dparams) and the runtime contracts them with the adjugate of the subset's rows,
-dF = tr(adj(R_S) dR_S).
+once for all subsets). Their gradients: up to PER_SUBSET_GRADIENTS subsets, reverse mode on the
+whole program, one kernel per subset; beyond, nothing per subset: dF_S = sum_kb C_kb d r_kb with
+C the cofactor matrix of R_S, from kernels shared by all subsets (GradientGlue).
 """
 
 from __future__ import annotations
@@ -38,6 +36,32 @@ from .slp import Program
 
 
 @dataclass
+class GradientGlue:
+    """Any subset's full gradient from three kernels shared by all subsets (nothing per subset):
+    dF_S = sum_kb C_kb d r_kb with C the cofactors of the subset's rows R_S.
+
+    * the indicators kernel also writes every leg's rows R, the minors of the first columns
+      (``minors``, the values the Laplace expansions computed) and the ``tape``: the forward
+      values the rows' reverse pass reads;
+    * cofactors of a generic delta x delta matrix A from its first-column minors (``minor_inputs``:
+      the subset's minors, gathered through ``subset_minors``): the reverse pass of its Laplace
+      expansion only, division-free, so exact where R_S is singular (at the MRP);
+    * the rows' vector-Jacobian product sum_kb W_kb d r_kb / d(x, params) from the tape: the
+      reverse pass only.
+    """
+
+    minors: list[sp.Expr]  # every minor of size 2..delta-1 any subset uses (indicator outputs)
+    subset_minors: list[list[int]]  # per subset: the index in ``minors`` of each minor_inputs
+    cofactor_inputs: list[list[sp.Symbol]]  # A_ij
+    minor_inputs: list[sp.Symbol]  # generic minors, rows T of A, |T| = 2..delta-1
+    determinant: sp.Expr
+    cofactors: list[list[sp.Expr]]
+    weights: list[list[sp.Symbol]]  # W_kb, m x n
+    tape: list[sp.Symbol]  # forward program values the reverse pass reads
+    vjp: tuple[list[sp.Expr], list[sp.Expr]]  # sum W dR/dx, sum W dR/dparams
+
+
+@dataclass
 class SymbolicModel:
     robot: RobotDescription
     x: list[sp.Symbol]
@@ -53,15 +77,10 @@ class SymbolicModel:
     schemes: list[Scheme]
     indicators: list[sp.Expr]  # program symbols, one per subset
     indicator_rows: list[list[sp.Expr]]  # r_k at the reading the pose implies (F's rows)
-    #: d(indicator row entry r_kb)/dx_j, m x n x n (the runtime forms dF_S/dx from these and
-    #: the adjugate of the subset's rows: nothing per subset at build time)
-    row_dx: list[list[list[sp.Expr]]]
-    #: the non-zero d(r_kb)/dparams_p as (k, b, p, expression), sorted
-    row_dp: list[tuple[int, int, int, sp.Expr]]
-    #: per subset (dF/dx, dF/dp), reverse mode on the minor program, for robots with at most
-    #: SYMBOLIC_GRADIENT_SUBSETS subsets (a straight-line gradient is faster than the runtime's
-    #: adjugate contraction there); empty beyond: the runtime forms the gradient from the rows
+    #: per subset (dF/dx, dF/dparams) by reverse mode on the whole program, for robots with at
+    #: most PER_SUBSET_GRADIENTS subsets (small kernels, fastest); else empty and ``glue`` is set
     indicator_gradients: list[tuple[list[sp.Expr], list[sp.Expr]]] = field(default_factory=list)
+    glue: GradientGlue | None = None
     timings: dict[str, float] = field(default_factory=dict)
 
 
@@ -154,9 +173,9 @@ class MovingLeg:
         return sp.Float(centre) + sp.atan2(sq * cr - cq * sr, cq * cr + sq * sr)
 
 
-#: up to this many delta-subsets each gets a generated gradient kernel (4RPR 4, hexapod7 7);
-#: beyond, the runtime contracts the rows' derivatives with an adjugate (nothing per subset)
-SYMBOLIC_GRADIENT_SUBSETS = 8
+#: robots with at most this many subsets get one straight-line gradient kernel per subset (the
+#: fastest for small robots: no glue, no tape); beyond, the shared kernels of GradientGlue
+PER_SUBSET_GRADIENTS = 4
 
 
 def twist_row(prog: Program, k: int, w: list, arm: list) -> list:
@@ -184,6 +203,11 @@ def derive(robot: RobotDescription, check_samples: int = 20) -> SymbolicModel:
     rot = (sp.eye(d) if robot.platform_type == "point" else rotation(robot.space, x))
 
     prog = Program()
+    # sines and cosines of the angles once, as statements: their derivatives (-sin, cos) are
+    # then program values too (Program.assign records them), which a tape can carry
+    angles = x[robot.dim:] if robot.platform_type == "frame" else []
+    trig = {f(a): prog.assign(f(a), f"{f.__name__}_{a}") for a in angles for f in (sp.cos, sp.sin)}
+    rot = rot.xreplace(trig)
     # rotation entries once, shared by every leg
     rot = rot.applyfunc(lambda e: prog.assign(e, None) if not e.is_Atom else e)
     g, jac_x, jac_p, jac_theta, ik, rows = [], [], [], [], [], []
@@ -227,18 +251,6 @@ def derive(robot: RobotDescription, check_samples: int = 20) -> SymbolicModel:
     ind_rows = [list(row) for row in jac_x]
     for k, row in rows:
         ind_rows[k] = row
-    # derivatives of every row entry: m * n small reverse passes (one leg's program each); not
-    # needed where every subset gets its own gradient kernel
-    symbolic = len(subsets(m, delta)) <= SYMBOLIC_GRADIENT_SUBSETS
-    row_dx, row_dp = [], []
-    for k in range(0 if symbolic else m):
-        row_dx.append([])
-        for b in range(n):
-            grad = prog.gradient(ind_rows[k][b], x + params, cache, name=f"dr{k}_{b}_")
-            row_dx[k].append(grad[:n])
-            row_dp += [(k, b, p, e) for p, e in enumerate(grad[n:]) if e != 0]
-    if not row_dp and not symbolic:  # no parameter moves the rows: keep the arrays non-empty
-        row_dp.append((0, 0, 0, sp.Integer(0)))
     t1 = time.perf_counter()
 
     subs = subsets(m, delta)
@@ -254,20 +266,60 @@ def derive(robot: RobotDescription, check_samples: int = 20) -> SymbolicModel:
                      for t, r in enumerate(rows)]
             minors[rows] = prog.assign(sp.Add(*terms), "M" + "_".join(map(str, rows)))
     indicators = [minors[s] for s in subs]
-    grads = []
-    if symbolic:
+    grads, glue = [], None
+    if len(subs) <= PER_SUBSET_GRADIENTS:
         for si in range(len(subs)):
             dfx = prog.gradient(indicators[si], x + params, cache, name=f"g{si}_")
             grads.append((dfx[:n], dfx[n:]))
+    else:
+        glue = gradient_glue(prog, ind_rows, x + params, subs, minors, delta, cache)
     t2 = time.perf_counter()
 
     model = SymbolicModel(robot, x, theta, params, g, jac_x, jac_theta, jac_p, ik, prog, subs,
-                          enumerate_schemes(m, delta), indicators, ind_rows, row_dx, row_dp,
-                          grads)
+                          enumerate_schemes(m, delta), indicators, ind_rows, grads, glue)
     model.timings = {"closure": t1 - t0, "indicators": t2 - t1}
     check_architecture(model, check_samples)
     model.timings["check"] = time.perf_counter() - t2
     return model
+
+
+def gradient_glue(prog: Program, rows: list[list[sp.Expr]], wrt: list[sp.Symbol],
+                  subs: list[tuple[int, ...]], minors: dict, delta: int, cache: dict
+                  ) -> GradientGlue:
+    """The shared gradient kernels' expressions (GradientGlue), appended to ``prog``."""
+    m, n = len(rows), len(rows[0])
+    forward = len(prog.statements)
+    weights = [[sp.Symbol(f"rw{k}_{b}", real=True) for b in range(n)] for k in range(m)]
+    seed = prog.assign(sp.Add(*[w * r for wk, rk in zip(weights, rows)
+                                for w, r in zip(wk, rk) if r != 0]), "vjp")
+    grad = prog.gradient(seed, wrt, cache, name="v")
+    defined = {sym for sym, _ in prog.statements[:forward]}
+    read = set().union(*(e.free_symbols for _, e in prog.statements[forward + 1:]),
+                       *(e.free_symbols for e in grad))
+    tape = [sym for sym, _ in prog.statements[:forward] if sym in read and sym in defined]
+
+    # generic cofactors: forward Laplace statements (never evaluated: their values are inputs)
+    a = [[sp.Symbol(f"A{i}_{j}", real=True) for j in range(delta)] for i in range(delta)]
+    gen: dict[tuple[int, ...], sp.Expr] = {}
+    for k in range(1, delta + 1):
+        for t_rows in combinations(range(delta), k):
+            if k == 1:
+                gen[t_rows] = a[t_rows[0]][0]
+                continue
+            terms = [(-1) ** (t + k - 1) * a[r][k - 1] * gen[t_rows[:t] + t_rows[t + 1:]]
+                     for t, r in enumerate(t_rows)]
+            gen[t_rows] = prog.assign(sp.Add(*terms), "K" + "_".join(map(str, t_rows)))
+    det = gen[tuple(range(delta))]
+    cof = prog.gradient(det, [e for row in a for e in row], {}, name="kc")
+    inner = [t for t in gen if 2 <= len(t) < delta]
+    used = sorted({tuple(s[i] for i in t) for s in subs for t in inner})
+    index = {t: i for i, t in enumerate(used)}
+    return GradientGlue(
+        minors=[minors[t] for t in used],
+        subset_minors=[[index[tuple(s[i] for i in t)] for t in inner] for s in subs],
+        cofactor_inputs=a, minor_inputs=[gen[t] for t in inner], determinant=det,
+        cofactors=[cof[i * delta:(i + 1) * delta] for i in range(delta)],
+        weights=weights, tape=tape, vjp=(grad[:n], grad[n:]))
 
 
 def check_architecture(model: SymbolicModel, samples: int, seed: int = 1) -> None:

@@ -22,6 +22,9 @@ class Program:
 
     def __post_init__(self) -> None:
         self._index = {sym: i for i, (sym, _) in enumerate(self.statements)}
+        #: function applications already assigned (sin(a) -> its symbol): derivatives that
+        #: produce them again (d cos(a)/da = -sin(a)) read the statement instead
+        self._known: dict[sp.Expr, sp.Symbol] = {}
 
     def assign(self, expr: sp.Expr, name: str | None = None) -> sp.Expr:
         """Append ``name = expr`` and return the new symbol (atoms are returned as they are)."""
@@ -30,6 +33,8 @@ class Program:
         sym = sp.Symbol(name or f"{self.prefix}{len(self.statements)}", real=True)
         self._index[sym] = len(self.statements)
         self.statements.append((sym, expr))
+        if isinstance(expr, sp.Function):
+            self._known.setdefault(expr, sym)
         return sym
 
     def __contains__(self, sym: object) -> bool:
@@ -61,7 +66,8 @@ class Program:
         for u in sorted(expr.free_symbols, key=sp.default_sort_key):
             ck = (key if key is not None else expr, u)
             if ck not in cache:
-                cache[ck] = sp.diff(expr, u)
+                d = sp.diff(expr, u)
+                cache[ck] = d.xreplace(self._known) if self._known else d
             d = cache[ck]
             if d != 0:
                 adjoint.setdefault(u, []).append(adj * d if adj != 1 else d)

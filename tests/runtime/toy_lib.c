@@ -32,25 +32,6 @@ double toy_det(int n, double *a)
     return mrp_det(n, a);
 }
 
-double toy_adjugate(int n, double *a, double *adj)
-{
-    double work[2 * 16 * 16];
-    int iwork[32];
-    if (n < 1 || n > 16) return -1.0;
-    return mrp_adjugate(n, a, adj, work, iwork);
-}
-
-int toy_det_gradient(int n, int m, const int *legs, int nparams, const double *R,
-    const double *dRdx, int nnz, const int *dp_index, const double *dRdp, double *F,
-    double *dFdx, double *dFdp)
-{
-    double work[4 * 16 * 16];
-    int iwork[64];
-    if (n < 1 || n > 16 || m < n || m > 32) return -1;
-    return mrp_det_gradient(n, m, legs, nparams, R, dRdx, nnz, dp_index, dRdp, work, iwork, F,
-                            dFdx, dFdp);
-}
-
 void toy_jacobi_svd(double *A, long rows, int n, double *V, double *sv)
 {
     mrp_jacobi_svd(A, rows, n, V, sv);

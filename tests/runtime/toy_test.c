@@ -45,85 +45,6 @@ static void test_linear_algebra(void)
     NEAR(sv[0] > sv[1] ? sv[1] : sv[0], 2.0, 1e-15);
 }
 
-/* adj(a) against det(a) inv(a) (regular), against cofactors by mrp_det (rank n - 1), zero
- * (rank n - 2); mrp_det_gradient against central differences of det on rows linear in x. */
-static void test_adjugate(void)
-{
-    double a[9] = { 4, 1, 2, 1, 3, 1, 0, 1, 2 }, c[9], adj[9], work[4 * 9];
-    double r1[9] = { 1, 2, 3, 2, 4, 6, 1, 0, 1 }; /* rank 2 */
-    double r2[9] = { 1, 2, 3, 2, 4, 6, 3, 6, 9 }; /* rank 1 */
-    int iwork[16], i, j;
-    double det;
-    memcpy(c, a, sizeof c);
-    det = mrp_adjugate(3, c, adj, work, iwork);
-    NEAR(det, 4 * (3 * 2 - 1) - 1 * (1 * 2 - 0) + 2 * (1 - 0), 1e-14);
-    for (i = 0; i < 3; ++i) {  /* a adj(a) = det I */
-        for (j = 0; j < 3; ++j) {
-            double s = 0.0;
-            int k;
-            for (k = 0; k < 3; ++k) s += a[i * 3 + k] * adj[k * 3 + j];
-            NEAR(s, i == j ? det : 0.0, 1e-13);
-        }
-    }
-    memcpy(c, r1, sizeof c);
-    det = mrp_adjugate(3, c, adj, work, iwork);
-    NEAR(det, 0.0, 1e-15);
-    for (i = 0; i < 3; ++i) {  /* adj_ij = (-1)^(i+j) minor_ji */
-        for (j = 0; j < 3; ++j) {
-            double m[4];
-            int p = 0, r, q;
-            for (r = 0; r < 3; ++r) {
-                for (q = 0; q < 3; ++q) {
-                    if (r != j && q != i) m[p++] = r1[r * 3 + q];
-                }
-            }
-            NEAR(adj[i * 3 + j], ((i + j) % 2 ? -1.0 : 1.0) * mrp_det(2, m), 1e-14);
-        }
-    }
-    memcpy(c, r2, sizeof c);
-    det = mrp_adjugate(3, c, adj, work, iwork);
-    CHECK(det == 0.0);
-    for (i = 0; i < 9; ++i) CHECK(adj[i] == 0.0);
-    {
-        /* rows of 3 legs (m = 3, n = 2): R(x) = R0 + x0 D0 + x1 D1, one parameter p scaling
-         * entry (leg 2, column 1): dR/dp there = 1; F of legs {2, 0} */
-        const double R0[6] = { 1.0, 0.5, -0.3, 2.0, 0.7, 1.1 };
-        const double D0[6] = { 0.2, -0.1, 0.4, 0.3, -0.5, 0.6 };
-        const double D1[6] = { -0.3, 0.2, 0.1, -0.4, 0.25, 0.15 };
-        const int legs[2] = { 2, 0 }, dp_index[3] = { 2, 1, 0 };
-        const double x0[2] = { 0.1, -0.2 }, h = 1e-6;
-        double R[6], dRdx[12], dRdp[1] = { 1.0 }, F, dFdx[2], dFdp[1], wk[16];
-        int t, s, k;
-        for (k = 0; k < 6; ++k) {
-            R[k] = R0[k] + x0[0] * D0[k] + x0[1] * D1[k];
-            dRdx[k * 2] = D0[k];
-            dRdx[k * 2 + 1] = D1[k];
-        }
-        CHECK(mrp_det_gradient(2, 3, legs, 1, R, dRdx, 1, dp_index, dRdp, wk, iwork, &F, dFdx,
-                               dFdp) == MRP_OK);
-        NEAR(F, R[4] * R[1] - R[5] * R[0], 1e-15);
-        for (t = 0; t < 3; ++t) {
-            double fs[2];
-            for (s = 0; s < 2; ++s) {
-                double x[2] = { x0[0], x0[1] }, m2[4];
-                const double e = (s ? h : -h);
-                if (t < 2) x[t] += e;
-                for (k = 0; k < 2; ++k) {
-                    m2[k] = R0[4 + k] + x[0] * D0[4 + k] + x[1] * D1[4 + k];
-                    m2[2 + k] = R0[k] + x[0] * D0[k] + x[1] * D1[k];
-                }
-                if (t == 2) m2[1] += e;
-                fs[s] = m2[0] * m2[3] - m2[1] * m2[2];
-            }
-            NEAR(t < 2 ? dFdx[t] : dFdp[0], (fs[1] - fs[0]) / (2 * h), 1e-9);
-        }
-        R[4] = NAN;
-        CHECK(mrp_det_gradient(2, 3, legs, 1, R, dRdx, 1, dp_index, dRdp, wk, iwork, &F, dFdx,
-                               dFdp) == MRP_BAD_ARGUMENT);
-        CHECK(F != F && dFdx[0] != dFdx[0] && dFdp[0] != dFdp[0]);
-    }
-}
-
 static void test_mrp(void)
 {
     double work[TOY_WORK], x[2], th[3], sens[6];
@@ -326,7 +247,6 @@ static void test_calibrate(void)
 int main(void)
 {
     test_linear_algebra();
-    test_adjugate();
     test_mrp();
     test_fk_trace_fit();
     test_calibrate();
