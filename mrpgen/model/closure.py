@@ -217,7 +217,9 @@ def derive(robot: RobotDescription, check_samples: int = 20) -> SymbolicModel:
         a = [ex.to_sympy(c, by_name) for c in robot.base_points[leg.base]]
         b = [ex.to_sympy(c, by_name) for c in robot.platform_points[leg.platform]]
         offset = ex.to_sympy(leg.offset, by_name)
-        arm = [sum(rot[i, j] * b[j] for j in range(d)) for i in range(d)]  # R b
+        # R b once per leg: the reverse passes gather its adjoint before the rotation's
+        arm = [prog.assign(sum(rot[i, j] * b[j] for j in range(d)), f"arm{k}_{i}")
+               for i in range(d)]
         end = [x[i] + arm[i] for i in range(d)]
         if leg.kind == "prismatic":
             vec = [prog.assign(end[i] - a[i], f"d{k}_{i}") for i in range(d)]
