@@ -14,6 +14,10 @@ def _ident(name: str) -> str:
     return re.sub(r"\W", "_", name)
 
 
+def _folder_key(folder: Path) -> str:
+    return hashlib.sha256(str(folder).encode()).hexdigest()[:12]
+
+
 def load_package(folder: str | Path) -> ModuleType:
     """Import ``folder/__init__.py`` as a package named after the folder's robot."""
     folder = Path(folder).resolve()
@@ -26,7 +30,7 @@ def load_package(folder: str | Path) -> ModuleType:
     head = init.read_bytes()[:4096]
     found = re.search(rb'^MODEL_HASH = "([0-9a-f]{16})"', head, re.M)
     tag = found.group(1).decode() if found else hashlib.sha256(head).hexdigest()[:16]
-    key = hashlib.sha256(str(folder).encode()).hexdigest()[:12]
+    key = _folder_key(folder)
     # an identifier: the package imports its submodules relatively (from . import mrp_runtime),
     # which a dot in the name (a staging folder ".pkg.new-...") would break
     name = f"_mrpgen_generated_{_ident(folder.name)}_{key}_{tag}"
@@ -77,7 +81,10 @@ def c_library(pkg: ModuleType):
 
 
 def unload(folder: str | Path) -> None:
-    """Forget the in-process import of the package in ``folder`` (and its submodules)."""
-    prefix = f"_mrpgen_generated_{_ident(Path(folder).resolve().name)}_"
+    """Forget the in-process import of the package in ``folder`` (and its submodules); not
+    those of another folder with the same name (generated/fourrpr when building tmp/fourrpr),
+    whose modules still import their submodules by name."""
+    folder = Path(folder).resolve()
+    prefix = f"_mrpgen_generated_{_ident(folder.name)}_{_folder_key(folder)}_"
     for name in [n for n in sys.modules if n.startswith(prefix)]:
         del sys.modules[name]
