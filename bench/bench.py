@@ -198,13 +198,18 @@ def bench(robot_file: str, baseline: str | None = None) -> None:
 
 
 def main(argv: list[str]) -> None:
-    baseline = None
-    if argv[:1] == ["--baseline"]:
-        baseline, argv = argv[1], argv[2:]
-    files = argv or [str(ROOT / "robots" / "4rpr.yaml"), str(ROOT / "robots" / "hexapod7.yaml")]
+    import argparse
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--baseline", metavar="REV", help="a git revision to build and time "
+                    "beside (ratios new / baseline)")
+    ap.add_argument("robots", nargs="*", help="robot files (default: 4RPR and hexapod7)")
+    args = ap.parse_args(argv)
+    files = args.robots or [str(ROOT / "robots" / "4rpr.yaml"),
+                            str(ROOT / "robots" / "hexapod7.yaml")]
     print("mrpgen benchmark (medians; ratios measured in this process/machine)")
     for f in files:
-        bench(f, baseline)
+        bench(f, args.baseline)
 
 
 if __name__ == "__main__":

@@ -19,6 +19,14 @@ def cmd_build(args) -> int:
     r = res.robot
     for w in r.warnings:
         print(f"mrpgen: warning: {r.path}: {w}", file=sys.stderr)
+    if args.json:
+        print(json.dumps({"robot": r.name, "m": r.m, "dof": r.dof, "rho": r.rho,
+                          "schemes": len(res.model.schemes),
+                          "subsets": len(res.model.subsets), "parameters": len(r.parameters),
+                          "functions": len(res.lowered), "ops": res.ops,
+                          "files": sorted(res.files), "output": str(res.out_dir),
+                          "timings": res.timings, "warnings": list(r.warnings)}, indent=1))
+        return 0
     print(f"{r.name}: m = {r.m} actuators, dof = {r.dof}, rho = {r.rho}, "
           f"{len(res.model.schemes)} schemes, {len(res.model.subsets)} distinct indicators, "
           f"{len(r.parameters)} parameters")
@@ -213,6 +221,13 @@ def cmd_simulate(args) -> int:
     for r in res.rejected:
         print(f"  rejected: {r}", file=sys.stderr)
     schemes = len({s for s, _ in todo})
+    if args.json:
+        print(json.dumps({"records": len(res.records), "output": args.output,
+                          "rejected": [str(r) for r in res.rejected], "dropped": res.notes,
+                          "schemes": schemes, "watched": len(todo), "plant": side,
+                          "plant_parameters": dict(zip(robot.parameter_names,
+                                                       map(float, plant.params)))}, indent=1))
+        return 0 if res.records else 1
     print(f"{len(res.records)} MRP records written to {args.output} ({len(res.rejected)} "
           f"points rejected; points {points}, {schemes} scheme(s), {len(todo)} watched "
           "actuator(s)); plant parameters "
@@ -245,6 +260,12 @@ def _simulate_design(args, robot, pkg, params) -> int:
     records, rejected, weights = plan.simulate(robot, pkg, params, args.design, enc,
                                                method=args.method)
     plan.write_csv(records, weights, args.output, robot)
+    if args.json:
+        print(json.dumps({"records": len(records), "output": args.output,
+                          "design": args.design, "rejected": [r.reason for r in rejected],
+                          "plant_parameters": dict(zip(robot.parameter_names,
+                                                       map(float, params)))}, indent=1))
+        return 0 if records else 1
     for r in rejected:
         print(f"  rejected: {r.reason}", file=sys.stderr)
     print(f"{len(records)} MRP records written to {args.output} from {args.design}"
@@ -289,6 +310,17 @@ def cmd_fig4(args) -> int:
                           "(docs/method.md §8); this robot is not the 4RPR")
     out = Path(args.output)
     res = fig4.run(robot, pkg, out, args.iterations)
+    if args.json:
+        summary = {"fig4": _json.loads((out / "fig4.json").read_text())}
+        if args.trials:
+            folder = Path(args.generated) if args.generated else Path("generated") / robot.name
+            summary["offset_study"] = fig4.offset_study(robot, folder, args.dx, args.trials,
+                                                        args.seed)
+            (out / "offset_study.json").write_text(_json.dumps(summary["offset_study"],
+                                                               indent=2))
+            (out / "offset_study.md").write_text(fig4.study_table(summary["offset_study"]))
+        print(_json.dumps(summary, indent=1))
+        return 0
     print("Fig. 4 (mean |pi_v - pi_true| per iteration v), plant pi0 + (dL, -dL, -dL, -dL, dL)")
     print((out / "fig4.md").read_text(), end="")
     for c in res["curves"].values():
@@ -309,7 +341,7 @@ def cmd_fig4(args) -> int:
 def cmd_verify(args) -> int:
     from .verify import verify
 
-    return verify(args.robot, args.generated, args.samples, args.seed)
+    return verify(args.robot, args.generated, args.samples, args.seed, args.json)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -352,6 +384,9 @@ def _one_line(text: str) -> str:
     return " ".join(str(text).split("\n")).strip()
 
 
+ROBOT_HELP = "robot description (YAML)"
+
+
 def parser() -> argparse.ArgumentParser:
     p = _Parser(prog="mrpgen", description="Symbolic code generation for the "
                 "self-calibration of redundantly actuated PKM.")
@@ -363,32 +398,36 @@ def parser() -> argparse.ArgumentParser:
                    help="loop-closure sidecar of a URDF robot (docs/robot-format.md §14)")
     b.add_argument("-o", "--output", help="output folder (default generated/<robot name>)")
     b.add_argument("--no-compile", action="store_true", help="do not compile the C library")
+    b.add_argument("--json", action="store_true", help="print the summary as JSON")
     b.set_defaults(func=cmd_build)
     s = sub.add_parser("schemes", help="list the actuation schemes and indicators")
-    s.add_argument("robot")
-    s.add_argument("--json", action="store_true")
+    s.add_argument("robot", help=ROBOT_HELP)
+    s.add_argument("--json", action="store_true", help="print the schemes as JSON")
     s.set_defaults(func=cmd_schemes)
     m = sub.add_parser("mrp", help="locate the model MRP of a passive actuator")
-    m.add_argument("robot")
+    m.add_argument("robot", help=ROBOT_HELP)
     m.add_argument("--lock", action="append", metavar="NAME=VALUE", help="a locked actuator "
                    "and its reading (dof-1 of them)")
-    m.add_argument("--driver", required=True)
-    m.add_argument("--passive", required=True)
+    m.add_argument("--driver", required=True, help="the driven actuator (its name)")
+    m.add_argument("--passive", required=True, help="the watched actuator whose MRP is "
+                   "located (its name)")
     m.add_argument("--guess", type=_finite(), nargs="+", help="start pose (default: search along "
                    "the curve through the home pose)")
     m.add_argument("--param", action="append", metavar="NAME=VALUE",
                    help="a parameter value other than nominal")
     m.add_argument("-g", "--generated", help="generated folder (default generated/<robot>)")
-    m.add_argument("--json", action="store_true")
+    m.add_argument("--json", action="store_true", help="print the MRP as JSON")
     m.set_defaults(func=cmd_mrp)
     c = sub.add_parser("calibrate", help="estimate the parameters from measured MRPs (CSV)")
-    c.add_argument("robot")
+    c.add_argument("robot", help=ROBOT_HELP)
     c.add_argument("data", help="measurement CSV (docs/data-format.md)")
     c.add_argument("--use-driver", action="store_true", help="the driver reading at the MRP "
                    "as a second residual")
     c.add_argument("--calibrate", metavar="NAME,NAME", help="parameters to estimate (default: "
                    "those the robot file marks)")
-    c.add_argument("--engine", choices=("python", "c"), default="python")
+    c.add_argument("--engine", choices=("python", "c"), default="python",
+                   help="calibration driver: the generated Python module or the compiled C "
+                   "(the same estimate; default python)")
     c.add_argument("--max-iter", type=_int_in(0, 1000), default=20,
                    help="Gauss-Newton iterations at most (0..1000)")
     c.add_argument("--dx", type=_finite(0.0), help="encoder resolution [m]: per-record "
@@ -407,13 +446,15 @@ def parser() -> argparse.ArgumentParser:
                    "every record with the estimate, per-record and rms errors")
     c.add_argument("--no-gauge-fix", action="store_true", help="on a rank-deficient set stop "
                    "(no estimate) instead of holding the parameters outside the base set")
-    c.add_argument("--plot", metavar="PNG")
+    c.add_argument("--plot", metavar="PNG", help="plot of the per-iteration parameter "
+                   "changes and the per-record residuals")
     c.add_argument("-g", "--generated", help="generated folder (default generated/<robot>)")
-    c.add_argument("--json", action="store_true")
+    c.add_argument("--json", action="store_true", help="print the estimate, sigma, rank, "
+                   "per-record residuals and flags as JSON")
     c.set_defaults(func=cmd_calibrate)
     i = sub.add_parser("identify", help="identifiability of a set of MRPs: rank, base "
                        "parameter set, named gauge freedoms, observability, predicted sigma")
-    i.add_argument("robot")
+    i.add_argument("robot", help=ROBOT_HELP)
     i.add_argument("data", nargs="?", help="measurement CSV (default: a dense candidate set "
                    "of design points over all schemes)")
     i.add_argument("--design", metavar="JSON", help="design file of MRPs to analyse "
@@ -437,11 +478,11 @@ def parser() -> argparse.ArgumentParser:
                    help="seed of the spatial candidate sampler")
     i.add_argument("--plot", metavar="PNG", help="plot of the singular values")
     i.add_argument("-g", "--generated", help="generated folder (default generated/<robot>)")
-    i.add_argument("--json", action="store_true")
+    i.add_argument("--json", action="store_true", help="print the analysis as JSON")
     i.set_defaults(func=cmd_identify)
     sm = sub.add_parser("simulate", help="measure MRPs on the simulated plant (Pinocchio) "
                         "and write a measurement CSV")
-    sm.add_argument("robot")
+    sm.add_argument("robot", help=ROBOT_HELP)
     sm.add_argument("--points", help="design (MRPs designed near home, any robot), grid, "
                     "circle (the paper's 4RPR sets) or a CSV file of points x,y[,z] (default: "
                     "grid for the 4RPR with its default schemes, else design)")
@@ -470,10 +511,12 @@ def parser() -> argparse.ArgumentParser:
     sm.add_argument("-o", "--output", required=True, help="measurement CSV (the plant goes "
                     "to OUTPUT.plant.json)")
     sm.add_argument("-g", "--generated", help="generated folder (default generated/<robot>)")
+    sm.add_argument("--json", action="store_true", help="print the summary (records, "
+                    "rejected points, plant parameters) as JSON")
     sm.set_defaults(func=cmd_simulate)
     pl = sub.add_parser("plan", help="choose schemes and design points that maximise the "
                         "information of a calibration experiment (docs/plan.md)")
-    pl.add_argument("robot")
+    pl.add_argument("robot", help=ROBOT_HELP)
     pl.add_argument("--mrps", type=_int_in(1, 100_000), required=True,
                     help="number of MRPs to plan")
     pl.add_argument("--parameters", metavar="A,B,...", help="parameters to calibrate "
@@ -493,21 +536,28 @@ def parser() -> argparse.ArgumentParser:
     pl.add_argument("--json", action="store_true", help="print the summary as JSON")
     pl.set_defaults(func=cmd_plan)
     f4 = sub.add_parser("fig4", help="the paper's experiment (Fig. 4) and the offset study")
-    f4.add_argument("robot")
+    f4.add_argument("robot", help="the 4RPR description (robots/4rpr.yaml)")
     f4.add_argument("-o", "--output", default="out", help="output folder (default out/)")
-    f4.add_argument("--iterations", type=_int_in(1, 100), default=5)
+    f4.add_argument("--iterations", type=_int_in(1, 100), default=5,
+                    help="calibration iterations shown per curve (default 5)")
     f4.add_argument("--trials", type=_int_in(0, 100_000), default=0, help="random encoder "
                     "phases for the final-error study (0: skip; the docs use 100)")
     f4.add_argument("--dx", type=_finite(0.0), default=1e-4,
                     help="encoder resolution of the study")
-    f4.add_argument("--seed", type=_int_in(0, 2**32 - 1), default=0)
+    f4.add_argument("--seed", type=_int_in(0, 2**32 - 1), default=0,
+                    help="seed of the study's encoder phases")
     f4.add_argument("-g", "--generated", help="generated folder (default generated/<robot>)")
+    f4.add_argument("--json", action="store_true", help="print the curves (and the study) "
+                    "as JSON")
     f4.set_defaults(func=cmd_fig4)
     v = sub.add_parser("verify", help="check generated C and Python against Pinocchio")
-    v.add_argument("robot")
+    v.add_argument("robot", help=ROBOT_HELP)
     v.add_argument("-g", "--generated", help="generated folder (default generated/<robot>)")
-    v.add_argument("--samples", type=_int_in(1, 100_000), default=100)
-    v.add_argument("--seed", type=_int_in(0, 2**32 - 1), default=0)
+    v.add_argument("--samples", type=_int_in(1, 100_000), default=100,
+                   help="random configurations with perturbed parameters (default 100)")
+    v.add_argument("--seed", type=_int_in(0, 2**32 - 1), default=0,
+                   help="seed of the configurations and perturbations")
+    v.add_argument("--json", action="store_true", help="print the errors as JSON")
     v.set_defaults(func=cmd_verify)
     return p
 

@@ -17,6 +17,7 @@ sample, the subset by index and legs, the scheme).
 
 from __future__ import annotations
 
+import json
 import math
 import sys
 from dataclasses import dataclass, field
@@ -263,8 +264,10 @@ def pose_fd(ref, x, subsets, h: float = 1e-6) -> np.ndarray:
     return out
 
 
-def verify(robot_path: str, generated: str | None, samples: int, seed: int) -> int:
-    """CLI entry: print the maximum error per quantity; non-zero exit on any mismatch."""
+def verify(robot_path: str, generated: str | None, samples: int, seed: int,
+           as_json: bool = False) -> int:
+    """CLI entry: print the maximum error per quantity (a table, or JSON); non-zero exit on
+    any mismatch."""
     robot = load(robot_path)
     for w in robot.warnings:
         print(f"mrpgen: warning: {robot.path}: {w}", file=sys.stderr)
@@ -274,6 +277,15 @@ def verify(robot_path: str, generated: str | None, samples: int, seed: int) -> i
         print(exc)
         return 1
     rep = compare(robot, pkg, samples, seed)
+    fails = rep.failures()
+    if as_json:
+        print(json.dumps({
+            "robot": robot.name, "samples": samples, "seed": seed,
+            "errors": {q: {impl: rep.errors.get(impl, {}).get(q)
+                           for impl in ("python", "c", "reference")} for q in TOLERANCES},
+            "tolerances": dict(TOLERANCES), "notes": list(rep.notes),
+            "failures": [str(f) for f in fails], "ok": not fails}, indent=1))
+        return 0 if not fails else 1
     print(f"{robot.name}: {samples} random configurations with perturbed parameters, "
           f"seed {seed}")
     print(f"  {'quantity':36s} {'python':>10s} {'c':>10s} {'pinocchio':>10s} {'tolerance':>10s}")
@@ -289,7 +301,6 @@ def verify(robot_path: str, generated: str | None, samples: int, seed: int) -> i
         print(f"  note: {n}")
     if len(others) > 5:
         print(f"  note: and {len(others) - 5} more")
-    fails = rep.failures()
     for f in fails:
         print(f"  FAIL {f}")
     print("  all within tolerance" if not fails else f"  {len(fails)} mismatches")

@@ -1,0 +1,38 @@
+"""Every subcommand documents every option and prints JSON on --json."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import pytest
+from conftest import ROOT
+
+from mrpgen import cli
+
+
+def _subcommands():
+    for a in cli.parser()._actions:
+        if isinstance(a, argparse._SubParsersAction):
+            return a.choices
+    raise AssertionError("no subcommands")
+
+
+@pytest.mark.parametrize("name", sorted(_subcommands()))
+def test_every_option_has_help_and_json(name):
+    sub = _subcommands()[name]
+    missing = [a.option_strings or [a.dest] for a in sub._actions
+               if not a.help and not isinstance(a, argparse._HelpAction)]
+    assert not missing, f"{name}: options without help: {missing}"
+    assert any("--json" in a.option_strings for a in sub._actions), f"{name}: no --json"
+
+
+def test_build_and_verify_json(tmp_path, capsys):
+    assert cli.main(["build", str(ROOT / "robots" / "4rpr.yaml"), "-o", str(tmp_path / "g"),
+                     "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert (out["robot"], out["m"], out["dof"], out["schemes"]) == ("fourrpr", 4, 3, 12)
+    assert cli.main(["verify", str(ROOT / "robots" / "4rpr.yaml"), "-g", str(tmp_path / "g"),
+                     "--samples", "3", "--json"]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    assert rep["ok"] and rep["errors"]["fk vs pinocchio fk"]["c"] < 1e-10
