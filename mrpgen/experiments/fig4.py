@@ -160,14 +160,17 @@ def _trial(args):
 
 
 def offset_study(robot, pkg_dir, dx: float = 1e-4, trials: int = 100, seed: int = 0,
-                 iterations: int = 8, processes: int = 2) -> dict:
+                 iterations: int = 8, processes: int | None = None) -> dict:
     """Final calibration error of every STUDY_DESIGNS entry over `trials` random encoder
     phases (sub-count zero offsets, uniform in [0, dx) per actuator): median, p95, fraction
     below dx. Every trial measures each design once on the plant and calibrates every
-    variant on the same data."""
+    variant on the same data. The phases are drawn before the trials run, so the figures are
+    the same for any number of worker processes (default: every core)."""
     import multiprocessing
+    import os
 
     from ..package import load_package
+    from .progress import progress
 
     pkg = load_package(pkg_dir)
     sets = {"grid": designs(robot, pkg, "grid"), "circle": designs(robot, pkg, "circle"),
@@ -175,11 +178,12 @@ def offset_study(robot, pkg_dir, dx: float = 1e-4, trials: int = 100, seed: int 
     rng = np.random.default_rng(seed)
     jobs = [(robot, str(pkg_dir), sets, dx, rng.uniform(0.0, dx, robot.m), iterations)
             for _ in range(trials)]
-    if processes > 1:
-        with multiprocessing.get_context("fork").Pool(processes) as pool:
-            rows = pool.map(_trial, jobs)
+    processes = processes or os.cpu_count() or 1
+    if processes > 1 and trials > 1:
+        with multiprocessing.get_context("fork").Pool(min(processes, trials)) as pool:
+            rows = list(progress(pool.imap(_trial, jobs), trials, "offset study"))
     else:
-        rows = [_trial(j) for j in jobs]
+        rows = list(progress(map(_trial, jobs), trials, "offset study"))
     out = {"dx": dx, "trials": trials, "seed": seed, "designs": {}}
     for name in STUDY_DESIGNS:
         f = np.array([r[name] for r in rows])
