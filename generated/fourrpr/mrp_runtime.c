@@ -239,6 +239,41 @@ static int mrp_scheme(const mrp_model *md, int s, const int **locked, int *drive
 /* ---------------------------------------------------------------- forward kinematics */
 
 /* Newton on the dof legs `select` from guess (x: npose). */
+/* a in (-pi, pi], the same angle. */
+static double mrp_wrap(double a)
+{
+    const double pi = 3.14159265358979323846, two_pi = 6.28318530717958647692;
+    a = fmod(a, two_pi);
+    if (a > pi) a -= two_pi;
+    else if (a <= -pi) a += two_pi;
+    return a;
+}
+
+/* The orientation of pose x in its canonical range, the same platform placement: planar phi in
+ * (-pi, pi]; spatial roll, pitch, yaw (R = Rz(yaw) Ry(pitch) Rx(roll)) with pitch in
+ * [-pi/2, pi/2] ((roll + pi, pi - pitch, yaw + pi) is the same rotation) and roll, yaw in
+ * (-pi, pi]. Point platforms have no orientation. */
+static void mrp_canonical_pose(const mrp_model *md, double *x)
+{
+    const int o = md->orientation, angles = md->npose - md->orientation;
+    const double pi = 3.14159265358979323846, half_pi = 1.57079632679489661923;
+    if (angles == 1) {
+        x[o] = mrp_wrap(x[o]);
+    } else if (angles == 3) {
+        double pitch = mrp_wrap(x[o + 1]);
+        if (pitch > half_pi || pitch < -half_pi) {
+            pitch = (pitch > 0.0 ? pi : -pi) - pitch;
+            x[o] += pi;
+            x[o + 2] += pi;
+        }
+        x[o + 1] = pitch;
+        x[o] = mrp_wrap(x[o]);
+        x[o + 2] = mrp_wrap(x[o + 2]);
+    }
+}
+
+/* Forward kinematics by Newton from guess; a converged pose is reported in its canonical range
+ * (mrp_canonical_pose). */
 static int mrp_fk(const mrp_model *md, mrp_ws w, const double *theta, const int *select,
     const double *params, const double *guess, double *x, int *iterations)
 {
@@ -273,7 +308,10 @@ static int mrp_fk(const mrp_model *md, mrp_ws w, const double *theta, const int 
             if (fabs(x[j]) > size) size = fabs(x[j]);
         }
         if (!isfinite(step) || !mrp_all_finite(x, np)) return MRP_NO_CONVERGENCE;
-        if (step <= 1e-13 * size) return MRP_OK;
+        if (step <= 1e-13 * size) {
+            mrp_canonical_pose(md, x);
+            return MRP_OK;
+        }
     }
     return MRP_NO_CONVERGENCE;
 }

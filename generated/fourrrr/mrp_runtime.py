@@ -79,6 +79,8 @@ MAX_ITER_LIMIT = 1000
 CHUNK = 4096
 
 _TWO_PI = 6.283185307179586
+_PI = 3.141592653589793
+_HALF_PI = 1.5707963267948966
 _TILT = (0.0, 0.5, -0.5)
 _INF = math.inf
 _NAN = math.nan
@@ -432,8 +434,37 @@ def _fk(cj, d, theta, sel, params, guess):
         if not math.isfinite(step) or not _all_finite(x):
             return x, NO_CONVERGENCE, it
         if step <= 1e-13 * size:
+            _canonical_pose(d, x)
             return x, OK, it
     return x, NO_CONVERGENCE, FK_MAX_ITER
+
+
+def _wrap(a):
+    """a in (-pi, pi], the same angle (as mrp_wrap)."""
+    a = math.fmod(a, _TWO_PI)
+    if a > _PI:
+        a -= _TWO_PI
+    elif a <= -_PI:
+        a += _TWO_PI
+    return a
+
+
+def _canonical_pose(d, x):
+    """x's orientation in its canonical range, in place (as mrp_canonical_pose): planar phi in
+    (-pi, pi]; spatial pitch in [-pi/2, pi/2] ((roll + pi, pi - pitch, yaw + pi) is the same
+    rotation), roll and yaw in (-pi, pi]."""
+    o, angles = d.orientation, d.npose - d.orientation
+    if angles == 1:
+        x[o] = _wrap(x[o])
+    elif angles == 3:
+        pitch = _wrap(x[o + 1])
+        if pitch > _HALF_PI or pitch < -_HALF_PI:
+            pitch = (_PI if pitch > 0.0 else -_PI) - pitch
+            x[o] += _PI
+            x[o + 2] += _PI
+        x[o + 1] = pitch
+        x[o] = _wrap(x[o])
+        x[o + 2] = _wrap(x[o + 2])
 
 
 # ---------------------------------------------------------------- motion reversal points
