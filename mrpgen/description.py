@@ -48,8 +48,16 @@ DISTANCE_CHAINS = {
     "spatial": {("U", "P", "S"): (2, "prismatic"), ("S", "P", "S"): (2, "prismatic"),
                 ("S", "P", "U"): (2, "prismatic"), ("R", "U", "S"): (1, "crank"),
                 ("R", "S", "S"): (1, "crank"), ("P", "U", "S"): (1, "slider"),
-                ("P", "S", "S"): (1, "slider")},
+                ("P", "S", "S"): (1, "slider"), ("R", "P", "S"): (2, "prismatic"),
+                ("P", "R", "S"): (1, "slider")},
 }
+#: Chains whose revolute confines the leg to a plane through the base point with normal
+#: ``axis`` (the revolute's axis): besides the distance equation they impose the passive
+#: constraint (B - A) . n = 0 (R-P-S: base revolute; P-R-S: revolute on the slider, u . n = 0).
+PLANE_CHAINS = {("R", "P", "S"), ("P", "R", "S")}
+#: Passive legs (no actuator): S-S, a rod of fixed length (|B - A| = length); R-P-S with an idle
+#: prismatic, a plane constraint ((B - A) . n = 0).
+PASSIVE_CHAINS = {("S", "S"): "distance", ("R", "P", "S"): "plane"}
 #: Leg keys each kind needs (beyond the common ones) and may not have otherwise.
 KIND_KEYS = {"prismatic": (), "crank": ("crank", "length"), "slider": ("direction", "length")}
 PLATFORM_TYPES = ("frame", "point")
@@ -94,6 +102,19 @@ class Leg:
 
 
 @dataclass(frozen=True)
+class Constraint:
+    """A passive constraint row h(x; pi) = 0 (no actuator reading): ``plane``, (B - A) . n = 0
+    with n = axis / |axis|; ``distance``, |B - A|^2 - length^2 = 0. ``leg``: the leg it comes
+    from (an actuated R-P-S / P-R-S leg, or a passive leg)."""
+    leg: str
+    kind: str
+    base: str
+    platform: str
+    axis: tuple[ex.Expr, ...] | None = None
+    length: ex.Expr | None = None
+
+
+@dataclass(frozen=True)
 class RobotDescription:
     path: str
     name: str
@@ -108,6 +129,8 @@ class RobotDescription:
     source_hash: str
     platform_type: str = "frame"  # "frame" (position and orientation) or "point"
     home_theta: tuple[float, ...] = ()  # actuator readings at the home pose
+    #: passive constraint rows (lower-mobility machines): dof = pose dimension - len(...)
+    constraints: tuple[Constraint, ...] = ()
     #: one-line warnings of the loader (nearly singular delta-subsets at home), printed by
     #: ``mrpgen build`` and ``mrpgen verify``; not part of the model (not hashed)
     warnings: tuple[str, ...] = field(default=(), compare=False)
@@ -123,6 +146,10 @@ class RobotDescription:
     @property
     def rho(self) -> int:
         return self.m - self.dof
+
+    @property
+    def npassive(self) -> int:
+        return len(self.constraints)
 
     @property
     def dim(self) -> int:
@@ -255,6 +282,35 @@ def closure_rows(robot: RobotDescription, pose, theta, params=None) -> np.ndarra
     return np.array(cols).T
 
 
+def constraint_residuals(robot: RobotDescription, pose, params=None) -> np.ndarray:
+    """h_j(pose) of every passive constraint: (B - A) . n (unit n), or |B - A| - length."""
+    pose = np.asarray(pose, dtype=float)
+    env = robot.values(params)
+    rot = platform_rotation(robot, pose)
+    out = []
+    for c in robot.constraints:
+        v = (pose[:robot.dim] + rot @ robot.platform_point(c.platform, params)
+             - robot.base_point(c.base, params))
+        if c.kind == "plane":
+            out.append(float(v @ _unit(np.array([ex.evaluate(e, env) for e in c.axis]))))
+        else:
+            out.append(float(np.linalg.norm(v)) - ex.evaluate(c.length, env))
+    return np.array(out)
+
+
+def constraint_rows(robot: RobotDescription, pose, params=None) -> np.ndarray:
+    """dh/dx of the passive constraints at pose (central differences), (c, n_pose)."""
+    pose = np.asarray(pose, dtype=float)
+    h = 1e-6
+    cols = []
+    for j in range(len(pose)):
+        e = np.zeros_like(pose)
+        e[j] = h
+        cols.append((constraint_residuals(robot, pose + e, params)
+                     - constraint_residuals(robot, pose - e, params)) / (2 * h))
+    return np.array(cols).T.reshape(robot.npassive, len(pose))
+
+
 def mobility_rank(robot: RobotDescription, pose, theta, params=None) -> tuple[int, np.ndarray]:
     """Rank of the closure rows dg/dx at (pose, theta) (central differences, each row scaled by
     its leg's distance) and their singular values."""
@@ -283,19 +339,22 @@ def subset_conditioning(robot: RobotDescription, pose=None, theta=None,
     """(legs, normalised sigma_min) of every delta-subset of legs at ``pose`` (default home):
     the closure rows with angular columns divided by the characteristic length, each row scaled
     to unit length, smallest singular value of the subset's delta x delta block (1: orthogonal
-    rows; 0: singular). Only for robots whose pose dimension is delta (all of format 1)."""
+    rows; 0: singular). A lower-mobility robot's blocks are [rows of S; passive constraint
+    rows], pose dimension square."""
     from itertools import combinations
 
     pose = robot.home_pose if pose is None else pose
     theta = robot.home_theta if theta is None else theta
-    rows = closure_rows(robot, pose, theta, params)
+    rows = np.vstack([closure_rows(robot, pose, theta, params),
+                      constraint_rows(robot, pose, params)])
     if robot.platform_type == "frame":
         rows[:, robot.dim:] /= characteristic_length(robot, params)
     norms = np.linalg.norm(rows, axis=1, keepdims=True)
     rows = rows / np.where(norms > 0, norms, 1.0)
     out = []
+    passive = list(range(robot.m, robot.m + robot.npassive))
     for s in combinations(range(robot.m), robot.dof):
-        sv = np.linalg.svd(rows[list(s)], compute_uv=False)
+        sv = np.linalg.svd(rows[list(s) + passive], compute_uv=False)
         out.append((s, float(sv[-1]) if np.all(np.isfinite(sv)) else 0.0))
     return out
 
@@ -320,12 +379,14 @@ def subset_warnings(robot: RobotDescription, threshold: float = NEAR_SINGULAR) -
 
 TOP_KEYS = {"mrpgen": True, "name": True, "title": False, "space": True, "dof": True,
             "parameters": True, "base": True, "platform": True, "legs": True, "home": True,
-            "platform_type": False}
+            "platform_type": False, "passive_legs": False}
 PARAM_KEYS = {"nominal": True, "calibrate": False, "unit": False, "doc": False}
 LEG_KEYS = {"name": True, "base": True, "platform": True, "joints": True, "actuated": True,
             "actuator": True, "offset": True, "stroke": False, "crank": False, "axis": False,
             "direction": False, "length": False}
 HOME_KEYS = {"pose": True, "theta": False}
+PASSIVE_KEYS = {"name": True, "base": True, "platform": True, "joints": True, "axis": False,
+                "length": False}
 
 
 def load(path: str | Path, closures: str | Path | None = None) -> RobotDescription:
@@ -357,6 +418,9 @@ def load(path: str | Path, closures: str | Path | None = None) -> RobotDescripti
 class _Loader:
     def __init__(self, src: Source):
         self.src = src
+        #: passive constraint rows found while reading the legs, and each one's place
+        self.constraints: list[Constraint] = []
+        self.constraint_places: list[str] = []
 
     # small typed accessors ------------------------------------------------------------
     def err(self, place: str, problem: str) -> RobotFileError:
@@ -480,6 +544,8 @@ class _Loader:
         base = self.points(doc["base"], "base", dim, env, taken)
         platform = self.points(doc["platform"], "platform", dim, env, taken)
         legs = self.legs(doc["legs"], space, base, platform, env, taken)
+        if "passive_legs" in doc:
+            self.passive_legs(doc["passive_legs"], space, ptype, base, platform, env, taken)
         self.check_size(space, dof, legs, params)
 
         home = self.mapping(doc["home"], "home", HOME_KEYS)
@@ -493,7 +559,8 @@ class _Loader:
 
         digest = self.src.digest[:16]
         robot = RobotDescription(self.src.path, name, title, space, dof, params, base,
-                                 platform, legs, pose_v, digest, ptype)
+                                 platform, legs, pose_v, digest, ptype,
+                                 constraints=tuple(self.constraints))
         robot = self.check_home(robot, home)
         return self.check_mobility(robot)
 
@@ -542,15 +609,7 @@ class _Loader:
         out = []
         for i, spec in enumerate(value):
             place = f"legs[{i + 1}]"
-            spec = self.mapping(spec, place, LEG_KEYS)
-            name = self.ident(spec["name"], f"{place}.name", "leg name")
-            self.unique([name], [f"{place}.name"], "a leg", taken)
-            b = self.ident(spec["base"], f"{place}.base", "base point")
-            if b not in base:
-                raise self.err(f"{place}.base", f"no base point named {b!r}")
-            p = self.ident(spec["platform"], f"{place}.platform", "platform point")
-            if p not in platform:
-                raise self.err(f"{place}.platform", f"no platform point named {p!r}")
+            spec, name, b, p = self.leg_ends(spec, place, LEG_KEYS, base, platform, taken)
             joints = spec["joints"]
             if not isinstance(joints, list) or not joints:
                 raise self.err(f"{place}.joints", "expected a list of joint types")
@@ -577,12 +636,82 @@ class _Loader:
             self.value(offset, env, f"{place}.offset", spec["offset"])
             stroke = self.stroke(spec.get("stroke"), f"{place}.stroke")
             out.append(Leg(name, b, p, chain, act - 1, actuator, offset, stroke, kind, **extra))
+            if chain in PLANE_CHAINS:
+                self.constraints.append(Constraint(name, "plane", b, p, axis=extra["axis"]))
+                self.constraint_places.append(f"{place}.axis")
         return tuple(out)
+
+    def leg_ends(self, spec, place, keys, base, platform, taken) -> tuple[dict, str, str, str]:
+        """A leg's mapping, its (unique) name and its base and platform point names."""
+        spec = self.mapping(spec, place, keys)
+        name = self.ident(spec["name"], f"{place}.name", "leg name")
+        self.unique([name], [f"{place}.name"], "a leg", taken)
+        b = self.ident(spec["base"], f"{place}.base", "base point")
+        if b not in base:
+            raise self.err(f"{place}.base", f"no base point named {b!r}")
+        p = self.ident(spec["platform"], f"{place}.platform", "platform point")
+        if p not in platform:
+            raise self.err(f"{place}.platform", f"no platform point named {p!r}")
+        return spec, name, b, p
+
+    def passive_legs(self, value, space, ptype, base, platform, env, taken) -> None:
+        """Legs without an actuator: their rows only constrain (docs/robot-format.md §5.1)."""
+        if space != "spatial" or ptype != "frame":
+            raise self.err("passive_legs", "passive legs need a spatial robot with a frame "
+                           "platform")
+        if not isinstance(value, list) or not value:
+            raise self.err("passive_legs", "expected a non-empty list of passive legs")
+        for i, spec in enumerate(value):
+            place = f"passive_legs[{i + 1}]"
+            spec, name, b, p = self.leg_ends(spec, place, PASSIVE_KEYS, base, platform, taken)
+            joints = spec["joints"]
+            chain = tuple(joints) if isinstance(joints, list) else None
+            if chain not in PASSIVE_CHAINS:
+                what = ("-".join(map(str, joints)) if isinstance(joints, list)
+                        else _kind(joints))
+                raise self.err(f"{place}.joints", f"unsupported passive leg {what} "
+                               "(this version supports [S, S]: a rod of fixed length, and "
+                               "[R, P, S]: a plane constraint)")
+            kind = PASSIVE_CHAINS[chain]
+            needed = "length" if kind == "distance" else "axis"
+            other = "axis" if kind == "distance" else "length"
+            if other in spec:
+                raise self.err(f"{place}.{other}", f"not used by a passive {'-'.join(chain)} "
+                               f"leg (it needs {needed})")
+            if needed not in spec:
+                raise self.err(place, f"missing required field {needed!r} (a passive "
+                               f"{'-'.join(chain)} leg needs it)")
+            names = frozenset(env)
+            if kind == "distance":
+                length = self.expression(spec["length"], f"{place}.length", names)
+                if not self.value(length, env, f"{place}.length", spec["length"]) > 0:
+                    raise self.err(f"{place}.length", "the rod length must be positive at "
+                                   "the nominal parameters")
+                self.constraints.append(Constraint(name, kind, b, p, length=length))
+                self.constraint_places.append(f"{place}.length")
+            else:
+                axis = self.vector(spec["axis"], f"{place}.axis", 3, env)
+                self.constraints.append(Constraint(name, kind, b, p, axis=axis))
+                self.constraint_places.append(f"{place}.axis")
+
+    def vector(self, value, place: str, dim: int, env) -> tuple[ex.Expr, ...]:
+        """A list of dim expressions, not the zero vector at the nominal parameters."""
+        if not isinstance(value, list) or len(value) != dim:
+            got = f"{len(value)} values" if isinstance(value, list) else _kind(value)
+            raise self.err(place, f"expected a list of {dim} coordinates, got {got}")
+        parsed = tuple(self.expression(c, f"{place}[{i + 1}]", frozenset(env))
+                       for i, c in enumerate(value))
+        nums = [self.value(e, env, f"{place}[{i + 1}]", c)
+                for i, (e, c) in enumerate(zip(parsed, value))]
+        if math.hypot(*nums) < 1e-12:
+            raise self.err(place, "is the zero vector at the nominal parameters")
+        return parsed
 
     def kind_fields(self, spec: dict, place: str, space: str, kind: str, env) -> dict:
         """crank / axis / direction / length: required by the leg's kind, refused otherwise."""
-        needed = set(KIND_KEYS[kind]) | ({"axis"} if kind == "crank" and space == "spatial"
-                                         else set())
+        plane = tuple(spec["joints"]) in PLANE_CHAINS
+        needed = set(KIND_KEYS[kind]) | ({"axis"} if (kind == "crank" and space == "spatial")
+                                         or plane else set())
         chain = "-".join(spec["joints"])
         for key in ("crank", "axis", "direction", "length"):
             if key in spec and key not in needed:
@@ -596,20 +725,8 @@ class _Loader:
         names = frozenset(env)
         dim = SPACES[space]
         for key in ("crank", "axis", "direction"):
-            if key not in needed:
-                continue
-            value = spec[key]
-            if not isinstance(value, list) or len(value) != dim:
-                got = f"{len(value)} values" if isinstance(value, list) else _kind(value)
-                raise self.err(f"{place}.{key}", f"expected a list of {dim} coordinates, got "
-                               f"{got}")
-            parsed = tuple(self.expression(c, f"{place}.{key}[{i + 1}]", names)
-                           for i, c in enumerate(value))
-            nums = [self.value(e, env, f"{place}.{key}[{i + 1}]", c)
-                    for i, (e, c) in enumerate(zip(parsed, value))]
-            if math.hypot(*nums) < 1e-12:
-                raise self.err(f"{place}.{key}", "is the zero vector at the nominal parameters")
-            out[key] = parsed
+            if key in needed:
+                out[key] = self.vector(spec[key], f"{place}.{key}", dim, env)
         if "length" in needed:
             out["length"] = self.expression(spec["length"], f"{place}.length", names)
             if not self.value(out["length"], env, f"{place}.length", spec["length"]) > 0:
@@ -621,6 +738,12 @@ class _Loader:
             if np.linalg.norm(np.cross(n, c)) < 1e-9 * np.linalg.norm(c):
                 raise self.err(f"{place}.crank", "is parallel to the axis: the crank would "
                                "not move its end")
+        if plane and kind == "slider":
+            u = np.array([ex.evaluate(e, env) for e in out["direction"]])
+            n = np.array([ex.evaluate(e, env) for e in out["axis"]])
+            if abs(u @ n) > 1e-9 * np.linalg.norm(u) * np.linalg.norm(n):
+                raise self.err(f"{place}.axis", "the revolute axis must be perpendicular to "
+                               "the slider direction (the leg moves in the plane normal to it)")
         return out
 
     def check_size(self, space: str, dof: int, legs: tuple[Leg, ...],
@@ -675,6 +798,15 @@ class _Loader:
                                "(2 pi): its readings would be ambiguous")
             legs.append(replace(leg, branch=branch, centre=centre))
             thetas.append(theta)
+        with np.errstate(over="ignore", invalid="ignore"):
+            res = constraint_residuals(robot, robot.home_pose)
+        for c, r, place in zip(robot.constraints, res, self.constraint_places, strict=True):
+            if not abs(r) <= 1e-9:
+                what = ("(B - A) . n" if c.kind == "plane" else "|B - A| - length")
+                raise self.err(place, f"leg {c.leg} does not close at the home pose: its "
+                               f"passive constraint {what} = {r:.6g} (must be 0: the "
+                               + ("leg must lie in the plane normal to its revolute axis)"
+                                  if c.kind == "plane" else "rod has a fixed length)"))
         return replace(robot, legs=tuple(legs), home_theta=tuple(thetas))
 
     def home_prismatic(self, robot, leg, end, given, place) -> tuple[float, int]:
@@ -719,6 +851,8 @@ class _Loader:
         """Full rank at home (errors); nearly singular delta-subsets there (warnings, returned
         on the description)."""
         npose = len(robot.pose_names)
+        if robot.constraints:
+            return self.check_lower_mobility(robot)
         rank, sv = mobility_rank(robot, robot.home_pose, robot.home_theta)
         if rank != robot.dof:
             raise self.err("dof", f"declared dof {robot.dof} but the closure Jacobian has rank "
@@ -727,6 +861,37 @@ class _Loader:
         if rank != npose:
             raise self.err("dof", f"the legs control only {rank} of the {npose} platform "
                            "coordinates at the home pose")
+        if robot.m <= robot.dof:
+            raise self.err("legs", f"not redundantly actuated: m = {robot.m} actuators for "
+                           f"dof = {robot.dof} (need m > dof)")
+        return replace(robot, warnings=subset_warnings(robot))
+
+
+    def check_lower_mobility(self, robot: RobotDescription) -> RobotDescription:
+        """With passive constraint rows H: dof = n_pose - rank H at home (H of full row rank),
+        and the actuated rows must control the rest: rank [G; H] = n_pose."""
+        npose, c = len(robot.pose_names), robot.npassive
+        rows = constraint_rows(robot, robot.home_pose)
+        sv = np.linalg.svd(rows, compute_uv=False)
+        rank_h = int(np.sum(sv > 1e-7 * max(sv[0], 1e-300)))
+        if rank_h != c:
+            raise self.err("passive_legs" if any(p.startswith("passive") for p in
+                                                 self.constraint_places) else "legs",
+                           f"the {c} passive constraint rows have rank {rank_h} at the home "
+                           f"pose (singular values {', '.join(f'{v:.3g}' for v in sv)}): "
+                           "dependent constraints are not supported")
+        if robot.dof != npose - rank_h:
+            raise self.err("dof", f"declared dof {robot.dof} but the mobility at the home "
+                           f"pose is {npose - rank_h} ({npose} pose coordinates minus rank "
+                           f"{rank_h} of the passive constraint rows)")
+        closure = closure_rows(robot, robot.home_pose, robot.home_theta)
+        both = np.vstack([closure, rows])
+        sv = np.linalg.svd(both, compute_uv=False)
+        rank = int(np.sum(sv > 1e-7 * max(sv[0], 1e-300)))
+        if rank != npose:
+            raise self.err("dof", f"the actuated legs control only {rank - rank_h} of the "
+                           f"{robot.dof} degrees of freedom the passive constraints leave at "
+                           "the home pose")
         if robot.m <= robot.dof:
             raise self.err("legs", f"not redundantly actuated: m = {robot.m} actuators for "
                            f"dof = {robot.dof} (need m > dof)")

@@ -100,6 +100,17 @@ CASES = [
     ("unsupported_actuated_joint.yaml", "legs[1]", "R-P-R with joint 1 actuated"),
     ("unsupported_chain_spatial.yaml", "legs[1]", "unsupported spatial chain S-P-R"),
     ("spatial_joint_in_planar.yaml", "legs[1].joints[1]", "unknown planar joint type 'U'"),
+    # lower mobility (robots/3rps4.yaml with one defect; docs/robot-format.md §5.1)
+    ("lowmob_missing_axis.yaml", "legs[1]", "missing required field 'axis'"),
+    ("lowmob_not_in_plane.yaml", "legs[1].axis", "its passive constraint (B - A) . n"),
+    ("lowmob_dof_mismatch.yaml", "dof", "declared dof 4 but the mobility at the home pose is 3"),
+    ("lowmob_uncontrolled.yaml", "dof", "the actuated legs control only 2 of the 3 degrees"),
+    ("lowmob_passive_chain.yaml", "passive_legs[1].joints", "unsupported passive leg S-P"),
+    ("lowmob_rod_length.yaml", "passive_legs[1].length", "rod has a fixed length"),
+    ("lowmob_rod_axis.yaml", "passive_legs[1].axis", "not used by a passive S-S leg"),
+    ("lowmob_dependent.yaml", "passive_legs", "the 4 passive constraint rows have rank 3"),
+    ("lowmob_prs_axis.yaml", "legs[1].axis", "must be perpendicular to the slider direction"),
+    ("lowmob_planar_passive.yaml", "passive_legs", "passive legs need a spatial robot"),
     # not a robot file at all
     ("empty.yaml", None, "empty file"),
     ("comments_only.yaml", None, "empty document"),
