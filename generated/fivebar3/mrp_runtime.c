@@ -31,7 +31,14 @@ static double *mrp_take(mrp_ws *w, long n)
 
 static long mrp_work_size(const mrp_model *md)
 {
-    return MRP_WORK_SIZE(md->m, md->dof, md->npose, md->nparams, md->nsubsets);
+    return MRP_WORK_SIZE(md->m + md->npassive, md->npose, md->npose, md->nparams, md->nsubsets);
+}
+
+/* Row i of a square system on `legs` (nl legs): the legs, then the passive constraint rows
+ * m .. m + npassive - 1 of a lower-mobility robot. */
+static int mrp_row(const mrp_model *md, const int *legs, int nl, int i)
+{
+    return i < nl ? legs[i] : md->m + (i - nl);
 }
 
 static const char *mrp_status_name(int status)
@@ -362,16 +369,16 @@ static int mrp_scheme(const mrp_model *md, int s, const int **locked, int *drive
 
 /* ---------------------------------------------------------------- forward kinematics */
 
-/* Newton on the dof legs `select` from guess (x: npose). */
+/* Newton on the dof legs `select` and the passive constraints from guess (x: npose). */
 static int mrp_fk(const mrp_model *md, mrp_ws w, const double *theta, const int *select,
     const double *params, const double *guess, double *x, int *iterations)
 {
-    const int n = md->dof, np = md->npose;
-    double *g = mrp_take(&w, md->m), *J = mrp_take(&w, (long)md->m * np);
+    const int n = md->npose, np = md->npose, rows = md->m + md->npassive;
+    double *g = mrp_take(&w, rows), *J = mrp_take(&w, (long)rows * np);
     double *a = mrp_take(&w, (long)n * n), *b = mrp_take(&w, n);
     int i, j, it, status;
     *iterations = 0;
-    for (i = 0; i < n; ++i) {
+    for (i = 0; i < md->dof; ++i) {
         if (select[i] < 0 || select[i] >= md->m) return MRP_BAD_ARGUMENT;
         for (j = 0; j < i; ++j) {
             if (select[j] == select[i]) return MRP_BAD_ARGUMENT;
@@ -385,8 +392,9 @@ static int mrp_fk(const mrp_model *md, mrp_ws w, const double *theta, const int 
         double step = 0.0, size = 1.0;
         md->closure_and_jacobian(x, theta, params, g, J);
         for (i = 0; i < n; ++i) {
-            b[i] = -g[select[i]];
-            for (j = 0; j < np; ++j) a[i * n + j] = J[select[i] * np + j];
+            const int r = mrp_row(md, select, md->dof, i);
+            b[i] = -g[r];
+            for (j = 0; j < np; ++j) a[i * n + j] = J[r * np + j];
         }
         status = mrp_solve(n, a, b);
         *iterations = it;
@@ -405,27 +413,29 @@ static int mrp_fk(const mrp_model *md, mrp_ws w, const double *theta, const int 
 /* ---------------------------------------------------------------- motion reversal points */
 
 /* Newton system of the MRP with indicator `subset` and `locked` held: rows g_l = 0 and
- * F_subset = 0 (a dof x dof system in the pose). Fills residual b, Jacobian a (if non-null),
- * and the parameter derivative gp (dof x nparams, if non-null). */
+ * F_subset = 0, with the passive constraint rows after the locked ones (an npose x npose
+ * system in the pose). Fills residual b, Jacobian a (if non-null), and the parameter derivative
+ * gp (npose x nparams, if non-null). */
 static void mrp_mrp_system(const mrp_model *md, mrp_ws w, const int *locked, int subset,
     const double *theta, const double *params, const double *x, double *b, double *a,
     double *gp)
 {
-    const int np = md->npose, nq = md->nparams, n = md->dof;
-    double *g = mrp_take(&w, md->m), *J = mrp_take(&w, (long)md->m * np);
+    const int np = md->npose, nq = md->nparams, n = md->npose, rows = md->m + md->npassive;
+    double *g = mrp_take(&w, rows), *J = mrp_take(&w, (long)rows * np);
     double F, *dFdx = mrp_take(&w, np);
-    double *dFdp = mrp_take(&w, nq), *Jp = mrp_take(&w, (long)md->m * nq);
+    double *dFdp = mrp_take(&w, nq), *Jp = mrp_take(&w, (long)rows * nq);
     int i, j;
     md->closure_and_jacobian(x, theta, params, g, J);
     md->indicator_gradient(subset, x, params, &F, dFdx, dFdp);
     if (gp) md->jacobian_params(x, theta, params, Jp);
     for (i = 0; i < n - 1; ++i) {
-        b[i] = g[locked[i]];
+        const int r = mrp_row(md, locked, md->dof - 1, i);
+        b[i] = g[r];
         if (a) {
-            for (j = 0; j < np; ++j) a[i * np + j] = J[locked[i] * np + j];
+            for (j = 0; j < np; ++j) a[i * np + j] = J[r * np + j];
         }
         if (gp) {
-            for (j = 0; j < nq; ++j) gp[i * nq + j] = Jp[locked[i] * nq + j];
+            for (j = 0; j < nq; ++j) gp[i * nq + j] = Jp[r * nq + j];
         }
     }
     b[n - 1] = F;
@@ -444,20 +454,21 @@ static int mrp_mrp(const mrp_model *md, mrp_ws w, int scheme, int k, const doubl
     const double *params, const double *guess, double radius, double *x, double *theta_mrp,
     double *dtheta_dparams, int *iterations)
 {
-    const int np = md->npose, nq = md->nparams, n = md->dof, m = md->m;
+    const int np = md->npose, nq = md->nparams, n = md->npose, m = md->m;
+    const int rows = m + md->npassive;
     const int *locked = 0, *passive = 0, *inds = 0;
     int driver = 0, dsub = 0, i, j, it, status;
     double *b = mrp_take(&w, n), *a = mrp_take(&w, (long)n * n);
     double *gp = mrp_take(&w, (long)n * nq), *th = mrp_take(&w, m);
-    double *J = mrp_take(&w, (long)m * np), *Jp = mrp_take(&w, (long)m * nq);
-    double *g = mrp_take(&w, m), F = 0.0;
+    double *J = mrp_take(&w, (long)rows * np), *Jp = mrp_take(&w, (long)rows * nq);
+    double *g = mrp_take(&w, rows), F = 0.0;
     double *dFdx = mrp_take(&w, np), *dFdp = mrp_take(&w, nq), *jt = mrp_take(&w, (long)m * m);
     *iterations = 0;
     if (mrp_scheme(md, scheme, &locked, &driver, &passive, &inds, &dsub) != MRP_OK
         || k < 0 || k >= md->max_passive || passive[k] < 0 || !(radius > 0.0)
         || !(radius < HUGE_VAL))
         return MRP_BAD_ARGUMENT;
-    for (i = 0; i < n - 1; ++i) {
+    for (i = 0; i < md->dof - 1; ++i) {
         if (!isfinite(theta[locked[i]])) return MRP_BAD_ARGUMENT;
     }
     if (!mrp_all_finite(params, nq) || !mrp_all_finite(guess, np)) return MRP_BAD_ARGUMENT;
@@ -488,8 +499,8 @@ static int mrp_mrp(const mrp_model *md, mrp_ws w, int scheme, int k, const doubl
     md->indicator_gradient(dsub, x, params, &F, dFdx, dFdp);
     {
         double norms = 1.0;
-        for (i = 0; i < n; ++i) {
-            const int leg = i < n - 1 ? locked[i] : driver;
+        for (i = 0; i < md->dof; ++i) {
+            const int leg = i < md->dof - 1 ? locked[i] : driver;
             double r = 0.0;
             for (j = 0; j < np; ++j) r += J[leg * np + j] * J[leg * np + j];
             norms *= sqrt(r);
@@ -527,25 +538,27 @@ static int mrp_mrp(const mrp_model *md, mrp_ws w, int scheme, int k, const doubl
 static int mrp_project(const mrp_model *md, mrp_ws w, const int *locked, const double *theta,
     const double *params, double *x)
 {
-    const int np = md->npose, nl = md->dof - 1;
-    double *g = mrp_take(&w, md->m), *J = mrp_take(&w, (long)md->m * np);
-    double *a = mrp_take(&w, (long)md->dof * md->dof), *y = mrp_take(&w, md->dof);
+    const int np = md->npose, nl = md->npose - 1, rows = md->m + md->npassive;
+    double *g = mrp_take(&w, rows), *J = mrp_take(&w, (long)rows * np);
+    double *a = mrp_take(&w, (long)np * np), *y = mrp_take(&w, np);
     int i, j, c, it;
     for (it = 0; it < 30; ++it) {
         double step = 0.0, size = 1.0;
         md->closure_and_jacobian(x, theta, params, g, J);
         for (i = 0; i < nl; ++i) {
-            y[i] = g[locked[i]];
+            const int ri = mrp_row(md, locked, md->dof - 1, i);
+            y[i] = g[ri];
             for (j = 0; j < nl; ++j) {
+                const int rj = mrp_row(md, locked, md->dof - 1, j);
                 double s = 0.0;
-                for (c = 0; c < np; ++c) s += J[locked[i] * np + c] * J[locked[j] * np + c];
+                for (c = 0; c < np; ++c) s += J[ri * np + c] * J[rj * np + c];
                 a[i * nl + j] = s;
             }
         }
         if (nl > 0 && mrp_solve(nl, a, y) != MRP_OK) return MRP_SINGULAR;
         for (c = 0; c < np; ++c) {
             double d = 0.0;
-            for (i = 0; i < nl; ++i) d -= J[locked[i] * np + c] * y[i];
+            for (i = 0; i < nl; ++i) d -= J[mrp_row(md, locked, md->dof - 1, i) * np + c] * y[i];
             x[c] += d;
             if (fabs(d) > step) step = fabs(d);
             if (fabs(x[c]) > size) size = fabs(x[c]);
@@ -560,24 +573,26 @@ static int mrp_project(const mrp_model *md, mrp_ws w, const int *locked, const d
 static int mrp_tangent(const mrp_model *md, mrp_ws w, const int *locked, const double *theta,
     const double *params, const double *x, const double *prev, double *t)
 {
-    const int np = md->npose, nl = md->dof - 1;
-    double *g = mrp_take(&w, md->m), *J = mrp_take(&w, (long)md->m * np);
-    double *a = mrp_take(&w, (long)md->dof * md->dof);
+    const int np = md->npose, nl = md->npose - 1, nr = md->m + md->npassive;
+    double *g = mrp_take(&w, nr), *J = mrp_take(&w, (long)nr * np);
+    double *a = mrp_take(&w, (long)np * np);
     double norm = 0.0, rows = 1.0, dot = 0.0;
     int i, c, col, k;
     md->closure_and_jacobian(x, theta, params, g, J);
     for (c = 0; c < np; ++c) {
         for (i = 0; i < nl; ++i) {
+            const int ri = mrp_row(md, locked, md->dof - 1, i);
             for (col = 0, k = 0; col < np; ++col) {
-                if (col != c) a[i * nl + k++] = J[locked[i] * np + col];
+                if (col != c) a[i * nl + k++] = J[ri * np + col];
             }
         }
         t[c] = (c % 2 ? -1.0 : 1.0) * (nl > 0 ? mrp_det(nl, a) : 1.0);
         norm += t[c] * t[c];
     }
     for (i = 0; i < nl; ++i) {
+        const int ri = mrp_row(md, locked, md->dof - 1, i);
         double r = 0.0;
-        for (c = 0; c < np; ++c) r += J[locked[i] * np + c] * J[locked[i] * np + c];
+        for (c = 0; c < np; ++c) r += J[ri * np + c] * J[ri * np + c];
         rows *= sqrt(r);
     }
     norm = sqrt(norm);
@@ -650,7 +665,7 @@ static int mrp_trace(const mrp_model *md, mrp_ws w, int scheme, const double *th
 static int mrp_fit_from(const mrp_model *md, mrp_ws w, const double *theta,
     const double *params, double *x, int max_iter)
 {
-    const int np = md->npose, m = md->m;
+    const int np = md->npose, m = md->m + md->npassive; /* every closure row */
     double *g = mrp_take(&w, m), *J = mrp_take(&w, (long)m * np);
     double *a = mrp_take(&w, (long)np * np), *b = mrp_take(&w, np);
     int i, j, r, it;
@@ -688,7 +703,8 @@ static int mrp_fit_pose(const mrp_model *md, mrp_ws w, const double *theta,
 {
     static const double tilt[3] = { 0.0, 0.5, -0.5 };
     const double two_pi = 6.283185307179586;
-    const int np = md->npose, m = md->m, spatial = md->npose - md->orientation == 3;
+    const int np = md->npose, m = md->m + md->npassive;
+    const int spatial = md->npose - md->orientation == 3;
     const int angles = md->orientation < md->npose;
     double best = HUGE_VAL;
     double *y = mrp_take(&w, np), *g = mrp_take(&w, m), *J = mrp_take(&w, (long)m * np);

@@ -62,9 +62,14 @@ typedef struct {
     mrp_jacobian_fn jacobian_theta, jacobian_params;
     mrp_indicator_gradient_fn indicator_gradient;
     mrp_ik_fn ik;
+    /* passive constraint rows of a lower-mobility robot (dof + npassive = npose): rows m ..
+     * m + npassive - 1 of closure_and_jacobian and jacobian_params, taken by every square
+     * Newton system besides its legs */
+    int npassive;
 } mrp_model;
 
-/* Doubles of workspace any runtime function but mrp_calibrate needs (compile-time constant). */
+/* Doubles of workspace any runtime function but mrp_calibrate needs (compile-time constant;
+ * a lower-mobility robot passes m + npassive for m and npose for dof). */
 #define MRP_WORK_SIZE(m, dof, npose, nparams, nsubsets) \
     (3L * (m) * (npose) + 3L * (m) * (nparams) + (long)(m) * (m) + 4L * (m) + 2L * (nsubsets) \
      + 4L * (npose) + 2L * (nparams) + 3L * (dof) * (dof) + 2L * (dof) * (nparams) \

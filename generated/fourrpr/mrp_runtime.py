@@ -10,16 +10,21 @@ Python agree to rounding (in practice bit for bit) and always on statuses.
 
 A robot ("model") is any object (a module, a namespace) with the attributes of the C mrp_model:
 
-    M, DOF, NPOSE, NPARAMS, NSUBSETS, MAX_PASSIVE, ORIENTATION (index of the first orientation
-    coordinate of the pose; NPOSE when it has no angles), SCHEMES (rows with .locked (DOF - 1
-    legs), .driver, .passive, .indicators (indicator subset of each passive actuator),
-    .driver_subset: see Scheme), SUBSETS, NOMINAL, HOME, STROKE_MIN, STROKE_MAX, CALIBRATE,
+    M, DOF, NPOSE, NPARAMS, NSUBSETS, MAX_PASSIVE, NPASSIVE (passive constraint rows of a
+    lower-mobility robot, default 0: DOF + NPASSIVE = NPOSE), ORIENTATION (index of the first
+    orientation coordinate of the pose; NPOSE when it has no angles), SCHEMES (rows with
+    .locked (DOF - 1 legs), .driver, .passive, .indicators (indicator subset of each passive
+    actuator), .driver_subset: see Scheme), SUBSETS, NOMINAL, HOME, STROKE_MIN, STROKE_MAX,
+    CALIBRATE,
 
 and the generated kernels, plain functions on lists of floats returning sequences of floats:
 
-    closure_and_jacobian(x, theta, params) -> (g[M], J[M * NPOSE] row-major)
+    closure_and_jacobian(x, theta, params) -> (g[M + NPASSIVE], J[(M + NPASSIVE) * NPOSE])
     jacobian_theta(x, theta, params) -> dg/dtheta [M * M]
-    jacobian_params(x, theta, params) -> dg/dparams [M * NPARAMS]
+    jacobian_params(x, theta, params) -> dg/dparams [(M + NPASSIVE) * NPARAMS]
+
+Rows M .. M + NPASSIVE - 1 are passive constraints h(x) = 0: every square Newton system (FK,
+MRP, curve) takes them besides its DOF (or DOF - 1) leg rows.
     indicator_gradient(subset, x, params) -> (F_subset as a 1-element sequence,
                                               dF_subset/dx[NPOSE], dF_subset/dparams[NPARAMS])
     ik(x, params) -> theta[M]
@@ -36,7 +41,7 @@ The solvers return a status (OK ... OUTSIDE_STROKE, the numbers of mrp_runtime.h
 results; whatever the C checks at run time is a status here too, and no solver returns OK with
 a non-finite output. Where Python differs from the C, on purpose:
   * array inputs of the wrong size raise ValueError (C cannot see them), so does a model with
-    DOF != NPOSE (the C assumes it: its Newton systems are DOF x NPOSE, solved as square);
+    DOF + NPASSIVE != NPOSE (the C assumes it: its Newton systems are solved as square);
   * results are new arrays; mrp's outputs are nan unless OK (the C leaves its iterate), fk's
     pose is nan on BAD_ARGUMENT (the C does not write it);
   * calibrate returns every field on every path: on an early BAD_ARGUMENT every record is
@@ -217,15 +222,27 @@ class _Dims(NamedTuple):
     nsubsets: int
     max_passive: int
     orientation: int
+    npassive: int = 0
+
+    @property
+    def rows(self) -> int:
+        """Closure rows: the M legs, then the passive constraints."""
+        return self.m + self.npassive
 
 
 def _dims(model):
     d = _Dims(int(model.M), int(model.DOF), int(model.NPOSE), int(model.NPARAMS),
-              int(model.NSUBSETS), int(model.MAX_PASSIVE), int(model.ORIENTATION))
-    if d.dof != d.npose:
-        # the Newton systems are dof x npose and solved as square (as in the C runtime)
-        raise ValueError(f"model: DOF {d.dof} != NPOSE {d.npose}")
+              int(model.NSUBSETS), int(model.MAX_PASSIVE), int(model.ORIENTATION),
+              int(getattr(model, "NPASSIVE", 0)))
+    if d.dof + d.npassive != d.npose:
+        # the Newton systems are square (as in the C runtime)
+        raise ValueError(f"model: DOF {d.dof} + NPASSIVE {d.npassive} != NPOSE {d.npose}")
     return d
+
+
+def _with_passive(d, legs):
+    """The rows of a square system: the given legs, then every passive constraint row."""
+    return list(legs) + list(range(d.m, d.rows))
 
 
 def _scheme(model, s):
@@ -412,7 +429,8 @@ def fk(model, theta, select, params=None, guess=None) -> FKResult:
 
 
 def _fk(cj, d, theta, sel, params, guess):
-    n, np_ = d.dof, d.npose
+    n, np_ = d.npose, d.npose
+    sel = _with_passive(d, sel)
     x = list(guess)
     for it in range(1, FK_MAX_ITER + 1):
         step, size = 0.0, 1.0
@@ -442,17 +460,18 @@ def _fk(cj, d, theta, sel, params, guess):
 def _mrp_system(model, d, locked, subset, theta, params, x, with_gp):
     """Newton system of the MRP: rows g_locked = 0 and F_subset = 0. Returns (b, a, gp): the
     residual, its pose Jacobian (dof x npose) and, if with_gp, its parameter derivative."""
-    n, np_, nq = d.dof, d.npose, d.nparams
+    np_, nq = d.npose, d.nparams
+    rows = _with_passive(d, locked[:d.dof - 1])
     g, J = model.closure_and_jacobian(x, theta, params)
     g, J = _fl(g), _fl(J)
     F, dFdx, dFdp = model.indicator_gradient(subset, x, params)
     F, dFdx, dFdp = _fl(F), _fl(dFdx), _fl(dFdp)
     Jp = _fl(model.jacobian_params(x, theta, params)) if with_gp else None
-    b = [g[locked[i]] for i in range(n - 1)] + [F[0]]
-    a = [J[locked[i] * np_ + j] for i in range(n - 1) for j in range(np_)] + dFdx
+    b = [g[r] for r in rows] + [F[0]]
+    a = [J[r * np_ + j] for r in rows for j in range(np_)] + dFdx
     gp = None
     if with_gp:
-        gp = [Jp[locked[i] * nq + j] for i in range(n - 1) for j in range(nq)] + dFdp
+        gp = [Jp[r * nq + j] for r in rows for j in range(nq)] + dFdp
     return b, a, gp
 
 
@@ -498,7 +517,7 @@ def _mrp(model, d, sc, k, theta, params, guess, radius):
         step, size, dist = 0.0, 1.0, 0.0
         b, a, _ = _mrp_system(model, d, locked, subset, theta, params, x, False)
         b = [-v for v in b]
-        if _solve(n, a, b, 1) != OK:
+        if _solve(np_, a, b, 1) != OK:
             return SINGULAR, it, None, None, None
         if not _all_finite(b[:np_]):
             return NO_CONVERGENCE, it, None, None, None  # a NaN step is no convergence
@@ -536,7 +555,7 @@ def _mrp(model, d, sc, k, theta, params, guess, radius):
     # dtheta_k/dparams = -(r_k dx/dparams + dg_k/dparams) / (dg_k/dtheta_k)
     b, a, gp = _mrp_system(model, d, locked, subset, theta, params, x, True)
     gp = [-v for v in gp]
-    if _solve(n, a, gp, nq) != OK:
+    if _solve(np_, a, gp, nq) != OK:
         return SINGULAR, it, None, None, None
     Jp = _fl(model.jacobian_params(x, th, params))
     jt = _fl(model.jacobian_theta(x, th, params))
@@ -561,7 +580,8 @@ def _mrp(model, d, sc, k, theta, params, guess, radius):
 
 def _project(cj, d, locked, theta, params, x):
     """Minimum-norm Newton onto g_locked = 0 (x, a list, in place), as mrp_project."""
-    np_, nl = d.npose, d.dof - 1
+    locked = _with_passive(d, locked[:d.dof - 1])
+    np_, nl = d.npose, len(locked)
     for _it in range(30):
         step, size = 0.0, 1.0
         g, J = cj(x, theta, params)
@@ -595,7 +615,8 @@ def _project(cj, d, locked, theta, params, x):
 def _tangent(cj, d, locked, theta, params, x, prev):
     """Unit tangent t_c = (-1)^c det(J_locked without column c), oriented along prev (if not
     None), as mrp_tangent: (t, status)."""
-    np_, nl = d.npose, d.dof - 1
+    locked = _with_passive(d, locked[:d.dof - 1])
+    np_, nl = d.npose, len(locked)
     _g, J = cj(x, theta, params)
     J = _fl(J)
     t = [0.0] * np_
@@ -711,7 +732,7 @@ def trace(model, scheme, theta, params, start, step, n_steps, direction=1) -> Tr
 
 def _fit_from(cj, d, theta, params, x, max_iter):
     """Gauss-Newton on all closure residuals from x (a list, in place), as mrp_fit_from."""
-    np_, m = d.npose, d.m
+    np_, m = d.npose, d.rows
     for _it in range(max_iter):
         step, size = 0.0, 1.0
         g, J = cj(x, theta, params)
@@ -770,7 +791,7 @@ def _start(d, guess, k, spatial):
 
 
 def _fit_pose(cj, d, theta, params, guess):
-    np_, m = d.npose, d.m
+    np_, m = d.npose, d.rows
     n_starts, spatial, angles = _n_starts(d)
     best, found, x = _INF, False, None
     for k in range(n_starts):
@@ -872,6 +893,8 @@ class _Tables(NamedTuple):
     indicators: np.ndarray
     k_ok: np.ndarray
     dsub: np.ndarray
+    #: the locked legs, then the passive constraint rows (S, NPOSE - 1): the MRP system's rows
+    rows: np.ndarray
 
 
 def _tables(model, d):
@@ -885,8 +908,11 @@ def _tables(model, d):
         indicators[s, :len(sc.indicators)] = sc.indicators
     k_ok = (np.arange(width) < d.max_passive) & (passive >= 0)
     locked = np.array([list(sc.locked) for sc in schemes], dtype=np.int64).reshape(ns, d.dof - 1)
+    rows = np.array([_with_passive(d, sc.locked) for sc in schemes],
+                    dtype=np.int64).reshape(ns, d.npose - 1)
     return _Tables(locked, np.array([sc.driver for sc in schemes], dtype=np.int64), passive,
-                   indicators, k_ok, np.array([sc.driver_subset for sc in schemes], dtype=np.int64))
+                   indicators, k_ok, np.array([sc.driver_subset for sc in schemes], dtype=np.int64),
+                   rows)
 
 
 def _indices(values, n):
@@ -924,7 +950,7 @@ def _chunks(n, size):
 def _cj_b(model, d, X, T, P):
     g, J = model.closure_and_jacobian_batch(X, T, P)
     B = len(X)
-    return _out(g, B, d.m), _out(J, B, d.m * d.npose).reshape(B, d.m, d.npose)
+    return _out(g, B, d.rows), _out(J, B, d.rows * d.npose).reshape(B, d.rows, d.npose)
 
 
 def _ind_b(model, d, subsets, X, P):
@@ -992,7 +1018,7 @@ def _solve_b(a, b):
 
 def _fit_from_b(model, d, T, P, X, max_iter):
     """_fit_from for a batch (X (B, NPOSE) in place): statuses (B,)."""
-    B, np_, m = len(X), d.npose, d.m
+    B, np_, m = len(X), d.npose, d.rows
     status = np.full(B, NO_CONVERGENCE)
     act = np.arange(B)
     for _it in range(max_iter):
@@ -1039,7 +1065,7 @@ def _fit_pose_b(model, d, T, P, G):
     usable = ((st != SINGULAR) & np.isfinite(Y).all(axis=1)).reshape(B, n_starts)
     g = _cj_b(model, d, Y, TT, P)[0]
     cost = np.zeros(B * n_starts)
-    for i in range(d.m):
+    for i in range(d.rows):
         cost = cost + g[:, i] * g[:, i]
     cost = cost.reshape(B, n_starts)
     Y = Y.reshape(B, n_starts, np_)
@@ -1066,7 +1092,8 @@ def _fit_pose_b(model, d, T, P, G):
 
 
 def _system_b(model, d, locked, subsets, T, P, X, with_gp):
-    """_mrp_system for a batch: locked (B, DOF - 1) legs, subsets (B,)."""
+    """_mrp_system for a batch: locked (B, NPOSE - 1) rows (the locked legs, then the passive
+    constraints: _Tables.rows), subsets (B,)."""
     B = len(X)
     g, J = _cj_b(model, d, X, T, P)
     F, dFdx, dFdp = _ind_b(model, d, subsets, X, P)
@@ -1075,8 +1102,8 @@ def _system_b(model, d, locked, subsets, T, P, X, with_gp):
     a = np.concatenate((J[rows, locked], dFdx[:, None, :]), axis=1)
     gp = None
     if with_gp:
-        Jp = _out(model.jacobian_params_batch(X, T, P), B, d.m * d.nparams)
-        Jp = Jp.reshape(B, d.m, d.nparams)
+        Jp = _out(model.jacobian_params_batch(X, T, P), B, d.rows * d.nparams)
+        Jp = Jp.reshape(B, d.rows, d.nparams)
         gp = np.concatenate((Jp[rows, locked], dFdp[:, None, :]), axis=1)
     return b, a, gp
 
@@ -1087,6 +1114,7 @@ def _mrp_b(model, d, tab, schemes, ks, T, P, G, radius):
     OK."""
     B, m, n, np_, nq = len(T), d.m, d.dof, d.npose, d.nparams
     locked = tab.locked[schemes]
+    rows = tab.rows[schemes]
     driver = tab.driver[schemes]
     subset = tab.indicators[schemes, ks]
     dsub = tab.dsub[schemes]
@@ -1100,7 +1128,7 @@ def _mrp_b(model, d, tab, schemes, ks, T, P, G, radius):
         if act.size == 0:
             break
         xa = X[act]
-        b, a, _ = _system_b(model, d, locked[act], subset[act], T[act], P, xa, False)
+        b, a, _ = _system_b(model, d, rows[act], subset[act], T[act], P, xa, False)
         b = -b
         rhs = b[:, :, None].copy()
         ok = _solve_b(a, rhs)
@@ -1142,10 +1170,12 @@ def _mrp_b(model, d, tab, schemes, ks, T, P, G, radius):
             r = r + Jl[:, i, j] * Jl[:, i, j]
         norms = norms * np.sqrt(r)
     ok = np.abs(F) > 1e-9 * norms
-    _b, a, gp = _system_b(model, d, locked[c], subset[c], Tc, P, xc, True)
+    _b, a, gp = _system_b(model, d, rows[c], subset[c], Tc, P, xc, True)
     gp = -gp
     ok &= _solve_b(a, gp)
-    Jp = _out(model.jacobian_params_batch(xc, th, P), len(c), m * nq).reshape(len(c), m, nq)
+    Jp = _out(model.jacobian_params_batch(xc, th, P), len(c), d.rows * nq).reshape(
+        len(c), d.rows, nq)[:, :m]
+    J = J[:, :m]
     jt = _out(model.jacobian_theta_batch(xc, th, P), len(c), m * m).reshape(len(c), m, m)
     l2 = -np.diagonal(jt, axis1=1, axis2=2)  # (C, m)
     ok &= (l2 != 0.0).all(axis=1)

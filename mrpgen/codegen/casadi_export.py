@@ -128,8 +128,9 @@ def build_functions(ca, model, lowered) -> tuple[dict, dict]:
     cj = lowered_outputs(ca, by["closure_and_jacobian"], {"x": x, "theta": th, "params": pa})
     jt = lowered_outputs(ca, by["jacobian_theta"], {"x": x, "theta": th, "params": pa})["J"]
     jp = lowered_outputs(ca, by["jacobian_params"], {"x": x, "theta": th, "params": pa})["J"]
-    g, jx = cj["g"], ca.reshape(cj["J"], n, m).T
-    jt, jp = ca.reshape(jt, m, m).T, ca.reshape(jp, p, m).T
+    mg = m + robot.npassive  # closure rows: the legs, then the passive constraints
+    g, jx = cj["g"], ca.reshape(cj["J"], n, mg).T
+    jt, jp = ca.reshape(jt, m, m).T, ca.reshape(jp, p, mg).T
     closure = ca.Function("closure", [x, th, pa], [g, jx, jt, jp],
                           ["x", "theta", "params"], ["g", "dg_dx", "dg_dtheta", "dg_dparams"])
     ikx = lowered_outputs(ca, by["ik"], {"x": x, "params": pa})["theta"]
@@ -147,12 +148,12 @@ def build_functions(ca, model, lowered) -> tuple[dict, dict]:
     branches, funcs = [], []
     for s, sc in enumerate(model.schemes):
         for k, i in enumerate(sc.passive):
-            lock = list(sc.locked)
-            subset = model.subsets.index(tuple(sorted((*lock, i))))
+            lock = list(sc.locked) + list(range(m, mg))
+            subset = model.subsets.index(tuple(sorted((*sc.locked, i))))
             r = ca.vertcat(cg[lock], cF[subset])
             A = ca.vertcat(cjx[lock, :], cFx[subset, :])
             dxdp = -ca.solve(A, ca.vertcat(cjp[lock, :], cFp[subset, :]))
-            dxdt = -ca.solve(A, ca.vertcat(cjt[lock, :], ca.MX(1, m)))
+            dxdt = -ca.solve(A, ca.vertcat(cjt[list(sc.locked), :], ca.MX(mg - m + 1, m)))
             funcs.append(ca.Function(f"mrp_{len(branches)}", [X, TH, PA],
                                      [r, A, ikx_mx @ dxdp + ikp_mx, ikx_mx @ dxdt],
                                      ["x", "theta", "params"],
@@ -249,7 +250,7 @@ def model_functions(pkg, robot=None) -> dict:
                                                    for sp_ in function_specs(model)])
         f = {k: fn[k] for k in ("closure", "ik", "indicators", "mrp")}
         f["manifest"] = manifest
-    m, n = pkg.M, pkg.NPOSE
+    m, n = pkg.M + getattr(pkg, "NPASSIVE", 0), pkg.NPOSE
     return {
         "ik": lambda x, p: f["ik"](x, p),
         "indicators": lambda x, p: f["indicators"](x, p)[0],

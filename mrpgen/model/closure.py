@@ -216,11 +216,16 @@ def derive(robot: RobotDescription, check_samples: int = 20) -> SymbolicModel:
         rows.append((k, [prog.assign(-2 * leg.branch * sum(held[i] * dend[i][j]
                                                              for i in range(d)), f"q{k}_{j}")
                          for j in range(n)]))
+    # passive constraint rows h_j (lower mobility): rows m .. m + c - 1 of g, no actuator
+    for j, con in enumerate(robot.constraints):
+        g.append(passive_row(prog, robot, con, m + j, x, rot, by_name, rows, cache))
     # Jacobians: differentiate the small per-leg expressions through the program
-    for k in range(m):
+    for k in range(len(g)):
         row_x = prog.gradient(g[k], x, cache, name=f"jx{k}_")
         jac_x.append([prog.assign(e, f"r{k}_{j}") for j, e in enumerate(row_x)])
         jac_p.append(prog.gradient(g[k], params, cache, name=f"jp{k}_"))
+        if k >= m:
+            continue
         # leg k reads only its own actuator: dg/dtheta is diagonal
         jt = prog.gradient(g[k], [theta[k]], cache, name=f"jt{k}_")[0]
         jac_theta.append([jt if i == k else sp.Integer(0) for i in range(m)])
@@ -230,6 +235,10 @@ def derive(robot: RobotDescription, check_samples: int = 20) -> SymbolicModel:
     # derivatives of every row entry: m * n small reverse passes (one leg's program each); not
     # needed where every subset gets its own gradient kernel
     symbolic = len(subsets(m, delta)) <= SYMBOLIC_GRADIENT_SUBSETS
+    if robot.constraints and not symbolic:
+        raise MrpgenError(f"{robot.path}: a lower-mobility robot with more than "
+                          f"{SYMBOLIC_GRADIENT_SUBSETS} subsets is not supported yet (the "
+                          "runtime's adjugate gradient knows no passive constraint rows)")
     row_dx, row_dp = [], []
     for k in range(0 if symbolic else m):
         row_dx.append([])
@@ -242,9 +251,12 @@ def derive(robot: RobotDescription, check_samples: int = 20) -> SymbolicModel:
     t1 = time.perf_counter()
 
     subs = subsets(m, delta)
+    # every indicator is det[R_S; H_x]: the subset's rows, then every passive constraint row
+    passive = tuple(range(m, len(g)))
+    full = [s + passive for s in subs]
     minors: dict[tuple[int, ...], sp.Expr] = {}
-    for size in range(1, delta + 1):
-        needed = {c for s in subs for c in combinations(s, size)}
+    for size in range(1, n + 1):
+        needed = {c for s in full for c in combinations(s, size)}
         for rows in sorted(needed):
             col = size - 1
             if size == 1:
@@ -253,7 +265,7 @@ def derive(robot: RobotDescription, check_samples: int = 20) -> SymbolicModel:
             terms = [(-1) ** (t + col) * ind_rows[r][col] * minors[rows[:t] + rows[t + 1:]]
                      for t, r in enumerate(rows)]
             minors[rows] = prog.assign(sp.Add(*terms), "M" + "_".join(map(str, rows)))
-    indicators = [minors[s] for s in subs]
+    indicators = [minors[s] for s in full]
     grads = []
     if symbolic:
         for si in range(len(subs)):
@@ -270,12 +282,39 @@ def derive(robot: RobotDescription, check_samples: int = 20) -> SymbolicModel:
     return model
 
 
+def passive_row(prog: Program, robot: RobotDescription, con, k: int, x, rot, by_name, rows,
+                cache) -> sp.Expr:
+    """h of one passive constraint (row k of g): plane (B - A) . n with n = axis / |axis|, or
+    distance |B - A|^2 - length^2; appends its indicator row (twist coordinates for a spatial
+    frame, dh/dx otherwise) to ``rows``."""
+    d = robot.dim
+    a = [ex.to_sympy(c, by_name) for c in robot.base_points[con.base]]
+    b = [ex.to_sympy(c, by_name) for c in robot.platform_points[con.platform]]
+    arm = [sum(rot[i, j] * b[j] for j in range(d)) for i in range(d)]
+    vec = [prog.assign(x[i] + arm[i] - a[i], f"d{k}_{i}") for i in range(d)]
+    if con.kind == "plane":
+        axis = [ex.to_sympy(v, by_name) for v in con.axis]
+        norm = sp.sqrt(sum(v * v for v in axis))
+        w = [prog.assign(v / norm, f"n{k}_{i}") for i, v in enumerate(axis)]
+        h = sum(vec[i] * w[i] for i in range(d))
+    else:
+        w = [2 * v for v in vec]
+        h = sum(v * v for v in vec) - ex.to_sympy(con.length, by_name) ** 2
+    if robot.space == "spatial" and robot.platform_type == "frame":
+        rows.append((k, twist_row(prog, k, w, arm)))
+    else:
+        rows.append((k, [prog.assign(e, f"q{k}_{j}")
+                         for j, e in enumerate(prog.gradient(h, x, cache, name=f"jh{k}_"))]))
+    return h
+
+
 def check_architecture(model: SymbolicModel, samples: int, seed: int = 1) -> None:
     """An indicator identically zero on random valid samples is an architectural singularity."""
     robot = model.robot
     rng = np.random.default_rng(seed)
     entries = inline(model.program, [e for row in model.indicator_rows for e in row])
     f = sp.lambdify([model.x, model.params], entries, modules="math")
+    passive = list(range(robot.m, robot.m + robot.npassive))
     home = np.array(robot.home_pose)
     p0 = robot.nominal_vector()
     n = len(model.x)
@@ -284,9 +323,9 @@ def check_architecture(model: SymbolicModel, samples: int, seed: int = 1) -> Non
     for _ in range(samples):
         xs = home + scale * rng.uniform(-1, 1, n)
         ps = p0 + 1e-3 * rng.uniform(-1, 1, len(p0))
-        jac = np.array(f(xs, ps)).reshape(robot.m, n)
+        jac = np.array(f(xs, ps)).reshape(robot.m + robot.npassive, n)
         for si, s in enumerate(model.subsets):
-            sub = jac[list(s)]
+            sub = jac[list(s) + passive]
             scale_rows = np.prod(np.linalg.norm(sub, axis=1))
             worst[si] = max(worst[si], abs(np.linalg.det(sub)) / max(scale_rows, 1e-300))
     names = robot.actuator_names

@@ -43,3 +43,9 @@ def scheme_label(s: Scheme, names: tuple[str, ...]) -> str:
     """Human-readable scheme: ``lock theta1+theta4, drive theta3, watch theta2``."""
     return (f"lock {'+'.join(names[i] for i in s.locked)}, drive {names[s.driver]}, "
             f"watch {'+'.join(names[i] for i in s.passive)}")
+
+
+def with_passive(pkg, legs) -> list[int]:
+    """Rows of a square system of a generated package (M, NPASSIVE): the legs, then every
+    passive constraint row M .. M + NPASSIVE - 1 (lower mobility; none otherwise)."""
+    return list(legs) + list(range(pkg.M, pkg.M + getattr(pkg, "NPASSIVE", 0)))

@@ -14,6 +14,7 @@
 #define NPAR CAT(PREFIX_UPPER, NPARAMS)
 #define NSUB CAT(PREFIX_UPPER, NSUBSETS)
 #define DOF CAT(PREFIX_UPPER, DOF)
+#define ROWS (M + CAT(PREFIX_UPPER, NPASSIVE)) /* closure rows: legs, then passive constraints */
 
 static void put(const char *name, int status, const double *v, int n)
 {
@@ -34,14 +35,14 @@ static int read_vec(double *v, int n)
 
 int main(void)
 {
-    double x[NP], theta[M], params[NPAR], g[M], jx[M * NP], jt[M * M], jp[M * NPAR];
+    double x[NP], theta[M], params[NPAR], g[ROWS], jx[ROWS * NP], jt[M * M], jp[ROWS * NPAR];
     double th[M], F[NSUB], dFdx[NP], dFdp[NPAR], f1, xf[NP], xh[NP];
     int s, it, sel[DOF];
     while (read_vec(x, NP) && read_vec(theta, M) && read_vec(params, NPAR)) {
-        put("closure", ROBOT(closure)(x, theta, params, g), g, M);
-        put("jacobian_pose", ROBOT(jacobian_pose)(x, theta, params, jx), jx, M * NP);
+        put("closure", ROBOT(closure)(x, theta, params, g), g, ROWS);
+        put("jacobian_pose", ROBOT(jacobian_pose)(x, theta, params, jx), jx, ROWS * NP);
         put("jacobian_theta", ROBOT(jacobian_theta)(x, theta, params, jt), jt, M * M);
-        put("jacobian_params", ROBOT(jacobian_params)(x, theta, params, jp), jp, M * NPAR);
+        put("jacobian_params", ROBOT(jacobian_params)(x, theta, params, jp), jp, ROWS * NPAR);
         put("ik", ROBOT(ik)(x, params, th), th, M);
         put("indicators", ROBOT(indicators)(x, params, F), F, NSUB);
         {   /* batched entry points: two items each (the second mrp record has a bad scheme) */
