@@ -39,6 +39,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from .errors import MrpgenError, NumericalFailure
+from .model.schemes import with_passive
 
 TIE_TOL = 1e-8  # relative: pivot candidates this close to the largest norm are tied
 GAUGE_FIT_TOL = 1e-8  # relative residual of a rigid motion fitted by the parameters
@@ -288,8 +289,8 @@ def random_candidates(robot, pkg, per_scheme=4, seed=0, tries=100) -> Records:
                 theta = lib.ik(x, p)
                 if not np.all(np.isfinite(theta)) or np.any((theta < lo) | (theta > hi)):
                     continue
-                jac = lib.jacobian_pose(x, theta, p).reshape(pkg.M, pkg.NPOSE) * colscale
-                if _hadamard(jac[list(sc.locked) + [sc.driver]]) < min_driver:
+                jac = lib.jacobian_pose(x, theta, p).reshape(-1, pkg.NPOSE) * colscale
+                if _hadamard(jac[with_passive(pkg, [*sc.locked, sc.driver])]) < min_driver:
                     continue
                 res = lib.mrp(s, theta, x, p, k)
                 if res.status != pkg.OK or np.abs(res.x - x).max() > 1e-9:
@@ -325,10 +326,10 @@ def locked_sensitivity(pkg, rec: Records, params=None, driver: bool = False) -> 
         sc = pkg.SCHEMES[s]
         i, locked = (sc.driver if driver else sc.passive[k]), list(sc.locked)
         theta = pkg.ik(x, p)  # the model readings there (locked: as given)
-        jx = pkg.jacobian_pose(x, theta, p).reshape(pkg.M, pkg.NPOSE)
+        jx = pkg.jacobian_pose(x, theta, p).reshape(-1, pkg.NPOSE)  # legs, passive rows
         jt = np.asarray(pkg.jacobian_theta(x, theta, p)).reshape(pkg.M, pkg.M)
         _, gx, _ = pkg.indicators_gradient(sc.indicators[k], x, p)
-        A = np.vstack([jx[locked], gx])
+        A = np.vstack([jx[with_passive(pkg, locked)], gx])
         rhs = np.zeros((pkg.NPOSE, len(locked)))
         rhs[: len(locked)] = jt[np.ix_(locked, locked)]
         dxdl = -np.linalg.solve(A, rhs)

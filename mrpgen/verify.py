@@ -106,22 +106,27 @@ def compare(robot: RobotDescription, pkg, samples: int = 100, seed: int = 0,
     nominal_ref = PinocchioReference(robot)
     poses = nominal_ref.random_configurations(samples, rng)
     rep = Report(samples=samples)
+    # a lower-mobility robot: every subset's square rows end with the passive constraints
     subsets = [tuple(s) for s in pkg.SUBSETS]
+    passive = tuple(range(robot.m, robot.m + robot.npassive))
+    rows_m = robot.m + robot.npassive
     group = max(1, samples // fd_groups)
     for k, x in enumerate(poses):
         params = nominal_ref.random_parameters(rng)
         ref = PinocchioReference(robot, params)
+        x = ref.project_passive(x)  # lower mobility: onto the perturbed robot's constraints
         theta = ref.ik(x) + rng.uniform(-1e-3, 1e-3, robot.m)  # off the closure too
         th_closed = ref.ik(x)
         jref = ref.closure_jacobian_pose(x)
         fref = np.array([ref.indicator(x, s) for s in subsets])
         rows_ref = ref.indicator_rows(x)
-        scale_f = np.array([np.prod(np.linalg.norm(rows_ref[list(s)], axis=1)) for s in subsets])
+        scale_f = np.array([np.prod(np.linalg.norm(rows_ref[list(s + passive)], axis=1))
+                            for s in subsets])
         # FK from a guess near x (far guesses may reach another assembly mode, as they should)
         span = np.where(np.arange(len(x)) < robot.dim, 0.01, 0.05)
         guesses = [x + span * rng.uniform(-1, 1, len(x)) for _ in subsets]
         # well-conditioned subsets must return x itself; every subset must match Pinocchio
-        regular = [is_regular(jref[list(s)]) for s in subsets]
+        regular = [is_regular(jref[list(s + passive)]) for s in subsets]
         ref_fk = [ref.fk(th_closed, list(s), g) for s, g in zip(subsets, guesses)]
         fd = k % group == 0  # finite differences on a subset of samples (rebuilt models)
         at = f"sample {k}"
@@ -136,7 +141,7 @@ def compare(robot: RobotDescription, pkg, samples: int = 100, seed: int = 0,
         for name, impl in impls.items():
             rep.add(name, "closure", np.abs(impl.closure(x, theta, params)
                                             - ref.closure_residual(x, theta)).max(), at)
-            jx = impl.jacobian_pose(x, theta, params).reshape(robot.m, -1)
+            jx = impl.jacobian_pose(x, theta, params).reshape(rows_m, -1)
             # crank and slider rows depend on theta (the elbow E(theta)): compare at theta
             rep.add(name, "jacobian_pose",
                     np.abs(jx - ref.closure_jacobian_pose(x, theta)).max(), at)
@@ -161,7 +166,7 @@ def compare(robot: RobotDescription, pkg, samples: int = 100, seed: int = 0,
                                      f"{pkg.STATUS.get(res.status, res.status)} where "
                                      f"Pinocchio's converged ({name})")
             if fd:
-                jp = impl.jacobian_params(x, theta, params).reshape(robot.m, -1)
+                jp = impl.jacobian_params(x, theta, params).reshape(rows_m, -1)
                 rep.add(name, "jacobian_params vs FD", np.abs(jp - dp["closure"]).max(), at)
                 for si in range(len(subsets)):
                     _, gx, gp = impl.indicators_gradient(si, x, params)
@@ -213,12 +218,13 @@ def check_rate_at_zero(rep: Report, robot, impls, ref, x0, k) -> None:
             try:  # the path may leave the reachable workspace (a crank leg's ik fails there)
                 for _ in range(50):
                     F, gx, _ = impl.indicators_gradient(si, x)
-                    x = x - F[si] * gx / (gx @ gx)
+                    x = x - _zero_step(robot, impl, x, F[si], gx)
                 F = impl.indicators(x)
             except (RuntimeError, ValueError):
                 rep.notes.append(f"no indicator zero found from sample {k}, subset {si} ({name})")
                 continue
-            rows = impl.jacobian_pose(x, impl.ik(x)).reshape(robot.m, -1)[list(pkg.SUBSETS[si])]
+            rows = impl.jacobian_pose(x, impl.ik(x)).reshape(robot.m + robot.npassive, -1)[
+                list(pkg.SUBSETS[si]) + list(range(robot.m, robot.m + robot.npassive))]
             if not abs(F[si]) <= 1e-14 * np.prod(np.linalg.norm(rows, axis=1)):
                 rep.notes.append(f"no indicator zero found from sample {k}, subset {si} ({name})")
                 continue
@@ -236,12 +242,24 @@ def check_rate_at_zero(rep: Report, robot, impls, ref, x0, k) -> None:
                         f"sample {k}, scheme {sc.index}")
 
 
+def _zero_step(robot, impl, x, f, gx) -> np.ndarray:
+    """Minimum-norm Newton step onto F = 0 (and, for a lower-mobility robot, onto its passive
+    constraints h = 0, rows m.. of the closure: the rates are defined on that manifold only)."""
+    if not robot.npassive:
+        return f * gx / (gx @ gx)
+    th = impl.ik(x)
+    h = impl.closure(x, th)[robot.m:]
+    H = impl.jacobian_pose(x, th).reshape(robot.m + robot.npassive, -1)[robot.m:]
+    return np.linalg.lstsq(np.vstack([gx, H]), np.concatenate([[f], h]), rcond=None)[0]
+
+
 def param_fd(robot, params, x, theta, subsets, h: float = 1e-6) -> dict[str, np.ndarray]:
     """Central differences over parameters on rebuilt reference models."""
     from .reference.pinocchio_ref import PinocchioReference
 
     n = len(params)
-    out = {"closure": np.zeros((robot.m, n)), "indicator": np.zeros((len(subsets), n))}
+    out = {"closure": np.zeros((robot.m + robot.npassive, n)),
+           "indicator": np.zeros((len(subsets), n))}
     for j in range(n):
         e = np.zeros(n)
         e[j] = h

@@ -298,6 +298,7 @@ def test_fit_pose_recovers_the_pose_of_exact_readings(shipped):
     poses = PinocchioReference(robot).random_configurations(8, rng)
     params = PinocchioReference(robot).random_parameters(rng)
     ref = PinocchioReference(robot, params)
+    poses = np.array([ref.project_passive(x) for x in poses])  # lower mobility: on its planes
     thetas = np.array([ref.ik(x) for x in poses])
     batch = cal.fit_pose_batch(thetas, params)
     for x, t, b in zip(poses, thetas, batch, strict=True):

@@ -24,7 +24,7 @@ def is_simple(pkg, sc, rows, x) -> bool:
     derivatives blow up and central differences are off by C h^2 (seen: 3e-3 at h = 1e-6),
     whatever the generated code does."""
     dFdx = pkg.indicators_gradient(sc.indicators[0], x)[1]
-    system = np.vstack([rows[list(sc.locked)], dFdx])
+    system = np.vstack([rows[list(sc.locked) + list(range(pkg.M, len(rows)))], dFdx])
     return np.linalg.cond(system / np.linalg.norm(system, axis=1)[:, None]) <= 30
 
 
@@ -35,9 +35,17 @@ def on_indicator_zero(pkg, subset, x0):
     for _ in range(50):
         try:
             F, gx, _ = pkg.indicators_gradient(subset, x)
+            th = pkg.ik(x)
+            g = pkg.closure(x, th)
         except RuntimeError:
             return np.full(len(x), np.nan)
-        x = x - F[subset] * gx / (gx @ gx)
+        if len(g) == len(th):
+            x = x - F[subset] * gx / (gx @ gx)
+            continue
+        # lower mobility: onto F = 0 and the passive constraints (rows after the legs) together
+        H = pkg.jacobian_pose(x, th).reshape(len(g), -1)[len(th):]
+        x = x - np.linalg.lstsq(np.vstack([gx, H]), np.r_[F[subset], g[len(th):]],
+                                rcond=None)[0]
     return x
 
 
@@ -65,6 +73,10 @@ def test_mrp_is_a_reversal_of_the_pinocchio_model(shipped):
     """At the located MRP, Pinocchio's passive rate vanishes, the locked legs close, C = Python,
     and the sensitivities match central differences of the re-solved MRP."""
     robot, pkg = shipped
+    if robot.npassive:
+        pytest.skip("lower mobility: near random poses every MRP fails this test's regularity "
+                    "filter (unscaled angular columns); tests/test_lower_mobility.py checks "
+                    "its MRPs along Pinocchio traces")
     lib = pkg.c_library()
     rng = np.random.default_rng(2)
     ref0 = PinocchioReference(robot)
@@ -89,8 +101,8 @@ def test_mrp_is_a_reversal_of_the_pinocchio_model(shipped):
                 assert np.all(np.isnan(res.theta))
                 continue
             # well-conditioned MRPs only: the driver clear of its own reversal
-            rows = pkg.jacobian_pose(res.x, res.theta).reshape(robot.m, -1)
-            legs = list(sc.locked) + [sc.driver]
+            rows = pkg.jacobian_pose(res.x, res.theta).reshape(-1, len(res.x))
+            legs = list(sc.locked) + [sc.driver] + list(range(robot.m, len(rows)))  # + passive
             if not is_regular(rows[legs]):
                 continue
             if not is_simple(pkg, sc, rows, res.x):
@@ -137,6 +149,10 @@ def test_sensitivities_match_the_pinocchio_reference(shipped):
     from mrpgen.reference import calibration_ref
 
     robot, pkg = shipped
+    if robot.npassive:
+        pytest.skip("lower mobility: near random poses every MRP fails this test's regularity "
+                    "filter (unscaled angular columns); tests/test_lower_mobility.py checks "
+                    "its MRPs along Pinocchio traces")
     lib = pkg.c_library()
     rng = np.random.default_rng(5)
     ref = PinocchioReference(robot)
@@ -152,8 +168,9 @@ def test_sensitivities_match_the_pinocchio_reference(shipped):
             if not np.all(np.isfinite(theta)) or lib.mrp(sc_index, theta, xz).status != pkg.OK:
                 continue
             res = pkg.mrp(sc_index, theta, xz)
-            rows = pkg.jacobian_pose(res.x, res.theta).reshape(robot.m, -1)
-            if not is_regular(rows[list(sc.locked) + [sc.driver]]):
+            rows = pkg.jacobian_pose(res.x, res.theta).reshape(-1, len(res.x))
+            legs = list(sc.locked) + [sc.driver] + list(range(robot.m, len(rows)))  # + passive
+            if not is_regular(rows[legs]):
                 continue
             if not is_simple(pkg, sc, rows, res.x):
                 continue

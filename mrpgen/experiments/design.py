@@ -96,6 +96,7 @@ from mrpgen import description as d
 from mrpgen import expr as ex
 from mrpgen.errors import MrpgenError
 from mrpgen.experiments.plant import Encoder, MrpRecord, Plant
+from mrpgen.model.schemes import with_passive
 
 #: Defaults of the acceptance tests (see the module docstring).
 MIN_DRIVER_INDICATOR = 0.1
@@ -383,8 +384,9 @@ class _Geometry:
         return float(np.linalg.norm(np.append(x[:dim] - g[:dim], self.length * dang)))
 
     def _rows(self, pkg: ModuleType, x: np.ndarray, rows: list[int]) -> np.ndarray:
+        """The rows of legs ``rows`` and every passive constraint row (lower mobility)."""
         jac = np.asarray(pkg.jacobian_pose(x, pkg.ik(x, self.params), self.params))
-        return jac.reshape(pkg.M, pkg.NPOSE)[rows] / self.scale
+        return jac.reshape(-1, pkg.NPOSE)[with_passive(pkg, rows)] / self.scale
 
     def lock_regular(self, pkg: ModuleType, sc, x: np.ndarray) -> float:
         """Smallest / largest singular value of the locked rows (scaled as below): 0 where the
@@ -489,6 +491,11 @@ def _poses_near(pkg: ModuleType, robot: d.RobotDescription, subset: int, P: np.n
 
     def equations(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         F, dFdx, _ = pkg.indicators_gradient(subset, x, p)
+        if robot.npassive:  # lower mobility: P only starts Newton on {F = 0, h = 0}
+            th = pkg.ik(x, p)
+            h = np.asarray(pkg.closure(x, th, p))[robot.m:]
+            H = np.asarray(pkg.jacobian_pose(x, th, p)).reshape(-1, len(x))[robot.m:]
+            return np.append(F[subset], h), np.vstack([dFdx, H])
         if not frame:
             return np.array([F[subset]]), np.asarray(dFdx)[None, :]
         rows = [np.hstack([np.eye(dim), np.zeros((dim, len(x) - dim))])]
@@ -546,11 +553,12 @@ def _clearance(pkg: ModuleType, sc, passive: int, subset: int, x0: np.ndarray, p
     theta0 = pkg.ik(x0, p)
 
     def rows(x):
-        return np.asarray(pkg.jacobian_pose(x, theta0, p)).reshape(pkg.M, pkg.NPOSE)[locked]
+        return np.asarray(pkg.jacobian_pose(x, theta0, p)).reshape(-1, pkg.NPOSE)[
+            with_passive(pkg, locked)]
 
     def project(x):
         for _ in range(30):
-            g = np.asarray(pkg.closure(x, theta0, p))[locked]
+            g = np.asarray(pkg.closure(x, theta0, p))[with_passive(pkg, locked)]
             step = -np.linalg.lstsq(rows(x) / scale, g, rcond=None)[0] / scale
             x = x + step
             if np.max(np.abs(step)) <= 1e-14 * max(1.0, np.max(np.abs(x))):
@@ -637,10 +645,11 @@ class _FastPackage:
             try:
                 return c_fn(*args, **kwargs)
             except RuntimeError:
-                nan = np.full(len(pkg.SUBSETS) if name.startswith("indicators") else pkg.M,
-                              np.nan)
+                rows = pkg.M + getattr(pkg, "NPASSIVE", 0)
+                nan = np.full(len(pkg.SUBSETS) if name.startswith("indicators") else
+                              pkg.M if name == "ik" else rows, np.nan)
                 if name == "jacobian_pose":
-                    return np.full(pkg.M * pkg.NPOSE, np.nan)
+                    return np.full(rows * pkg.NPOSE, np.nan)
                 if name == "indicators_gradient":
                     return nan, np.full(pkg.NPOSE, np.nan), np.full(pkg.NPARAMS, np.nan)
                 return nan

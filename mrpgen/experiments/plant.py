@@ -200,6 +200,7 @@ class Plant:
         sel = sorted(locked)
         theta = np.zeros(self.ref.m)
         theta[sel] = [locked[k] for k in sel]
+        sel += list(range(self.ref.m, self.ref.m + self.ref.npassive))  # passive constraints
         x = np.array(pose, dtype=float)
         for _ in range(max_iter):
             g = self.ref.closure_residual(x, theta)[sel]

@@ -17,8 +17,8 @@ from .pinocchio_ref import PinocchioReference
 
 def mrp(ref: PinocchioReference, locked, passive, theta, guess, tol=1e-14, max_iter=50):
     """Pose and readings at the MRP of `passive` with `locked` at theta[locked]."""
-    locked = list(locked)
-    subset = tuple(sorted(locked + [passive]))
+    subset = tuple(sorted(list(locked) + [passive]))
+    locked = list(locked) + list(range(ref.m, ref.m + ref.npassive))  # and passive constraints
     x = np.array(guess, dtype=float)
     h = 1e-7
     for _ in range(max_iter):

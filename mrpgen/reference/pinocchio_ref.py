@@ -52,6 +52,18 @@ coordinate theta_k, both from Pinocchio's forward kinematics, and d_k the distan
 to the end joint in the Pinocchio model. Prismatic legs: E_k = A_k, d_k = offset_k + theta_k, so
 g_k = |B_k - A_k|^2 - (offset_k + theta_k)^2 as before. dg_k/dtheta_k < 0 on the home branch.
 
+Lower mobility (R-P-S legs, passive legs): an R-P-S leg is a JointModelRevoluteUnaligned about
+its ``axis`` at A, a PrismaticUnaligned along the home leg direction (perpendicular to the axis)
+placed at ``offset``, and a SphericalZYX; a passive S-S rod is RX, RY at A and a SphericalZYX at
+the rod length along the U's z axis; a passive R-P-S is the R-P-S chain with an idle prismatic.
+Each is anchored to the platform like the legs. The passive constraint rows are read off these
+chains: plane, h = (B - P_R) . w_R with P_R the revolute's origin and w_R its axis, the angular
+column of its Pinocchio joint Jacobian; rod, h = |B - P_U|^2 - l^2 with l the S joint's
+placement distance. They follow the m leg rows in closure_residual, closure_jacobian_pose and
+indicator_rows (the generated code's layout); every indicator is det[rows of S; passive rows].
+The full-chain constraint Jacobian (constraint_jacobian, scheme_rates) never uses them: there the
+plane comes from the revolute joints alone.
+
 Inverse kinematics of crank and slider legs (two solutions): along the actuated coordinate the
 elbow moves on a circle (crank) or a line (slider). From Pinocchio: crank E(t) = M + cos t U +
 sin t V with M + U = E(0), M - U = E(pi) and V = dE/dt(0) (the elbow's joint Jacobian column of
@@ -143,6 +155,7 @@ class PinocchioReference:
         self.space = robot.space
         self.dof = robot.dof
         self.m = robot.m
+        self.npassive = robot.npassive
         self.n_pose = len(robot.pose_names)
         self.kinds = [leg.kind for leg in robot.legs]
         self._prismatic = np.array([kind == "prismatic" for kind in self.kinds])
@@ -174,9 +187,12 @@ class PinocchioReference:
         self._leg_end: list[int] = []
         self._leg_joints: list[list[int]] = []  # joint ids of every leg, base outwards
         self._elbow: list[int | None] = []  # joint id at E (crank, slider legs)
+        home = np.asarray(robot.home_pose, dtype=float)
+        self._extra: list = []  # chains of the passive legs (_passive_chains)
+        self._passive: list = []
         for leg, off in zip(robot.legs, self.offsets, strict=True):
             a = self._p3(robot.base_point(leg.base, values))
-            specs = self._leg_specs(leg, a, off, values)
+            specs = self._leg_specs(leg, a, off, values, home)
             jid = 0
             ids = []
             for tag, joint, placement in specs:
@@ -210,18 +226,68 @@ class PinocchioReference:
             if self._elbow[k] is not None else math.nan for k in range(self.m)])
         if self.space == "spatial" and any(e is not None for e in self._elbow):
             self._align_spatial_legs()
+        self._passive_chains(values, home)
         self.constraints = []
-        for leg, jend in zip(robot.legs, self._leg_end, strict=True):
-            b = self._p3(robot.platform_point(leg.platform, values))
+        ends = self._leg_end + [c[3] for c in self._extra]
+        platforms = [leg.platform for leg in robot.legs] + [c[4] for c in self._extra]
+        for jend, pname in zip(ends, platforms, strict=True):
+            b = self._p3(robot.platform_point(pname, values))
             self.constraints.append(pin.FrameAnchorConstraintModel(
                 self.model, jend, pin.SE3.Identity(), self._platform_joint, _se3(b)))
         self._constraint_data = [c.createData() for c in self.constraints]
 
-    def _leg_specs(self, leg: d.Leg, a: np.ndarray, off: float, values) -> list:
+    def _passive_chains(self, values, home) -> None:
+        """Chains of the passive legs, and per passive constraint (kind, joint id of its
+        revolute (plane) or first joint (rod), platform frame id, rod length)."""
+        robot, model = self.robot, self.model
+        self._extra = []  # (name, joint ids, kind, end joint, platform point) of passive legs
+        self._passive = []
+        rot = d.platform_rotation(robot, home)
+        for c in robot.constraints:
+            leg = next((lg for lg in robot.legs if lg.name == c.leg), None)
+            if leg is not None:  # an actuated R-P-S leg: its own base revolute
+                ids = self._leg_joints[robot.legs.index(leg)]
+                self._passive.append(("plane", ids[0], model.getFrameId(c.platform), math.nan))
+                continue
+            a = robot.base_point(c.base, values)
+            b = home[:3] + rot @ robot.platform_point(c.platform, values)
+            if c.kind == "plane":
+                n = _unit([ex.evaluate(e, values) for e in c.axis])
+                u = _unit(b - a)
+                specs = [("R", pin.JointModelRevoluteUnaligned(n), _se3(a)),
+                         ("P", pin.JointModelPrismaticUnaligned(u), pin.SE3.Identity()),
+                         ("S", JOINT_MODELS["S"](), _se3(np.linalg.norm(b - a) * u))]
+            else:
+                length = ex.evaluate(c.length, values)
+                ra, rb = _pointing(b - a)
+                specs = [("U1", JOINT_MODELS["RX"](), _se3(a, _rx(ra) @ _ry(rb))),
+                         ("U2", JOINT_MODELS["RY"](), pin.SE3.Identity()),
+                         ("S", JOINT_MODELS["S"](), _se3([0, 0, length]))]
+            jid, ids = 0, []
+            for tag, joint, placement in specs:
+                jid = model.addJoint(jid, joint, placement, f"{c.leg}_{tag}")
+                ids.append(jid)
+            self._extra.append((c.leg, ids, c.kind, jid, c.platform))
+            length = float(np.linalg.norm(model.jointPlacements[jid].translation))
+            self._passive.append((c.kind, ids[0], model.getFrameId(c.platform), length))
+        self.data = model.createData()
+
+    def _leg_specs(self, leg: d.Leg, a: np.ndarray, off: float, values, home) -> list:
         """(tag, joint model, placement in the parent joint frame) of one leg, base outwards.
         Tags: 'P' the actuated prismatic of a distance leg, 'A' the actuated joint of a crank or
         slider leg, 'E' the elbow joint (at E), the others passive."""
         J = JOINT_MODELS
+        if leg.joints == ("P", "R", "S"):
+            raise MrpgenError(f"{self.robot.path}: the Pinocchio reference does not model P-R-S "
+                              "legs yet")
+        if leg.joints == ("R", "P", "S"):  # base revolute about axis: the leg stays in a plane
+            n = _unit([ex.evaluate(e, values) for e in leg.axis])
+            b = home[:3] + d.rotation("spatial", home) @ self.robot.platform_point(
+                leg.platform, values)
+            u = _unit(b - a)
+            return [("R1", pin.JointModelRevoluteUnaligned(n), _se3(a)),
+                    ("P", pin.JointModelPrismaticUnaligned(u), _se3(off * u)),
+                    ("S", J["S"](), pin.SE3.Identity())]
         if leg.kind == "prismatic":
             if self.space == "planar":
                 return [("R1", J["RZ"](), _se3(a)), ("P", J["PX"](), _se3([off, 0, 0])),
@@ -323,7 +389,44 @@ class PinocchioReference:
         d_k come from the Pinocchio model (module docstring).
         """
         v, dist2, beta = self._ends(pose, theta)
-        return -beta * (np.einsum("ij,ij->i", v, v) - dist2)
+        g = -beta * (np.einsum("ij,ij->i", v, v) - dist2)
+        return np.concatenate([g, self.passive_residual(pose)])
+
+    def _passive_vectors(self, pose) -> tuple[list, list]:
+        """Per passive constraint: (B - P, w) with P the origin of its first joint and w the
+        revolute's world axis (plane) or 2 (B - P) (rod), from Pinocchio's kinematics."""
+        q = self.q_of_pose(pose)
+        pin.computeJointJacobians(self.model, self.data, q)
+        pin.framesForwardKinematics(self.model, self.data, q)
+        vecs, ws = [], []
+        for kind, jid, fid, _ in self._passive:
+            v = self.data.oMf[fid].translation - self.data.oMi[jid].translation
+            if kind == "plane":
+                jac = pin.getJointJacobian(self.model, self.data, jid,
+                                           pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+                w = jac[3:, self.model.joints[jid].idx_v]
+            else:
+                w = 2.0 * v
+            vecs.append(v)
+            ws.append(np.array(w))
+        return vecs, ws
+
+    def passive_residual(self, pose: Sequence[float]) -> np.ndarray:
+        """h_j of every passive constraint (plane: (B - P_R) . w_R; rod: |B - P_U|^2 - l^2)."""
+        vecs, ws = self._passive_vectors(pose)
+        return np.array([float(v @ w) if kind == "plane" else float(v @ v) - length ** 2
+                         for (kind, _, _, length), v, w in zip(self._passive, vecs, ws,
+                                                                strict=True)])
+
+    def _passive_jacobian(self, pose) -> np.ndarray:
+        """dh/dx (c, n_pose): w . dB/dx from the platform frames' Jacobians."""
+        _, ws = self._passive_vectors(pose)
+        out = np.empty((self.npassive, self.n_pose))
+        for j, ((_, _, fid, _), w) in enumerate(zip(self._passive, ws, strict=True)):
+            jac = pin.getFrameJacobian(self.model, self.data, fid,
+                                       pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+            out[j, self.pose_to_q] = w @ jac[:3, :self.n_pose]
+        return out
 
     def closure_jacobian_pose(self, pose: Sequence[float], theta: Sequence[float] | None = None
                               ) -> np.ndarray:
@@ -341,7 +444,7 @@ class PinocchioReference:
             jac = pin.getFrameJacobian(self.model, self.data, fb,
                                        pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
             out[k, self.pose_to_q] = -2.0 * beta[k] * v[k] @ jac[:3, :self.n_pose]
-        return out
+        return np.vstack([out, self._passive_jacobian(pose)]) if self.npassive else out
 
     def _elbow_rates(self, pose: Sequence[float], theta: Sequence[float]) -> np.ndarray:
         """dE_k/dtheta_k (rows, 3D) from Pinocchio's joint Jacobian of the elbow (linear part,
@@ -444,6 +547,7 @@ class PinocchioReference:
         else:
             raise ValueError(f"theta must have {self.m} or {self.dof} entries")
         x = np.array(guess, dtype=float)
+        sel = sel + list(range(self.m, self.m + self.npassive))  # and the passive constraints
         for _ in range(max_iter):
             g = self.closure_residual(x, full)[sel]
             jac = self.closure_jacobian_pose(x, full)[sel]
@@ -474,7 +578,12 @@ class PinocchioReference:
             u = -2.0 * beta[k] * v[k]
             out[k, :3] = u
             out[k, 3:] = np.cross(self.data.oMf[fb].translation - origin, u)
-        return out
+        if not self.npassive:
+            return out
+        _, ws = self._passive_vectors(pose)
+        extra = np.array([np.concatenate([w, np.cross(self.data.oMf[fid].translation - origin, w)])
+                          for (_, _, fid, _), w in zip(self._passive, ws, strict=True)])
+        return np.vstack([out, extra])
 
     def indicator(self, pose: Sequence[float], subset: Sequence[int],
                   theta: Sequence[float] | None = None) -> float:
@@ -483,7 +592,8 @@ class PinocchioReference:
         sel = sorted(subset)
         if len(sel) != self.dof:
             raise ValueError(f"an indicator needs {self.dof} legs, got {sel}")
-        return float(np.linalg.det(self.indicator_rows(pose, theta)[sel]))
+        rows = sel + list(range(self.m, self.m + self.npassive))
+        return float(np.linalg.det(self.indicator_rows(pose, theta)[rows]))
 
     # ------------------------------------------------------------------ full chains
     def leg_joint_configuration(self, pose: Sequence[float],
@@ -510,13 +620,16 @@ class PinocchioReference:
             u = omf[self._fid_platform[k]].translation - omf[self._fid_base[k]].translation
             length = float(np.linalg.norm(u))
             t = length - self.offsets[k]
-            if self.space == "planar":
+            if self.robot.legs[k].joints == ("R", "P", "S"):
+                q[self._leg_q[k]] = self._plane_chain_q(self._leg_joints[k], u, t, rot_p)
+            elif self.space == "planar":
                 a1 = math.atan2(u[1], u[0])
                 a3 = math.remainder(phi_p - a1, 2.0 * math.pi)
                 q[self._leg_q[k]] = [a1, t, a3]
             else:
                 a, b = _pointing(u)
                 q[self._leg_q[k]] = [a, b, t, *_zyx((_rx(a) @ _ry(b)).T @ rot_p)]
+        self._passive_chain_q(q, rot_p)
         if not moving:
             return q
         # elbow joints: point the link (along the elbow frame's x (planar) or z (spatial) axis at
@@ -544,6 +657,30 @@ class PinocchioReference:
             else:
                 q[sl.stop - 3:sl.stop] = _zyx(rel)
         return q
+
+    def _plane_chain_q(self, ids, v, t, rot_p) -> list[float]:
+        """(revolute, prismatic, spherical z y x) of an R-P-S chain reaching B - A = v with
+        prismatic coordinate t: the revolute turns the prismatic axis onto v about its axis."""
+        joints = self.model.joints
+        n = np.asarray(joints[ids[0]].extract().axis, dtype=float)
+        u = np.asarray(joints[ids[1]].extract().axis, dtype=float)
+        angle = math.atan2(float(n @ np.cross(u, v)), float(u @ v))
+        return [angle, t, *_zyx(pin.AngleAxis(angle, n).matrix().T @ rot_p)]
+
+    def _passive_chain_q(self, q, rot_p) -> None:
+        """Joint coordinates of the passive legs' chains closing at the platform (q in place)."""
+        omf = self.data.oMf
+        for _, ids, kind, jend, pname in self._extra:
+            place = self.model.jointPlacements[ids[0]]
+            v = omf[self.model.getFrameId(pname)].translation - place.translation
+            first = self.model.joints[ids[0]].idx_q
+            if kind == "plane":
+                length = float(np.linalg.norm(self.model.jointPlacements[jend].translation))
+                q[first:first + 5] = self._plane_chain_q(ids, v, float(np.linalg.norm(v))
+                                                         - length, rot_p)
+                continue
+            a, b = _pointing(place.rotation.T @ v)
+            q[first:first + 5] = [a, b, *_zyx((place.rotation @ _rx(a) @ _ry(b)).T @ rot_p)]
 
     def constraint_residual(self, q: Sequence[float]) -> np.ndarray:
         """Stacked FrameAnchorConstraint residuals log6(c1Mc2) of all legs (meaningful rows)."""
@@ -627,11 +764,12 @@ class PinocchioReference:
         0 at a singularity of F_S and at most 1.
         """
         rows = self.closure_jacobian_pose(pose)
+        passive = list(range(self.m, self.m + self.npassive))
         radius = max(np.linalg.norm(self.robot.platform_point(n, self.params))
                      for n in self.robot.platform_points)
         rows[:, self.robot.dim:] /= max(radius, 1e-9)
         rows /= np.linalg.norm(rows, axis=1, keepdims=True)
-        return min(float(np.linalg.svd(rows[list(s)], compute_uv=False)[-1])
+        return min(float(np.linalg.svd(rows[list(s) + passive], compute_uv=False)[-1])
                    for s in self.subsets())
 
     def leg_quality(self, pose: Sequence[float]) -> float:
@@ -649,6 +787,19 @@ class PinocchioReference:
         rates = self._elbow_rates(pose, theta)
         return min(abs(float(v[k] @ rates[k])) / (np.linalg.norm(v[k]) * np.linalg.norm(rates[k]))
                    for k, e in enumerate(self._elbow) if e is not None)
+
+    def project_passive(self, pose: Sequence[float]) -> np.ndarray | None:
+        """The nearest pose (minimum-norm Gauss-Newton) that satisfies the passive constraints
+        (the pose itself without any); None when it does not converge."""
+        x = np.array(pose, dtype=float)
+        if not self.npassive:
+            return x
+        for _ in range(30):
+            h = self.passive_residual(x)
+            if np.abs(h).max() <= 1e-15:
+                return x
+            x = x - np.linalg.lstsq(self._passive_jacobian(x), h, rcond=None)[0]
+        return x if np.abs(self.passive_residual(x)).max() <= 1e-13 else None
 
     def random_configurations(self, n: int, rng: np.random.Generator, margin: float = 0.01,
                               min_quality: float = 1e-3) -> np.ndarray:
@@ -668,7 +819,9 @@ class PinocchioReference:
         for _ in range(1000 * max(n, 1)):
             if len(out) == n:
                 break
-            x = home + rng.uniform(-1.0, 1.0, size=self.n_pose) * span
+            x = self.project_passive(home + rng.uniform(-1.0, 1.0, size=self.n_pose) * span)
+            if x is None:
+                continue
             theta = self.ik(x)
             if not np.all(np.isfinite(theta)) or np.any((self.offsets + theta < margin)
                                                         & self._prismatic):

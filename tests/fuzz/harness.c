@@ -29,6 +29,7 @@
 #define NSUB CAT(PREFIX_UPPER, NSUBSETS)
 #define NSCH CAT(PREFIX_UPPER, NSCHEMES)
 #define DOF CAT(PREFIX_UPPER, DOF)
+#define ROWS (M + CAT(PREFIX_UPPER, NPASSIVE)) /* closure rows: legs, then passive constraints */
 #define MAXP CAT(PREFIX_UPPER, MAX_PASSIVE)
 #define ST_OK CAT(PREFIX_UPPER, OK)
 #define ST_LAST CAT(PREFIX_UPPER, UNREACHABLE)
@@ -186,14 +187,14 @@ static void run(void)
     }
 
     if (strcmp(fname, "closure") == 0) {
-        double *g = dalloc(M);
+        double *g = dalloc(ROWS);
         record("x", x, NP); record("theta", th, M); record("params", p, NPAR);
-        check(ROBOT(closure)(x, th, p, g), g, M, "g");
+        check(ROBOT(closure)(x, th, p, g), g, ROWS, "g");
         free(g);
     } else if (strcmp(fname, "jacobian_pose") == 0) {
-        double *J = dalloc(M * NP);
+        double *J = dalloc(ROWS * NP);
         record("x", x, NP); record("theta", th, M); record("params", p, NPAR);
-        check(ROBOT(jacobian_pose)(x, th, p, J), J, M * NP, "J");
+        check(ROBOT(jacobian_pose)(x, th, p, J), J, ROWS * NP, "J");
         free(J);
     } else if (strcmp(fname, "jacobian_theta") == 0) {
         double *J = dalloc(M * M);
@@ -201,17 +202,17 @@ static void run(void)
         check(ROBOT(jacobian_theta)(x, th, p, J), J, M * M, "J");
         free(J);
     } else if (strcmp(fname, "jacobian_params") == 0) {
-        double *J = dalloc(M * NPAR);
+        double *J = dalloc(ROWS * NPAR);
         record("x", x, NP); record("theta", th, M); record("params", p, NPAR);
-        check(ROBOT(jacobian_params)(x, th, p, J), J, M * NPAR, "J");
+        check(ROBOT(jacobian_params)(x, th, p, J), J, ROWS * NPAR, "J");
         free(J);
     } else if (strcmp(fname, "closure_and_jacobian") == 0) {
-        double *g = dalloc(M), *J = dalloc(M * NP);
+        double *g = dalloc(ROWS), *J = dalloc(ROWS * NP);
         int st;
         record("x", x, NP); record("theta", th, M); record("params", p, NPAR);
         st = ROBOT(closure_and_jacobian)(x, th, p, g, J);
-        check(st, g, M, "g");
-        if (st == ST_OK) { --n_ok; check(st, J, M * NP, "J"); }
+        check(st, g, ROWS, "g");
+        if (st == ST_OK) { --n_ok; check(st, J, ROWS * NP, "J"); }
         free(g); free(J);
     } else if (strcmp(fname, "ik") == 0) {
         double *t = dalloc(M);
