@@ -79,7 +79,8 @@ def context(model: SymbolicModel, lowered: list[Lowered], model_hash: str) -> di
         "name": robot.name, "NAME": robot.name.upper(),
         "model_hash": model_hash, "functions": funcs,
         "total_ops": sum(f.ops for f in lowered),
-        "m": robot.m, "dof": robot.dof, "rho": robot.rho, "npose": len(robot.pose_names),
+        "m": robot.m, "npassive": robot.npassive, "dof": robot.dof, "rho": robot.rho,
+        "npose": len(robot.pose_names),
         "nparams": len(robot.parameters), "subsets": model.subsets,
         "schemes": [{"s": s, "label": scheme_label(s, names)} for s in model.schemes],
         "nominal": [repr(float(p.nominal)) for p in robot.parameters],
@@ -91,6 +92,7 @@ def context(model: SymbolicModel, lowered: list[Lowered], model_hash: str) -> di
         "glue": model.glue is not None,
         "nminors": len(model.glue.minor_inputs) if model.glue else 0,
         "subset_minors": model.glue.subset_minors if model.glue else [],
+        "subset_rows": [list(r) for r in model.glue.subset_rows] if model.glue else [],
         "ntape": len(model.glue.tape) if model.glue else 0,
         "nk": len(model.glue.minors) if model.glue else 0,
         "orientation": robot.dim,  # the pose is (position[dim], orientation...)

@@ -43,13 +43,14 @@ class GradientGlue:
     * the indicators kernel also writes every leg's rows R, the minors of the first columns
       (``minors``, the values the Laplace expansions computed) and the ``tape``: the forward
       values the rows' reverse pass reads;
-    * cofactors of a generic delta x delta matrix A from its first-column minors (``minor_inputs``:
+    * cofactors of a generic n x n matrix A from its first-column minors (``minor_inputs``:
       the subset's minors, gathered through ``subset_minors``): the reverse pass of its Laplace
       expansion only, division-free, so exact where R_S is singular (at the MRP);
     * the rows' vector-Jacobian product sum_kb W_kb d r_kb / d(x, params) from the tape: the
       reverse pass only.
     """
 
+    subset_rows: list[tuple[int, ...]]  # per subset: its rows of R (legs, then passive rows)
     minors: list[sp.Expr]  # every minor of size 2..delta-1 any subset uses (indicator outputs)
     subset_minors: list[list[int]]  # per subset: the index in ``minors`` of each minor_inputs
     cofactor_inputs: list[list[sp.Symbol]]  # A_ij
@@ -242,11 +243,16 @@ def derive(robot: RobotDescription, check_samples: int = 20) -> SymbolicModel:
         rows.append((k, [prog.assign(-2 * leg.branch * sum(held[i] * dend[i][j]
                                                              for i in range(d)), f"q{k}_{j}")
                          for j in range(n)]))
+    # passive constraint rows h_j (lower mobility): rows m .. m + c - 1 of g, no actuator
+    for j, con in enumerate(robot.constraints):
+        g.append(passive_row(prog, robot, con, m + j, x, rot, by_name, rows, cache))
     # Jacobians: differentiate the small per-leg expressions through the program
-    for k in range(m):
+    for k in range(len(g)):
         row_x = prog.gradient(g[k], x, cache, name=f"jx{k}_")
         jac_x.append([prog.assign(e, f"r{k}_{j}") for j, e in enumerate(row_x)])
         jac_p.append(prog.gradient(g[k], params, cache, name=f"jp{k}_"))
+        if k >= m:
+            continue
         # leg k reads only its own actuator: dg/dtheta is diagonal
         jt = prog.gradient(g[k], [theta[k]], cache, name=f"jt{k}_")[0]
         jac_theta.append([jt if i == k else sp.Integer(0) for i in range(m)])
@@ -256,9 +262,12 @@ def derive(robot: RobotDescription, check_samples: int = 20) -> SymbolicModel:
     t1 = time.perf_counter()
 
     subs = subsets(m, delta)
+    # every indicator is det[R_S; H_x]: the subset's rows, then every passive constraint row
+    passive = tuple(range(m, len(g)))
+    full = [s + passive for s in subs]
     minors: dict[tuple[int, ...], sp.Expr] = {}
-    for size in range(1, delta + 1):
-        needed = {c for s in subs for c in combinations(s, size)}
+    for size in range(1, n + 1):
+        needed = {c for s in full for c in combinations(s, size)}
         for rows in sorted(needed):
             col = size - 1
             if size == 1:
@@ -267,14 +276,14 @@ def derive(robot: RobotDescription, check_samples: int = 20) -> SymbolicModel:
             terms = [(-1) ** (t + col) * ind_rows[r][col] * minors[rows[:t] + rows[t + 1:]]
                      for t, r in enumerate(rows)]
             minors[rows] = prog.assign(sp.Add(*terms), "M" + "_".join(map(str, rows)))
-    indicators = [minors[s] for s in subs]
+    indicators = [minors[s] for s in full]
     grads, glue = [], None
     if len(subs) <= PER_SUBSET_GRADIENTS:
         for si in range(len(subs)):
             dfx = prog.gradient(indicators[si], x + params, cache, name=f"g{si}_")
             grads.append((dfx[:n], dfx[n:]))
     else:
-        glue = gradient_glue(prog, ind_rows, x + params, subs, minors, delta, cache)
+        glue = gradient_glue(prog, ind_rows, x + params, full, minors, n, cache)
     t2 = time.perf_counter()
 
     model = SymbolicModel(robot, x, theta, params, g, jac_x, jac_theta, jac_p, ik, prog, subs,
@@ -317,11 +326,37 @@ def gradient_glue(prog: Program, rows: list[list[sp.Expr]], wrt: list[sp.Symbol]
     used = sorted({tuple(s[i] for i in t) for s in subs for t in inner})
     index = {t: i for i, t in enumerate(used)}
     return GradientGlue(
-        minors=[minors[t] for t in used],
+        subset_rows=[tuple(sub) for sub in subs], minors=[minors[t] for t in used],
         subset_minors=[[index[tuple(s[i] for i in t)] for t in inner] for s in subs],
         cofactor_inputs=a, minor_inputs=[gen[t] for t in inner], determinant=det,
         cofactors=[cof[i * delta:(i + 1) * delta] for i in range(delta)],
         weights=weights, tape=tape, vjp=(grad[:n], grad[n:]))
+
+
+def passive_row(prog: Program, robot: RobotDescription, con, k: int, x, rot, by_name, rows,
+                cache) -> sp.Expr:
+    """h of one passive constraint (row k of g): plane (B - A) . n with n = axis / |axis|, or
+    distance |B - A|^2 - length^2; appends its indicator row (twist coordinates for a spatial
+    frame, dh/dx otherwise) to ``rows``."""
+    d = robot.dim
+    a = [ex.to_sympy(c, by_name) for c in robot.base_points[con.base]]
+    b = [ex.to_sympy(c, by_name) for c in robot.platform_points[con.platform]]
+    arm = [sum(rot[i, j] * b[j] for j in range(d)) for i in range(d)]
+    vec = [prog.assign(x[i] + arm[i] - a[i], f"d{k}_{i}") for i in range(d)]
+    if con.kind == "plane":
+        axis = [ex.to_sympy(v, by_name) for v in con.axis]
+        norm = sp.sqrt(sum(v * v for v in axis))
+        w = [prog.assign(v / norm, f"n{k}_{i}") for i, v in enumerate(axis)]
+        h = sum(vec[i] * w[i] for i in range(d))
+    else:
+        w = [2 * v for v in vec]
+        h = sum(v * v for v in vec) - ex.to_sympy(con.length, by_name) ** 2
+    if robot.space == "spatial" and robot.platform_type == "frame":
+        rows.append((k, twist_row(prog, k, w, arm)))
+    else:
+        rows.append((k, [prog.assign(e, f"q{k}_{j}")
+                         for j, e in enumerate(prog.gradient(h, x, cache, name=f"jh{k}_"))]))
+    return h
 
 
 def check_architecture(model: SymbolicModel, samples: int, seed: int = 1) -> None:
@@ -330,6 +365,7 @@ def check_architecture(model: SymbolicModel, samples: int, seed: int = 1) -> Non
     rng = np.random.default_rng(seed)
     entries = inline(model.program, [e for row in model.indicator_rows for e in row])
     f = sp.lambdify([model.x, model.params], entries, modules="math")
+    passive = list(range(robot.m, robot.m + robot.npassive))
     home = np.array(robot.home_pose)
     p0 = robot.nominal_vector()
     n = len(model.x)
@@ -338,9 +374,9 @@ def check_architecture(model: SymbolicModel, samples: int, seed: int = 1) -> Non
     for _ in range(samples):
         xs = home + scale * rng.uniform(-1, 1, n)
         ps = p0 + 1e-3 * rng.uniform(-1, 1, len(p0))
-        jac = np.array(f(xs, ps)).reshape(robot.m, n)
+        jac = np.array(f(xs, ps)).reshape(robot.m + robot.npassive, n)
         for si, s in enumerate(model.subsets):
-            sub = jac[list(s)]
+            sub = jac[list(s) + passive]
             scale_rows = np.prod(np.linalg.norm(sub, axis=1))
             worst[si] = max(worst[si], abs(np.linalg.det(sub)) / max(scale_rows, 1e-300))
     names = robot.actuator_names
