@@ -120,3 +120,26 @@ def test_glued_gradient_against_finite_differences(pkg, where):
         bF, bx, bp = pkg.MODEL.indicator_gradient_batch(s, x[None], p[None])
         assert np.abs(bx[0] - dFdx).max() <= 1e-12 * scale
         assert np.abs(bp[0] - dFdp).max() <= 1e-12 * scale
+
+
+def test_glue_with_passive_constraint_rows(tmp_path):
+    """A lower-mobility robot beyond PER_SUBSET_GRADIENTS (3-RPS + 2 U-P-S, 10 subsets): the
+    cofactors of [R_S; H_x] through the glue against the Pinocchio reference (verify) and
+    central differences."""
+    from mrpgen.codegen.build import build
+    from mrpgen.verify import compare
+
+    path = ROOT / "tests" / "data" / "threerps5.yaml"
+    build(path, tmp_path / "g")
+    pkg = load_package(tmp_path / "g")
+    assert len(pkg.SUBSETS) == 10 and pkg.NPASSIVE == 3
+    rep = compare(load(path), pkg, 8, 0)
+    assert not rep.failures(), rep.failures()
+    rng = np.random.default_rng(1)
+    p = np.array(pkg.NOMINAL)
+    for s in range(len(pkg.SUBSETS)):
+        x = np.array(pkg.HOME) + rng.uniform(-1, 1, 6) * [0.005, 0.005, 0.02, 0.05, 0.05, 0.02]
+        _, dFdx, dFdp = pkg.indicator_gradient(s, x, p)
+        fx, fp = fd_gradient(pkg, s, x, p)
+        scale = np.abs(np.r_[fx, fp]).max()
+        assert np.abs(dFdx - fx).max() < 1e-6 * scale and np.abs(dFdp - fp).max() < 1e-6 * scale
