@@ -241,16 +241,26 @@ def test_bad_lower_mobility_files_one_line():
     assert "declared dof 4 but the mobility at the home pose is 3" in res.stderr
 
 
-def test_prs_leg_is_a_plane_constraint(tmp_path):
-    """P-R-S (slider u, revolute axis n perpendicular to u): the same plane row as an R-P-S."""
-    text = ROBOT.read_text().replace(
-        "  - {name: leg1, base: A1, platform: B1, joints: [R, P, S], actuated: 2, axis: [-1, 0, 0],"
-        "\n     actuator: theta1, offset: L1, stroke: [0.25, 0.65]}",
-        "  - {name: leg1, base: A1, platform: B1, joints: [P, R, S], actuated: 1,"
-        " direction: [0, 0, 1],\n     axis: [-1, 0, 0], length: 0.25, actuator: theta1,"
-        " offset: L1}\n")
-    text = text.replace("home:\n  pose: [0, 0, 0.4, 0, 0, 0]",
-                        "home:\n  pose: [0, 0, 0.4, 0, 0, 0]\n  theta: {theta1: 0.2}")
+PRS_LEGS = """  - {name: leg1, base: A1, platform: B1, joints: [P, R, S], actuated: 1,
+     direction: [0, 0, 1], axis: [-1, 0, 0], length: 0.25, actuator: theta1, offset: L1}
+  - {name: leg2, base: A2, platform: B2, joints: [P, R, S], actuated: 1,
+     direction: [0, 0, 1], axis: [0.5, -sqrt(3)/2, 0], length: 0.25, actuator: theta2,
+     offset: L2}
+  - {name: leg3, base: A3, platform: B3, joints: [P, R, S], actuated: 1,
+     direction: [0, 0, 1], axis: [0.5, sqrt(3)/2, 0], length: 0.25, actuator: theta3,
+     offset: L3}
+"""
+
+
+def test_3prs_with_a_redundant_leg(tmp_path, monkeypatch):
+    """3-PRS + U-P-S (vertical sliders, a revolute on each slider keeps its link in a plane):
+    the same plane rows as the R-P-S legs; the generated code against a Pinocchio model with
+    prismatic-revolute-spherical chains (its mobility 3 from the joints)."""
+    text = ROBOT.read_text()
+    legs = text[text.index("  - {name: leg1"):text.index("  - {name: leg4")]
+    text = text.replace(legs, PRS_LEGS).replace("name: threerps4", "name: threeprs4")
+    text = text.replace("  pose: [0, 0, 0.4, 0, 0, 0]", "  pose: [0, 0, 0.4, 0, 0, 0]\n"
+                        "  theta: {theta1: 0.2, theta2: 0.2, theta3: 0.2}")
     path = tmp_path / "prs.yaml"
     path.write_text(text)
     robot = D.load(path)
@@ -258,7 +268,16 @@ def test_prs_leg_is_a_plane_constraint(tmp_path):
     assert robot.constraints[0].kind == "plane" and robot.constraints[0].leg == "leg1"
     x = np.array(robot.home_pose) + [0.01, 0.0, 0.0, 0, 0, 0]  # off the plane of leg 1 by 1 cm
     assert abs(D.constraint_residuals(robot, x)[0] + 0.01) < 1e-12
-
+    ref = PinocchioReference(robot)
+    assert _mobility(ref, ref.leg_joint_configuration(robot.home_pose)) == 3
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "gen"
+    out.mkdir()
+    for name, body in generate("prs.yaml").files.items():
+        (out / name).write_text(body)
+    rep = compare(robot, load_package(out), samples=6, seed=1, fd_groups=2)
+    assert not rep.failures(), rep.failures()
+    assert rep.errors["c"]["scheme rates (relative)"] < 1e-8
 
 
 def test_self_calibration_from_the_pinocchio_plant(tmp_path):

@@ -120,10 +120,11 @@ class MovingLeg:
     def _intersect(self):
         p, k, d, sign = self.prog, self.k, self.d, self.leg.branch
         if self.leg.kind == "slider":
-            w = [p.assign(self.end[i] - self.a[i], f"w{k}_{i}") for i in range(d)]
+            # names apart from twist_row's w<k>_<i> and the program's default s<n>
+            w = [p.assign(self.end[i] - self.a[i], f"ws{k}_{i}") for i in range(d)]
             t = p.assign(sum(w[i] * self.u[i] for i in range(d)), f"t{k}")
             ww = sum(v * v for v in w)
-            return p.assign(t + sign * sp.sqrt(self.length ** 2 - ww + t * t), f"s{k}")
+            return p.assign(t + sign * sp.sqrt(self.length ** 2 - ww + t * t), f"sl{k}")
         w = [p.assign(self.end[i] - self.base[i], f"w{k}_{i}") for i in range(d)]
         al = p.assign(sum(w[i] * self.c[i] for i in range(d)), f"al{k}")
         be = p.assign(sum(w[i] * self.nc[i] for i in range(d)), f"be{k}")

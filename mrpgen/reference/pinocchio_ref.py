@@ -52,10 +52,13 @@ coordinate theta_k, both from Pinocchio's forward kinematics, and d_k the distan
 to the end joint in the Pinocchio model. Prismatic legs: E_k = A_k, d_k = offset_k + theta_k, so
 g_k = |B_k - A_k|^2 - (offset_k + theta_k)^2 as before. dg_k/dtheta_k < 0 on the home branch.
 
-Lower mobility (R-P-S legs, passive legs): an R-P-S leg is a JointModelRevoluteUnaligned about
+Lower mobility (R-P-S and P-R-S legs, passive legs): an R-P-S leg is a RevoluteUnaligned about
 its ``axis`` at A, a PrismaticUnaligned along the home leg direction (perpendicular to the axis)
-placed at ``offset``, and a SphericalZYX; a passive S-S rod is RX, RY at A and a SphericalZYX at
-the rod length along the U's z axis; a passive R-P-S is the R-P-S chain with an idle prismatic.
+placed at ``offset``, and a SphericalZYX; a P-R-S leg is the slider's PrismaticUnaligned, a
+RevoluteUnaligned about its ``axis`` at E and a SphericalZYX at ``length`` along the home link
+direction (its revolute and spherical coordinates are zero at home); a passive S-S rod is RX,
+RY at A and a SphericalZYX at the rod length along the U's z axis; a passive R-P-S is the R-P-S
+chain with an idle prismatic.
 Each is anchored to the platform like the legs. The passive constraint rows are read off these
 chains: plane, h = (B - P_R) . w_R with P_R the revolute's origin and w_R its axis, the angular
 column of its Pinocchio joint Jacobian; rod, h = |B - P_U|^2 - l^2 with l the S joint's
@@ -245,9 +248,10 @@ class PinocchioReference:
         rot = d.platform_rotation(robot, home)
         for c in robot.constraints:
             leg = next((lg for lg in robot.legs if lg.name == c.leg), None)
-            if leg is not None:  # an actuated R-P-S leg: its own base revolute
+            if leg is not None:  # an actuated leg: its revolute (R-P-S: at A; P-R-S: at E)
                 ids = self._leg_joints[robot.legs.index(leg)]
-                self._passive.append(("plane", ids[0], model.getFrameId(c.platform), math.nan))
+                rev = ids[0] if leg.joints[0] == "R" else ids[1]
+                self._passive.append(("plane", rev, model.getFrameId(c.platform), math.nan))
                 continue
             a = robot.base_point(c.base, values)
             b = home[:3] + rot @ robot.platform_point(c.platform, values)
@@ -277,9 +281,17 @@ class PinocchioReference:
         Tags: 'P' the actuated prismatic of a distance leg, 'A' the actuated joint of a crank or
         slider leg, 'E' the elbow joint (at E), the others passive."""
         J = JOINT_MODELS
-        if leg.joints == ("P", "R", "S"):
-            raise MrpgenError(f"{self.robot.path}: the Pinocchio reference does not model P-R-S "
-                              "legs yet")
+        if leg.joints == ("P", "R", "S"):  # slider, revolute about axis at E, link, spherical
+            u = _unit([ex.evaluate(e, values) for e in leg.direction])
+            n = _unit([ex.evaluate(e, values) for e in leg.axis])
+            q0 = self.robot.home_theta[self.robot.legs.index(leg)] + off
+            b = home[:3] + d.rotation("spatial", home) @ self.robot.platform_point(
+                leg.platform, values)
+            w = _unit(b - (a + q0 * u))  # the link at home, perpendicular to n
+            length = ex.evaluate(leg.length, values)
+            return [("A", pin.JointModelPrismaticUnaligned(u), _se3(a + off * u)),
+                    ("E", pin.JointModelRevoluteUnaligned(n), pin.SE3.Identity()),
+                    ("S", J["S"](), _se3(length * w))]
         if leg.joints == ("R", "P", "S"):  # base revolute about axis: the leg stays in a plane
             n = _unit([ex.evaluate(e, values) for e in leg.axis])
             b = home[:3] + d.rotation("spatial", home) @ self.robot.platform_point(
@@ -320,8 +332,8 @@ class PinocchioReference:
                  else np.zeros(self.m))
         q = self.leg_joint_configuration(home, theta)
         for k in range(self.m):
-            if self._elbow[k] is None:
-                continue
+            if self._elbow[k] is None or robot.legs[k].joints == ("P", "R", "S"):
+                continue  # (P-R-S: its revolute and spherical are zero at home by placement)
             e, u2, s = self._leg_joints[k][1:4]
             qk = q[self._leg_q[k]]  # (actuated, U a, U b, S z, y, x)
             pe = self.model.jointPlacements[e]
@@ -640,7 +652,12 @@ class PinocchioReference:
             local = frame.rotation.T @ (omf[self._fid_platform[k]].translation
                                         - frame.translation)
             sl = self._leg_q[k]
-            if self.space == "planar":
+            if self.robot.legs[k].joints == ("P", "R", "S"):  # turn the link onto B about n
+                n = np.asarray(self.model.joints[e].extract().axis, dtype=float)
+                link = self.model.jointPlacements[self._leg_end[k]].translation
+                q[sl.start + 1] = math.atan2(float(n @ np.cross(link, local)),
+                                             float(link @ local))
+            elif self.space == "planar":
                 q[sl.start + 1] = math.atan2(local[1], local[0])
             else:
                 q[sl.start + 1:sl.start + 3] = _pointing(local)
