@@ -42,6 +42,7 @@ SIDECAR_KEYS = {"mrpgen": True, "name": True, "title": False, "space": True, "do
                 "parameters": True, "geometry": False, "actuators": True, "home": True}
 ACTUATOR_KEYS = {"name": False, "leg": False, "offset": False, "stroke": False}
 GEOMETRY_KEYS = {"xyz": False, "rpy": False}
+BASE_FRAME_KEYS = {"frame": True, "rpy": False}
 CLOSURE_TYPES = ("3d", "6d")
 
 
@@ -325,10 +326,7 @@ class _Sidecar(desc._Loader):
         tree = _Tree(model, self.geometry(doc.get("geometry", {}), env))
         self.tree = tree
 
-        base_f = self.frame(doc.get("base_frame", model.frames[1].name), "base_frame")
-        if model.frames[base_f].parentJoint != 0:
-            raise self.err("base_frame", f"frame {model.frames[base_f].name!r} is not fixed to "
-                           "the URDF's root link")
+        self.base_frame(doc.get("base_frame", model.frames[1].name))
         plat_f = self.frame(doc["platform_frame"], "platform_frame")
         plat_j = model.frames[plat_f].parentJoint
         if plat_j == 0:
@@ -350,7 +348,7 @@ class _Sidecar(desc._Loader):
             offset = self.expression(spec.get("offset", 0), f"{aplace}.offset", frozenset(env))
             self.value(offset, env, f"{aplace}.offset", spec.get("offset", 0))
             stroke = self.stroke(spec.get("stroke"), f"{aplace}.stroke")
-            leg = self.leg(space, ptype, joints, cut, kind3, j_act, place, base_f, plat_f,
+            leg = self.leg(space, ptype, joints, cut, kind3, j_act, place, plat_f,
                            ex.to_sympy(offset, self.symbols))
             a_name, b_name = f"{leg_name}_A", f"{leg_name}_B"
             self.unique([a_name, b_name], [aplace, aplace], "a point", taken)
@@ -418,6 +416,37 @@ class _Sidecar(desc._Loader):
                     bound.append(_rpy(*syms))
             out[joint] = (bound[0], bound[1])
         return out
+
+    def base_frame(self, value) -> int:
+        """The base frame: a frame fixed to the root link, or ``{frame, rpy}``: that frame
+        turned by constant roll, pitch, yaw (a planar robot whose plane is not the URDF's xy
+        plane names the turn that brings the plane's normal onto z)."""
+        place, turn = "base_frame", sp.eye(3)
+        if isinstance(value, dict):
+            spec = self.mapping(value, place, BASE_FRAME_KEYS)
+            items = spec.get("rpy", [0, 0, 0])
+            if not isinstance(items, list) or len(items) != 3:
+                raise self.err(f"{place}.rpy", "expected a list of 3 numbers or expressions "
+                               "(roll, pitch, yaw in rad)")
+            angles = []
+            for i, v in enumerate(items):
+                where = f"{place}.rpy[{i + 1}]"
+                parsed = self.expression(v, where, frozenset())
+                self.value(parsed, {}, where, v)
+                angles.append(ex.to_sympy(parsed, {}))
+            turn = _rpy(*angles).applyfunc(lambda e: _chop(sp.sympify(e)))
+            value, place = spec["frame"], f"{place}.frame"
+        f = self.frame(value, place)
+        if self.model.frames[f].parentJoint != 0:
+            raise self.err(place, f"frame {self.model.frames[f].name!r} is not fixed to the "
+                           "URDF's root link")
+        rot, pos = self.tree.placement(f)
+        self.base_rot, self.base_pos = rot * turn, pos  # the base frame in the root frame
+        return f
+
+    def in_base(self, v: sp.Matrix) -> sp.Matrix:
+        """Numbers of a root-frame direction in the base frame, at the nominal parameters."""
+        return self.base_rot.T * v.applyfunc(lambda e: _num(e, self.subs))
 
     def urdf_joint_frame(self, joint, place: str) -> int:
         if not isinstance(joint, str):
@@ -530,7 +559,7 @@ class _Sidecar(desc._Loader):
         return out
 
     # one leg ----------------------------------------------------------------------------
-    def leg(self, space, ptype, chain, cut, ctype, j_act, place, base_f, plat_f, offset):
+    def leg(self, space, ptype, chain, cut, ctype, j_act, place, plat_f, offset):
         tree, model = self.tree, self.model
         joints = []
         for j in chain:
@@ -564,7 +593,7 @@ class _Sidecar(desc._Loader):
                            "reduce to one distance equation")
         # the leg's end point (centre of its last point joint) in the root frame and on the
         # platform; distances inside the leg are taken in the leg's own link frames
-        rb, pb = tree.placement(base_f)
+        rb, pb = self.base_rot, self.base_pos
         if cut is None:
             tip = end_f
             rel_p = tree.relative(tip, plat_f)[1]
@@ -578,8 +607,8 @@ class _Sidecar(desc._Loader):
             r2, p2 = tree.relative(cut[1], plat_f)  # the platform-side frame on the platform
             rel_p = r2 * p1 + p2
         b = rel_p
-        if space == "planar" and ptype == "frame" and _num(tree.relative(plat_f, base_f)[0][2, 2],
-                                                           self.subs) < 1 - MATCH:
+        if space == "planar" and ptype == "frame" and \
+                self.in_base(tree.placement(plat_f)[0][:, 2])[2] < 1 - MATCH:
             raise self.err("platform_frame", "the platform frame's z axis is not the base "
                            "frame's z axis (a planar robot moves in the base frame's xy plane)")
         if ptype == "point" and any(abs(_num(v, self.subs)) > MATCH for v in b):
@@ -607,7 +636,7 @@ class _Sidecar(desc._Loader):
         else:
             out["offset"] = to_expr(offset)
             e0 = centre[1]
-            dist = self.length(groups[1], tip)
+            dist = self.length(space, groups[1], tip)
             out["length"] = to_expr(dist)
             if kind == "crank":
                 act = next(j for j in joints if j.index == j_act)
@@ -636,11 +665,10 @@ class _Sidecar(desc._Loader):
         out: list = []
         for j in joints:
             if j.letter == "R" and space == "planar":
-                ax = [_num(v, self.subs) for v in j.axis]
-                if abs(abs(ax[2]) - 1) > MATCH:
+                if abs(abs(self.in_base(j.axis)[2]) - 1) > MATCH:
                     raise self.err(place, f"the revolute {j.name!r} does not turn about the z "
                                    "axis (a planar robot's revolutes are parallel to z)")
-            if j.letter == "P" and space == "planar" and abs(_num(j.axis[2], self.subs)) > MATCH:
+            if j.letter == "P" and space == "planar" and abs(self.in_base(j.axis)[2]) > MATCH:
                 raise self.err(place, f"the prismatic joint {j.name!r} does not move in the xy "
                                "plane")
             if (space == "spatial" and j.letter == "R" and out and out[-1][0] in "RU"
@@ -667,11 +695,15 @@ class _Sidecar(desc._Loader):
             return self.tree.placement(tip)[1]
         return group[1][0].origin
 
-    def length(self, group, tip) -> sp.Expr:
-        """Distance from a joint group's point to the leg's tip, in the group's own frame."""
+    def length(self, space, group, tip) -> sp.Expr:
+        """Distance from a joint group's point to the leg's tip, in the group's own frame (in a
+        planar robot, in the plane: less the offset along the revolute's axis)."""
         last = group[1][-1]
         f = self.model.getFrameId(last.name, _frame_type("JOINT"))
         _, p = self.tree.relative(tip, f)
+        if space == "planar":
+            u = (last.rot.T * last.axis).applyfunc(lambda e: _snap(_num(e, self.subs)))
+            p = p - (p.T * u)[0] * u
         p = p.applyfunc(lambda e: _chop(sp.expand(e)))
         nonzero = [v for v in p if v != 0]
         if len(nonzero) == 1 and _num(nonzero[0], self.subs) > 0:
@@ -682,8 +714,8 @@ class _Sidecar(desc._Loader):
         """A planar 3d closure joins two points at the same height (z never changes)."""
         if space != "planar":
             return
-        za = _num(self.tree.placement(cut[0])[1][2], self.subs)
-        zb = _num(self.tree.placement(cut[1])[1][2], self.subs)
+        za = self.in_base(self.tree.placement(cut[0])[1])[2]
+        zb = self.in_base(self.tree.placement(cut[1])[1])[2]
         if abs(za - zb) > MATCH:
             raise self.err(place, f"the two frames are {abs(za - zb):.6g} apart along z: in a "
                            "planar robot they can never meet")
