@@ -7,6 +7,7 @@ stacked along the revolute axes: the same description and code as robots/4rrr.ya
 from __future__ import annotations
 
 import hashlib
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -209,3 +210,52 @@ def _platform_offset(robot, k: int) -> np.ndarray:
     from mrpgen.description import leg_ends
 
     return leg_ends(robot, np.zeros(3), robot.nominal_vector())[k]
+
+
+# ------------------------------------------- a robot given only as URDF + sidecar, end to end
+
+def _turned_4rpr(tmp_path: Path) -> Path:
+    """robots/4rpr.urdf hung from a new root link turned by pitch -pi/2 (the machine in the
+    URDF's yz plane), in robot-file form (robot.yaml naming its URDF); the base frame is the
+    new root turned back."""
+    u = (ROBOTS / "4rpr.urdf").read_text()
+    at = u.index('<link name="base"/>')
+    u = u[:at] + ('<link name="world"/>\n  <joint name="turn" type="fixed">\n    <parent '
+                  'link="world"/>\n    <child link="base"/>\n    <origin xyz="0 0 0" '
+                  'rpy="0 1.5707963267948966 0"/>\n  </joint>\n  ') + u[at:]
+    s = (ROBOTS / "4rpr.loops.yml").read_text().replace(
+        "platform_frame: platform", "base_frame: {frame: world, rpy: [0, pi/2, 0]}\n"
+        "platform_frame: platform")
+    (tmp_path / "4rpr.urdf").write_text(u)
+    (tmp_path / "robot.yaml").write_text(f"urdf: 4rpr.urdf\n{s}")
+    return tmp_path / "robot.yaml"
+
+
+def _cli(*args) -> subprocess.CompletedProcess:
+    res = subprocess.run([sys.executable, "-m", "mrpgen.cli", *map(str, args)], cwd=ROOT,
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stdout + res.stderr
+    return res
+
+
+def test_urdf_robot_builds_verifies_and_self_calibrates(tmp_path):
+    """build -> verify (generated code against Pinocchio) -> simulate (the Pinocchio plant at
+    the paper's pi0 + (1, -1, -1, -1, 1) mm, exact encoders) -> calibrate (C engine): the plant's
+    parameters back to 1e-10, from nothing but the turned URDF and its sidecar."""
+    from test_urdf import _same_legs
+
+    robot = _turned_4rpr(tmp_path)
+    _same_legs(load(ROBOTS / "4rpr.yaml"), load(robot))
+    gen, data = tmp_path / "gen", tmp_path / "mrp.csv"
+    _cli("build", robot, "-o", gen)
+    assert "all within tolerance" in _cli("verify", robot, "-g", gen).stdout
+    sim = _cli("simulate", robot, "--points", "circle", "--dx", 0, "--method", "events",
+               "-g", gen, "-o", data)
+    assert "40 MRP records" in sim.stdout
+    out = json.loads(_cli("calibrate", robot, data, "--engine", "c", "--json", "-g", gen).stdout)
+    plant = json.loads(Path(f"{data}.plant.json").read_text())["parameters"]
+    assert out["status"] == "converged" and out["rank"] == 5
+    assert plant == pytest.approx({"L1": 1e-3, "L4": -1e-3, "LH": 0.499, "LV": 0.499,
+                                   "k": 0.151}, abs=1e-15)
+    for name, value in plant.items():
+        assert abs(out["parameters"][name] - value) < 1e-10, (name, out["parameters"][name])
