@@ -259,3 +259,28 @@ def test_urdf_robot_builds_verifies_and_self_calibrates(tmp_path):
                                    "k": 0.151}, abs=1e-15)
     for name, value in plant.items():
         assert abs(out["parameters"][name] - value) < 1e-10, (name, out["parameters"][name])
+
+
+def test_turned_sidecar_fuzz(tmp_path):
+    """Seeded hostile values in the turned 4RPR's sidecar (base frame, closures, bindings): each
+    either loads or gives one RobotFileError line naming the sidecar, never another exception."""
+    import random
+
+    from test_fuzz_legs import _mutations
+
+    robot = _turned_4rpr(tmp_path)
+    text = robot.read_text()
+    sites = ["rpy: [0, pi/2, 0]", "frame: world", "platform_frame: platform",
+             "type: [3d, 3d, 3d]", "name_mot: [leg1_P, leg2_P, leg3_P, leg4_P]",
+             "A2: {xyz: [LH, 0, 0]}", "closed_loop: [[leg2_slider, B], [leg3_slider, D]"]
+    for site in sites:
+        assert site in text, site
+    refused = 0
+    for mutated in _mutations(text, sites, random.Random(20261215), 60):
+        robot.write_text(mutated)
+        try:
+            load(robot)
+        except RobotFileError as exc:
+            assert "\n" not in str(exc) and str(exc).startswith(str(robot)), str(exc)
+            refused += 1
+    assert refused > 40
