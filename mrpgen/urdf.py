@@ -625,6 +625,9 @@ class _Sidecar(desc._Loader):
         if kind == "prismatic":
             u = joints[[j.index for j in joints].index(j_act)].axis
             s = (centre[2] - centre[0]).applyfunc(sp.expand)
+            if space == "planar":  # the two revolutes may sit in different layers
+                n = self.base_rot[:, 2]
+                s = (s - (s.T * n)[0] * n).applyfunc(sp.expand)
             s0 = _chop(sp.expand((s.T * u)[0]))
             lateral = s - s0 * u
             if any(abs(_num(v, self.subs)) > MATCH * max(1.0, abs(_num(s0, self.subs)))

@@ -212,6 +212,21 @@ def _platform_offset(robot, k: int) -> np.ndarray:
     return leg_ends(robot, np.zeros(3), robot.nominal_vector())[k]
 
 
+def test_layered_prismatic_legs_are_the_4rpr(tmp_path):
+    """Every slider 0.05 m up its base revolute's axis (the platform with it): the planar legs
+    are measured in the plane, so the description is still robots/4rpr.yaml's."""
+    from test_urdf import _same_legs
+
+    u = (ROBOTS / "4rpr.urdf").read_text()
+    for k in range(1, 5):
+        old = (f'<joint name="leg{k}_P" type="prismatic">\n    <parent link="leg{k}_arm"/>\n'
+               f'    <child link="leg{k}_slider"/>\n    <origin xyz="0 0 0"')
+        assert old in u
+        u = u.replace(old, old[:-6] + '0 0 0.05"')
+    (tmp_path / "4rpr.urdf").write_text(u)
+    _same_legs(load(ROBOTS / "4rpr.yaml"), load(tmp_path / "4rpr.urdf", ROBOTS / "4rpr.loops.yml"))
+
+
 # ------------------------------------------- a robot given only as URDF + sidecar, end to end
 
 def _turned_4rpr(tmp_path: Path) -> Path:
