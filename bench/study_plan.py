@@ -1,16 +1,22 @@
 """Study: planned designs (`mrpgen plan`) against the paper grid, the all-schemes heuristic and
-random feasible designs, on the Pinocchio plant with quantised encoders (docs/plan.md).
+random feasible designs, achieved on the Pinocchio plant with quantised encoders (docs/plan.md).
 
-    .venv/bin/python bench/study_plan.py --trials 100 --processes 2 -o out/plan_study.json
+    .venv/bin/python bench/study_plan.py --trials 100 -o out/plan_study.json
 
-4RPR, its 5 parameters, plant pi0 + (1, -1, -1, -1, 1) mm, every reading quantised at dx with
-random encoder phases (one per actuator and trial, seeded by the trial); each design measured by
-the plant's event sweep (`Plant.mrp_events`) and calibrated by the generated driver from pi0 (the
-plan's weights for planned and random designs, unit weights for the paper grid and the
-heuristic, as today). Figure of merit: final mean |pi - pi_true|. Random designs: a fresh
-random subset of the planner's feasible candidates per trial (with the plan's weights).
-Predicted: p95 of mean |e| for a Gaussian estimate with the design's own covariance
-(identify's noise model; for the random designs the median over the trials' designs).
+Cases: the 4RPR with its 5 parameters (plant pi0 + (1, -1, -1, -1, 1) mm; plans of 32 and 96
+MRPs, the paper grid of 32, the all-schemes heuristic of 96) and fourrpr20 (built into the
+output folder) with the 14 parameters identifiable from its candidates (plant: nominal + 1 mm
+of seeded sign on those 14; plan and heuristic of 96). Every reading quantised at dx with random
+encoder phases (one per actuator and trial); each design measured by the plant's event sweep
+and calibrated by the generated driver from the nominal parameters (the plan's weights for
+planned and random designs, unit weights for the paper grid and the heuristic). Figure of
+merit: final mean |pi - pi_true| over the calibrated parameters. Random designs: a fresh
+random subset of the planner's feasible candidates per trial. "repeat": the first half of a
+plan, each point measured twice in the same trial (the same encoder phases). Predicted: p95 of
+mean |e| for a Gaussian estimate with the design's own covariance (identify's noise model; for
+the random designs the median over the trials' designs). Trial t draws from
+default_rng([seed, t]), and results are gathered in trial order, so the figures do not depend
+on --processes (default: every core).
 """
 
 from __future__ import annotations
@@ -18,6 +24,7 @@ from __future__ import annotations
 import argparse
 import json
 import multiprocessing
+import os
 import subprocess
 import sys
 import time
@@ -34,124 +41,217 @@ from mrpgen.experiments import design as D  # noqa: E402
 from mrpgen.experiments import fig4  # noqa: E402
 from mrpgen.experiments import plan as PL  # noqa: E402
 from mrpgen.experiments.plant import Encoder, paper_plant_params  # noqa: E402
+from mrpgen.package import load_generated  # noqa: E402
 
 STATE: dict = {}
+COUNTS = {"4rpr": (32, 96), "fourrpr20": (96,)}
 
 
-def _error(robot, pkg, dps, weights, true, enc):
+def _error(case, dps, weights, enc):
+    robot, pkg, names, true = (case[k] for k in ("robot", "pkg", "names", "true"))
     recs, rej = D.measure_designs(robot, pkg, true, dps, enc, method="events")
     if not recs:
-        return float("nan"), len(rej)
+        return float("nan"), len(rej), "no records"
     sch = [scheme_of(robot, r.locked, r.driver, r.passive) for r in recs]
     T = np.array([[r.readings[n] for n in pkg.ACTUATORS] for r in recs])
     w = np.array(weights) if weights is not None and not rej else None  # rare: unweighted
     cal = __import__(pkg.__name__ + ".calibration", fromlist=["calibrate"])
     res = cal.calibrate([s for s, _ in sch], T, passive=[k for _, k in sch], weights=w,
-                        max_iter=8)
-    est = np.array(list(res.parameters.values()))
-    return float(np.mean(np.abs(est - true))), len(rej)
+                        calibrate=names, max_iter=8)
+    if res.status != "converged":
+        return float("nan"), len(rej), res.status
+    cols = [list(pkg.PARAMETERS).index(q) for q in names]
+    est = np.array([res.parameters[q] for q in names])
+    return float(np.mean(np.abs(est - true[cols]))), len(rej), "converged"
 
 
 def _trial(t):
-    robot, pkg, designs, cand, dx, seed = (STATE[k] for k in
-                                           ("robot", "pkg", "designs", "cand", "dx", "seed"))
+    dx, seed = STATE["dx"], STATE["seed"]
     rng = np.random.default_rng([seed, t])
-    enc = Encoder(dx=dx, phase=rng.uniform(0.0, dx, robot.m))
-    true = paper_plant_params(robot)
     out = {}
-    for name, (dps, w) in designs.items():
-        out[name] = _error(robot, pkg, dps, w, true, enc)
-    for n in (32, 96):
-        idx = rng.choice(len(cand.points), size=n, replace=False)
-        w = list(1.0 / cand.v[idx])
-        out[f"random {n}"] = _error(robot, pkg, [cand.points[j] for j in idx], w, true, enc)
-        cov = PL.covariance(cand, idx, dx)
-        out[f"random {n} predicted"] = (PL.predicted_mean_abs(cov, 4000, t)["p95"], 0)
+    for cname, case in STATE["cases"].items():
+        enc = Encoder(dx=dx, phase=rng.uniform(0.0, dx, case["robot"].m))
+        for name, (dps, w) in case["designs"].items():
+            out[name] = _error(case, dps, w, enc)
+        cand = case["cand"]
+        for n in COUNTS[cname]:
+            idx = rng.choice(len(cand.points), size=n, replace=False)
+            w = list(1.0 / cand.v[idx])
+            key = f"{cname} random {n}"
+            out[key] = _error(case, [cand.points[j] for j in idx], w, enc)
+            cov = PL.covariance(cand, idx, dx)
+            out[key + " predicted"] = PL.predicted_mean_abs(cov, 4000, t)["p95"]
     return out
+
+
+def _plan(robot_file, n, args, out_dir, gen=None):
+    """`mrpgen plan` itself, timed (process start included): (plan dict, seconds)."""
+    path = out_dir / f"plan_{Path(robot_file).stem}_{n}.json"
+    cmd = [sys.executable, "-m", "mrpgen.cli", "plan", str(robot_file), "--mrps", str(n),
+           "--dx", str(args.dx), "--criterion", args.criterion, "-o", str(path)]
+    t = time.perf_counter()
+    subprocess.run(cmd + (["-g", str(gen)] if gen else []), check=True, cwd=ROOT,
+                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    return json.loads(path.read_text()), time.perf_counter() - t, path
+
+
+def _case(cname, robot_file, gen, args, out_dir, timing, predicted):
+    robot = description.load(robot_file)
+    pkg = load_generated(robot, str(gen))
+    designs, cand = {}, None
+    for n in COUNTS[cname]:
+        plan, timing[f"{cname} {n}"], path = _plan(robot_file, n, args, out_dir, gen)
+        dps, _, ws = PL.read(robot, pkg, path)
+        designs[f"{cname} plan {n}"] = (dps, ws)
+        predicted[f"{cname} plan {n}"] = plan["predicted_mean_abs_error"]["p95"]
+    names = plan["parameters"]
+    designs.update(_extras(cname, robot, pkg, names, dps, ws, args, predicted)
+                   if args.extras else {})
+    heur = fig4.all_scheme_designs(robot, pkg, dx=args.dx)
+    designs[f"{cname} heuristic {len(heur)}"] = (heur, None)
+    c = PL.from_design_points(pkg, heur, names)
+    predicted[f"{cname} heuristic {len(heur)}"] = PL.predicted_mean_abs(
+        PL.covariance(c, range(len(heur)), args.dx, weighted=False))["p95"]
+    cand = PL.restrict(PL.candidates(robot, pkg, dx=args.dx), names)
+    if cname == "4rpr":
+        true = paper_plant_params(robot)
+    else:  # 1 mm of seeded sign on the planned (identifiable) parameters only
+        true = np.asarray(pkg.NOMINAL, dtype=float).copy()
+        signs = np.random.default_rng(args.seed).choice([-1.0, 1.0], len(names))
+        for q, sg in zip(names, signs):
+            true[list(pkg.PARAMETERS).index(q)] += 1e-3 * sg
+    return {"robot": robot, "pkg": pkg, "names": names, "true": true, "designs": designs,
+            "cand": cand}
+
+
+def _extras(cname, robot, pkg, names, dps, ws, args, predicted):
+    """The paper grid (4RPR) and the last plan's first half measured twice."""
+    designs = {}
+    half = len(dps) // 2  # the 96-MRP plan's best half, every point twice
+    designs[f"{cname} repeat {half}x2"] = (dps[:half] * 2, ws[:half] * 2)
+    c = PL.from_design_points(pkg, dps[:half] * 2, names, [_k(pkg, dp) for dp in dps[:half]] * 2)
+    predicted[f"{cname} repeat {half}x2"] = PL.predicted_mean_abs(
+        PL.covariance(c, range(2 * half), args.dx))["p95"]
+    if cname == "4rpr":
+        grid = fig4.designs(robot, pkg, "grid")
+        designs["4rpr paper grid 32"] = (grid, None)
+        c = PL.from_design_points(pkg, grid, names)
+        predicted["4rpr paper grid 32"] = PL.predicted_mean_abs(
+            PL.covariance(c, range(len(grid)), args.dx, weighted=False))["p95"]
+    return designs
+
+
+def _k(pkg, dp) -> int:
+    return list(pkg.SCHEMES[dp.scheme].passive).index(dp.passive)
+
+
+def _progress(done, total, t0):
+    if not sys.stderr.isatty():
+        return
+    w = 30
+    f = int(w * done / total)
+    sys.stderr.write(f"\r  [{'#' * f}{'.' * (w - f)}] {done}/{total} trials, "
+                     f"{time.perf_counter() - t0:.0f} s")
+    if done == total:
+        sys.stderr.write("\n")
+    sys.stderr.flush()
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--trials", type=int, default=100)
-    ap.add_argument("--processes", type=int, default=2)
+    ap.add_argument("--processes", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--dx", type=float, default=1e-4)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--criterion", default="D")
+    ap.add_argument("--criterion", default="A")
+    ap.add_argument("--cases", default="4rpr,fourrpr20")
+    ap.add_argument("--no-extras", dest="extras", action="store_false",
+                    help="skip the paper grid and the repeated-points design")
     ap.add_argument("-o", "--output", default="out/plan_study.json")
+    ap.add_argument("--table", metavar="JSON", help="print the table of an earlier (or "
+                    "partial) run's JSON and exit")
     args = ap.parse_args()
-    from mrpgen.package import load_generated
-
-    robot = description.load(ROOT / "robots" / "4rpr.yaml")
-    pkg = load_generated(robot, str(ROOT / "generated" / "fourrpr"))
+    if args.table:
+        print_table(json.loads(Path(args.table).read_text()))
+        return 0
     out_dir = Path(args.output).parent
     out_dir.mkdir(parents=True, exist_ok=True)
-    plans, timing = {}, {}
-    for n in (32, 96):  # the CLI itself, timed (process start included)
-        path = out_dir / f"plan{n}.json"
-        t = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "mrpgen.cli", "plan", str(ROOT / "robots" /
-                        "4rpr.yaml"), "--mrps", str(n), "--dx", str(args.dx), "--criterion",
-                        args.criterion, "-o", str(path)], check=True, cwd=ROOT,
-                       stdout=subprocess.DEVNULL)
-        timing[n] = time.perf_counter() - t
-        plans[n] = json.loads(path.read_text())
-    designs, predicted = {}, {}
-    for n in (32, 96):
-        dps, _, ws = PL.read(robot, pkg, out_dir / f"plan{n}.json")
-        designs[f"plan {n}"] = (dps, ws)
-        predicted[f"plan {n}"] = plans[n]["predicted_mean_abs_error"]["p95"]
-    grid = fig4.designs(robot, pkg, "grid")
-    heur = fig4.all_scheme_designs(robot, pkg, dx=args.dx)
-    designs["paper grid 32"] = (grid, None)
-    designs["heuristic 96"] = (heur, None)
-    for name, dps in (("paper grid 32", grid), ("heuristic 96", heur)):
-        c = PL.from_design_points(pkg, dps)
-        predicted[name] = PL.predicted_mean_abs(PL.covariance(c, range(len(dps)), args.dx,
-                                                              weighted=False))["p95"]
-    cand = PL.candidates(robot, pkg, dx=args.dx)
-    STATE.update(robot=robot, pkg=pkg, designs=designs, cand=cand, dx=args.dx, seed=args.seed)
+    timing, predicted, cases = {}, {}, {}
+    for cname in args.cases.split(","):
+        if cname == "4rpr":
+            rf, gen = ROOT / "robots" / "4rpr.yaml", ROOT / "generated" / "fourrpr"
+        else:
+            rf, gen = ROOT / "tests" / "data" / "fourrpr20.yaml", out_dir / "fourrpr20"
+            subprocess.run([sys.executable, "-m", "mrpgen.cli", "build", str(rf), "-o",
+                            str(gen)], check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
+        cases[cname] = _case(cname, rf, gen, args, out_dir, timing, predicted)
+    STATE.update(cases=cases, dx=args.dx, seed=args.seed)
     t0 = time.perf_counter()
     rows = []
     with multiprocessing.get_context("fork").Pool(max(1, args.processes)) as pool:
         for r in pool.imap(_trial, range(args.trials)):  # in trial order: worker-independent
             rows.append(r)
-            if len(rows) % 10 == 0:
-                print(f"  {len(rows)}/{args.trials} trials", file=sys.stderr, flush=True)
-                _report(args, rows, predicted, timing, t0, partial=True)
-    _report(args, rows, predicted, timing, t0)
+            _progress(len(rows), args.trials, t0)
+            if len(rows) % 5 == 0 and len(rows) < args.trials:  # partial results, to -o
+                _report(args, rows, predicted, timing, cases, t0, quiet=True)
+    _report(args, rows, predicted, timing, cases, t0)
     return 0
 
 
-def _report(args, rows, predicted, timing, t0, partial=False):
+def _report(args, rows, predicted, timing, cases, t0, quiet=False):
     dx = args.dx
-    res = {"dx": dx, "trials": len(rows), "partial": partial, "seed": args.seed,
-           "criterion": args.criterion,
+    res = {"dx": dx, "trials": len(rows), "seed": args.seed, "criterion": args.criterion,
            "plan_seconds": timing, "monte_carlo_seconds": time.perf_counter() - t0,
-           "designs": {}}
+           "parameters": {c: v["names"] for c, v in cases.items()}, "designs": {}}
     for name in rows[0]:
         if name.endswith("predicted"):
             continue
         f = np.array([r[name][0] for r in rows])
-        rej = int(sum(r[name][1] for r in rows))
         pred = predicted.get(name)
         if pred is None:
-            pred = float(np.median([r[f"{name} predicted"][0] for r in rows]))
+            pred = float(np.median([r[f"{name} predicted"] for r in rows]))
+        fails = sorted({r[name][2] for r in rows} - {"converged"})
         res["designs"][name] = {"median_dx": float(np.nanmedian(f) / dx),
                                 "p95_dx": float(np.nanpercentile(f, 95) / dx),
                                 "predicted_p95_dx": pred / dx,
                                 "achieved_over_predicted": float(np.nanpercentile(f, 95) / pred),
-                                "rejected_points": rej}
+                                "rejected_points": int(sum(r[name][1] for r in rows)),
+                                "failed_calibrations": int(np.sum(~np.isfinite(f))),
+                                "failure_statuses": fails}
+    D_ = res["designs"]
+    for name, r in D_.items():
+        cname, rest = name.split(" ", 1)
+        n = rest.rsplit(" ", 1)[-1].split("x")[0]
+        rnd = D_.get(f"{cname} random {n}")
+        heur = next((v for k, v in D_.items() if k.startswith(f"{cname} heuristic {n}")), None)
+        r["random_over_this"] = rnd["p95_dx"] / r["p95_dx"] if rnd else None
+        r["heuristic_over_this"] = heur["p95_dx"] / r["p95_dx"] if heur else None
+    res["partial"] = quiet
     Path(args.output).write_text(json.dumps(res, indent=1) + "\n")
-    if partial:
-        return
-    print(f"{len(rows)} trials, dx = {dx:g}, criterion {args.criterion}; mrpgen plan: "
-          + ", ".join(f"{n} MRPs {s:.1f} s" for n, s in timing.items()))
-    print("| design | median | p95 | predicted p95 | achieved / predicted | rejected |")
-    print("|---|---|---|---|---|---|")
-    for name, r in res["designs"].items():
-        print(f"| {name} | {r['median_dx']:.3g} dx | {r['p95_dx']:.3g} dx | "
-              f"{r['predicted_p95_dx']:.3g} dx | {r['achieved_over_predicted']:.2f} | "
-              f"{r['rejected_points']} |")
+    if not quiet:
+        print_table(res, cases)
+
+
+def print_table(res, cases=None):
+    """The study's table (markdown) from its JSON result."""
+    D_, dx = res["designs"], res["dx"]
+    rows = res["trials"]
+    print(f"{rows} trials, dx = {dx:g}, criterion {res['criterion']}, "
+          f"{res['monte_carlo_seconds']:.0f} s; mrpgen plan: "
+          + ", ".join(f"{n} MRPs {s:.1f} s" for n, s in res["plan_seconds"].items()))
+    for c, names in res["parameters"].items():
+        print(f"  {c}: {len(names)} parameters ({', '.join(names)})")
+    print("| design | predicted p95 | achieved median | achieved p95 | random / this | "
+          "heuristic / this | achieved / predicted | rejected | failed |")
+    print("|---|---|---|---|---|---|---|---|---|")
+
+    def fmt(v):
+        return f"{v:.2f}" if v is not None else "-"
+    for name, r in D_.items():
+        print(f"| {name} | {r['predicted_p95_dx']:.3g} dx | {r['median_dx']:.3g} dx | "
+              f"{r['p95_dx']:.3g} dx | {fmt(r['random_over_this'])} | "
+              f"{fmt(r['heuristic_over_this'])} | {r['achieved_over_predicted']:.2f} | "
+              f"{r['rejected_points']} | {r['failed_calibrations']} |")
 
 
 if __name__ == "__main__":

@@ -258,15 +258,16 @@ def cmd_plan(args) -> int:
     from .experiments import plan
 
     robot = load(args.robot)
-    if robot.space != "planar":
-        raise MrpgenError("plan: candidate design points exist for planar robots only "
-                          "(design.py); spatial planning is not implemented yet")
     pkg = _generated(robot, args.generated)
     names = args.parameters.split(",") if args.parameters else None
     log = None if args.json else (lambda text: print(f"  {text}", file=sys.stderr))
     out = plan.plan(robot, pkg, args.mrps, names, args.dx, args.criterion, args.seed,
                     do_refine=not args.no_refine, grid=args.grid, log=log)
     plan.write(out, args.output)
+    if args.map:
+        from .experiments import report
+
+        report.plan_map(robot, pkg, out, args.map)
     if args.json:
         print(json.dumps({k: v for k, v in out.items() if k != "points"}, indent=1))
     else:
@@ -480,7 +481,7 @@ def parser() -> argparse.ArgumentParser:
                     "(default: those the robot file marks)")
     pl.add_argument("--dx", type=_finite(0.0), default=1e-4, help="encoder resolution [m] "
                     "(noise dx/sqrt(12) on every reading; the sweeps must fit at this dx)")
-    pl.add_argument("--criterion", choices=("D", "A", "E"), default="D",
+    pl.add_argument("--criterion", choices=("D", "A", "E"), default="A",
                     help="D: log det, A: trace, E: largest eigenvalue of the covariance")
     pl.add_argument("--grid", type=_int_in(2, 50), default=9, help="candidate points per "
                     "axis of the passive platform point (default 9)")
@@ -491,6 +492,8 @@ def parser() -> argparse.ArgumentParser:
     pl.add_argument("-o", "--output", required=True, help="plan file (JSON)")
     pl.add_argument("-g", "--generated", help="generated folder (default generated/<robot>)")
     pl.add_argument("--json", action="store_true", help="print the summary as JSON")
+    pl.add_argument("--map", metavar="PNG", help="write a workspace / MRP map of the plan "
+                    "(base, platform at home, the 1-DOF curves, MRPs by scheme)")
     pl.set_defaults(func=cmd_plan)
     f4 = sub.add_parser("fig4", help="the paper's experiment (Fig. 4) and the offset study")
     f4.add_argument("robot")

@@ -110,3 +110,75 @@ def test_plan_cli_bad_input(tmp_path, capsys):
     assert main(["plan", str(ROBOT), "--mrps", "100000", "--grid", "2", "--no-refine",
                  "-o", str(tmp_path / "p.json")]) == 2
     assert "feasible candidate" in capsys.readouterr().err
+
+
+def test_base_set_holds_the_rigid_motions(tmp_path):
+    """fourrpr20 (20 parameters): the candidates identify 14; the 6 held are the planar rigid
+    motions of base and platform (3 + 3, closed form), and what is held is unidentifiable: a
+    held column lies in the span of the base columns over every candidate."""
+    from mrpgen.codegen.build import build
+    from mrpgen.package import load_package
+
+    f20 = ROOT / "tests" / "data" / "fourrpr20.yaml"
+    build(f20, tmp_path / "fourrpr20")
+    r20, p20 = description.load(f20), load_package(tmp_path / "fourrpr20")
+    dps = fig4.all_scheme_designs(r20, p20, per_scheme=4, dx=DX)
+    c = PL.from_design_points(p20, dps)
+    base, held = PL.base_set(c)
+    assert len(c.names) == 20 and len(base) == 14 and len(held) == 6
+    A, _ = PL._rows(c)
+    B = A[:, [c.names.index(q) for q in base]]
+    for q in held:
+        col = A[:, c.names.index(q)]
+        fit = np.linalg.lstsq(B, col, rcond=None)[0]
+        assert np.linalg.norm(B @ fit - col) < 1e-8 * np.linalg.norm(col)
+    assert np.linalg.matrix_rank(B, tol=1e-9 * np.linalg.norm(B, 2)) == 14
+    # the restricted candidates plan: a full-rank information matrix
+    cb = PL.restrict(c, base)
+    idx = PL.select(cb, 24, "A")
+    assert np.linalg.matrix_rank(cb.J[idx]) == 14
+
+
+def test_spatial_candidates_hexapod7():
+    """hexapod7: spatial candidates are MRPs the generated code finds again from their readings,
+    the plan holds exactly the 12 spatial rigid motions (6 + 6) and its predicted p95 beats
+    random designs of the same size."""
+    import generated.hexapod7 as hx
+    rh = description.load(ROOT / "robots" / "hexapod7.yaml")
+    c = PL.spatial_candidates(rh, hx, dx=DX, per_pair=2)
+    assert len(c.J) >= 60
+    lo, hi = hx.STROKES.T
+    for dp, k in zip(c.points, c.rec.passive):
+        res = hx.mrp(dp.scheme, dp.theta, dp.pose, hx.NOMINAL, int(k))
+        assert res.status == hx.OK and np.abs(res.x - dp.pose).max() < 1e-9
+        assert np.all((dp.theta >= lo) & (dp.theta <= hi))
+    base, held = PL.base_set(c)
+    assert len(held) == 12 and len(base) == len(c.names) - 12
+    cb = PL.restrict(c, base)
+    n = 50
+    idx = PL.select(cb, n, "A")
+    p95 = PL.predicted_mean_abs(PL.covariance(cb, idx, DX))["p95"]
+    rng = np.random.default_rng(0)
+    rand = [PL.predicted_mean_abs(PL.covariance(cb, rng.choice(len(cb.J), n, replace=False),
+                                                DX))["p95"] for _ in range(10)]
+    assert p95 < np.median(rand) / 2
+
+
+def test_map_curves_are_the_locked_motions(robot, planned, tmp_path):
+    """The map's 1-DOF curves: along each, the locked actuators keep their readings (the
+    closed-form IK of the traced poses), and the curve passes through the MRP's point."""
+    from mrpgen.experiments import report
+
+    out, _ = planned
+    for pt in out["points"][:6]:
+        s = pt["scheme_index"]
+        theta = np.array([pt["expected"][n] for n in pkg.ACTUATORS])
+        c = pkg.trace(s, theta, pt["guess"], None, report.CURVE_STEP, 20, 1.0)
+        lock = list(pkg.SCHEMES[s].locked)
+        for x in c.poses:
+            assert np.abs(pkg.ik(x, pkg.NOMINAL)[lock] - theta[lock]).max() < 1e-9
+        pts = report.curve(robot, pkg, pt)
+        assert np.min(np.linalg.norm(pts - np.array(pt["point"]), axis=1)) < 1e-9
+    path = tmp_path / "map.png"
+    report.plan_map(robot, pkg, out, path)
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 10_000

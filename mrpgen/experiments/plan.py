@@ -2,8 +2,10 @@
 
 1. Candidates: the design points of :mod:`mrpgen.experiments.design` (every acceptance test:
    strokes, driver away from its own reversal and from singular poses, branch, clearance for a
-   sweep at the encoder's dx) of every scheme and passive actuator, the passive platform point on
-   a grid over the inner 80 % of the base's bounding box. Their identification rows and noise
+   sweep at the encoder's dx) of every scheme and passive actuator; planar robots: the passive
+   platform point on a grid over the inner 80 % of the base's bounding box; spatial robots:
+   seeded poses near home (``design.designs_near_home``). Parameters that no candidate
+   identifies are held (``base_set``: identify's pivoted QR). Their identification rows and noise
    come from :mod:`mrpgen.identify` (``_from_points``: the generated ``mrp`` sensitivities;
    ``locked_sensitivity``: the locked readings' noise moving the model MRP).
 2. Noise model: every reading (passive and locked) has standard deviation s = dx / sqrt(12); the
@@ -11,8 +13,8 @@
    (docs/identify.md). The plan weights record r by 1 / v_r (relative), so the calibration is
    the best linear unbiased estimate and its covariance is s^2 (sum_r J_r^T J_r / v_r)^-1.
 3. Criterion on the column-scaled Jacobian (columns divided by their norm over the candidate
-   set, so the result does not depend on units): ``D`` (default) log det of the covariance,
-   ``A`` its trace in parameter units (the sum of the parameter variances), ``E`` its largest
+   set, so the result does not depend on units): ``A`` (default) its trace in parameter units
+   (the sum of the parameter variances), ``D`` log det of the covariance, ``E`` its largest
    eigenvalue (the weakest direction).
 4. Discrete selection of N distinct candidates: greedy (each step adds the candidate that
    improves the criterion most), then Fedorov exchange (best improving swap, until none).
@@ -42,6 +44,8 @@ from . import design as D
 CRITERIA = ("D", "A", "E")
 FORMAT = "mrpgen-plan-1"
 GRID = 9  # candidate grid of the passive platform point, per axis
+PER_PAIR = 6  # spatial candidates per (scheme, passive actuator)
+SPATIAL_TRIES = 10  # poses near home tried per spatial candidate
 
 
 @dataclass
@@ -54,8 +58,14 @@ class Candidates:
 
 
 def candidates(robot, pkg, names=None, dx: float = 1e-4, grid: int = GRID,
-               min_driver_indicator: float = D.MIN_DRIVER_INDICATOR) -> Candidates:
-    """Accepted design points of every scheme and passive actuator (module docstring, 1)."""
+               min_driver_indicator: float | None = None, seed: int = 0,
+               per_pair: int = PER_PAIR) -> Candidates:
+    """Accepted design points of every scheme and passive actuator (module docstring, 1):
+    planar robots on a grid of the passive platform point, spatial ones near home."""
+    if robot.space != "planar":
+        return spatial_candidates(robot, pkg, names, dx, seed, per_pair, min_driver_indicator)
+    if min_driver_indicator is None:
+        min_driver_indicator = D.MIN_DRIVER_INDICATOR
     base = np.array([robot.base_point(n) for n in robot.base_points])
     lo, hi = base.min(axis=0), base.max(axis=0)
     lo, hi = lo + 0.1 * (hi - lo), hi - 0.1 * (hi - lo)
@@ -70,6 +80,38 @@ def candidates(robot, pkg, names=None, dx: float = 1e-4, grid: int = GRID,
                 if dp.ok:
                     dps.append((k, dp))
     return from_design_points(pkg, [dp for _, dp in dps], names, [k for k, _ in dps])
+
+
+def spatial_candidates(robot, pkg, names=None, dx: float = 1e-4, seed: int = 0,
+                       per_pair: int = PER_PAIR, min_driver_indicator: float | None = None
+                       ) -> Candidates:
+    """Spatial robots: ``per_pair`` design points per (scheme, passive actuator) from seeded
+    poses near home (``design.designs_near_home``: every acceptance test, found again from
+    the readings alone), SPATIAL_TRIES poses tried per point."""
+    pairs = [(s, k) for s, sc in enumerate(pkg.SCHEMES) for k in range(len(sc.passive))]
+    dps, _ = D.designs_near_home(pkg, robot, pairs, per_pair * len(pairs), seed, dx=dx,
+                                 min_driver_indicator=min_driver_indicator,
+                                 tries=SPATIAL_TRIES)
+    ks = [pkg.SCHEMES[dp.scheme].passive.index(dp.passive) for dp in dps]
+    return from_design_points(pkg, dps, names, ks)
+
+
+def base_set(c: Candidates, tol: float = 1e-9) -> tuple[list, list]:
+    """(identifiable base set, held names) of the candidates' parameters: the rank of the
+    scaled rows over every candidate, the base by identify's pivoted QR."""
+    A, _ = _rows(c)
+    sv = np.linalg.svd(A, compute_uv=False)
+    rank = int(np.sum(sv > tol * sv[0])) if len(sv) and sv[0] > 0 else 0
+    if rank == len(c.names):
+        return list(c.names), []
+    idx = sorted(ident.pivoted_qr_base(A, c.names, rank))
+    return [c.names[j] for j in idx], [q for j, q in enumerate(c.names) if j not in idx]
+
+
+def restrict(c: Candidates, names) -> Candidates:
+    """The candidates with the columns of ``names`` only."""
+    cols = [c.names.index(q) for q in names]
+    return Candidates(c.points, c.J[:, cols], c.v, list(names), c.rec)
 
 
 def _names(pkg, names):
@@ -280,7 +322,7 @@ def refine(robot, pkg, c: Candidates, idx, kind: str = "D", dx: float = 1e-4,
 # ----------------------------------------------------------------------------- the plan
 
 
-def plan(robot, pkg, n_mrps: int, names=None, dx: float = 1e-4, kind: str = "D",
+def plan(robot, pkg, n_mrps: int, names=None, dx: float = 1e-4, kind: str = "A",
          seed: int = 0, do_refine: bool = True, grid: int = GRID, log=None) -> dict:
     """The plan (a JSON-ready dict, docs/plan.md)."""
     if kind not in CRITERIA:
@@ -288,10 +330,18 @@ def plan(robot, pkg, n_mrps: int, names=None, dx: float = 1e-4, kind: str = "D",
     if not dx > 0:
         raise MrpgenError("--dx: the encoder resolution must be > 0")
     t0 = time.perf_counter()
-    c = candidates(robot, pkg, names, dx, grid)
+    c = candidates(robot, pkg, names, dx, grid, seed=seed)
     t_cand = time.perf_counter() - t0
     if log:
         log(f"{len(c.J)} feasible candidate MRPs ({t_cand:.1f} s)")
+    if not len(c.J):
+        raise MrpgenError(f"--mrps {n_mrps}: no feasible candidate MRP")
+    base, held = base_set(c)
+    if held:
+        c = restrict(c, base)
+        if log:
+            log(f"planning the {len(base)} identifiable parameters; held (not identifiable "
+                f"from any candidate): {', '.join(held)}")
     idx = select(c, n_mrps, kind)
     A, scale = _rows(c)
     M = A[idx].T @ A[idx]
@@ -299,7 +349,9 @@ def plan(robot, pkg, n_mrps: int, names=None, dx: float = 1e-4, kind: str = "D",
     final = c.points and [c.points[j] for j in idx]
     ks = [int(c.rec.passive[j]) for j in idx]
     refined = None
-    if do_refine:
+    if do_refine and robot.space != "planar":
+        refined = {"used": False, "reason": "refinement is for planar robots only"}
+    elif do_refine:
         try:
             new, ks2, refined = refine(robot, pkg, c, idx, kind, dx, log=log)
             c2 = from_design_points(pkg, new, c.names, ks2)
@@ -323,6 +375,7 @@ def plan(robot, pkg, n_mrps: int, names=None, dx: float = 1e-4, kind: str = "D",
     out = {
         "format": FORMAT, "robot": robot.name, "parameters": c.names, "dx": dx,
         "criterion": kind, "seed": seed, "candidates": len(c.J), "mrps": len(final),
+        "held": held,
         "noise_model": "every reading quantised: sigma = dx/sqrt(12), locked readings "
                        "included; weight = 1 / (1 + sum_l (dtheta_i/dtheta_l)^2)",
         "predicted_sigma": dict(zip(c.names, map(float, sig))),
