@@ -145,6 +145,35 @@ def _k(pkg, dp) -> int:
     return list(pkg.SCHEMES[dp.scheme].passive).index(dp.passive)
 
 
+def predict(args) -> int:
+    """Predicted p95 of the 4RPR's discrete plans (select, no refinement) against the median
+    of 20 random designs of the same size, per candidate grid and criterion; and the
+    information per point: the plan's trace of M / n against the candidates' mean."""
+    robot = description.load(ROOT / "robots" / "4rpr.yaml")
+    pkg = load_generated(robot, str(ROOT / "generated" / "fourrpr"))
+    dx = args.dx
+    print("| grid | candidates | seconds | MRPs | criterion | plan p95 | random p95 | "
+          "random / plan | info per point, plan / mean |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for grid in (9, 13, 17):
+        t = time.perf_counter()
+        c = PL.candidates(robot, pkg, dx=dx, grid=grid)
+        sec = time.perf_counter() - t
+        A, _ = PL._rows(c)
+        mean_info = float(np.mean(np.sum(A**2, axis=1)))
+        rng = np.random.default_rng([args.seed, grid])
+        for n in (32, 96):
+            rand = np.median([PL.predicted_mean_abs(PL.covariance(
+                c, rng.choice(len(c.J), n, replace=False), dx))["p95"] for _ in range(20)])
+            for kind in ("D", "A"):
+                idx = PL.select(c, n, kind)
+                p95 = PL.predicted_mean_abs(PL.covariance(c, idx, dx))["p95"]
+                info = float(np.mean(np.sum(A[idx]**2, axis=1))) / mean_info
+                print(f"| {grid} | {len(c.J)} | {sec:.0f} | {n} | {kind} | {p95 / dx:.3f} dx | "
+                      f"{rand / dx:.3f} dx | {rand / p95:.2f} | {info:.2f} |", flush=True)
+    return 0
+
+
 def _progress(done, total, t0):
     if not sys.stderr.isatty():
         return
@@ -168,12 +197,17 @@ def main() -> int:
     ap.add_argument("--no-extras", dest="extras", action="store_false",
                     help="skip the paper grid and the repeated-points design")
     ap.add_argument("-o", "--output", default="out/plan_study.json")
+    ap.add_argument("--predict", action="store_true", help="predictions only (no plant): "
+                    "the 4RPR's discrete plan against random designs per candidate grid and "
+                    "criterion")
     ap.add_argument("--table", metavar="JSON", help="print the table of an earlier (or "
                     "partial) run's JSON and exit")
     args = ap.parse_args()
     if args.table:
         print_table(json.loads(Path(args.table).read_text()))
         return 0
+    if args.predict:
+        return predict(args)
     out_dir = Path(args.output).parent
     out_dir.mkdir(parents=True, exist_ok=True)
     timing, predicted, cases = {}, {}, {}
