@@ -201,7 +201,9 @@ def test_event_mode_is_the_limit_of_the_dense_sweep(robot, case, dx):
     plant = Plant(robot, case["params"], enc)
     fast = plant.mrp_events(case["locked"], DRIVER, PASSIVE, case["start"], span)
     assert isinstance(dense, MrpRecord) and isinstance(fast, MrpRecord), (dense, fast)
-    assert fast.readings["theta2"] == dense.readings["theta2"]
+    # exact encoders: the extremum's value, to rounding (the events mode reads it where the
+    # rate vanishes, the dense sweep at its best sample)
+    assert abs(fast.readings["theta2"] - dense.readings["theta2"]) <= (1e-15 if dx == 0 else 0)
     assert abs(fast.driver_value - dense.driver_value) <= 2e-6
     for name in ("theta1", "theta3", "theta4"):
         assert abs(fast.readings[name] - dense.readings[name]) <= max(dx, 1e-9)

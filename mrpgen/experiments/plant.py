@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from mrpgen import description as d
+from mrpgen import expr as ex
 from mrpgen.errors import NumericalFailure
 from mrpgen.reference.pinocchio_ref import PinocchioReference
 
@@ -183,6 +184,80 @@ def perturbed_params(robot: d.RobotDescription, scale: float = 1e-3, seed: int =
     return robot.nominal_vector() + scale * signs * mask
 
 
+#: Gauge freedoms :func:`in_gauge` knows: rigid motions of the base points, of the platform
+#: points (every coordinate a plain parameter), and a uniform scale of every length (unit m),
+#: invisible to robots whose encoders all read angles.
+GAUGES = ("base", "platform", "scale")
+
+
+def _rotation(w: np.ndarray) -> np.ndarray:
+    """Rotation matrix of a rotation vector (3) or angle (1) (Rodrigues)."""
+    if len(w) == 1:
+        c, s = math.cos(w[0]), math.sin(w[0])
+        return np.array([[c, -s], [s, c]])
+    t = float(np.linalg.norm(w))
+    K = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+    if t == 0.0:
+        return np.eye(3)
+    return np.eye(3) + math.sin(t) / t * K + (1.0 - math.cos(t)) / t**2 * K @ K
+
+
+def _point_columns(robot: d.RobotDescription, points) -> list[list[int]]:
+    names = list(robot.parameter_names)
+    cols = []
+    for key, coords in points.items():
+        if not all(isinstance(c, ex.Name) for c in coords):
+            raise ValueError(f"{robot.name}: point {key} has a coordinate that is not a plain "
+                             "parameter: no rigid gauge")
+        cols.append([names.index(c.name) for c in coords])
+    return cols
+
+
+def in_gauge(robot: d.RobotDescription, true: Sequence[float], est: Sequence[float],
+             held: Sequence[str], gauges: Sequence[str]) -> np.ndarray:
+    """The plant's parameters ``true`` moved along the ``gauges`` (of GAUGES) until the
+    ``held`` parameters equal the estimate's: the same machine described in the estimate's
+    gauge, so ``est - in_gauge(...)`` is the estimation error by value. Gauss-Newton in the
+    gauge coordinates (per rigid motion an angle or rotation vector and a translation; a log
+    scale); a ValueError when the held coordinates cannot be matched to 1e-12."""
+    true, est = np.asarray(true, dtype=float), np.asarray(est, dtype=float)
+    names = list(robot.parameter_names)
+    idx = [names.index(n) for n in held]
+    dim = robot.dim
+    nrot = 1 if dim == 2 else 3
+    groups = [(g, _point_columns(robot, robot.base_points if g == "base"
+                                 else robot.platform_points)) for g in gauges if g != "scale"]
+    lengths = [i for i, p in enumerate(robot.parameters) if p.unit == "m"]
+
+    def moved(z: np.ndarray) -> np.ndarray:
+        out = true.copy()
+        at = 0
+        for _g, cols in groups:
+            R, t = _rotation(z[at:at + nrot]), z[at + nrot:at + nrot + dim]
+            at += nrot + dim
+            for c in cols:
+                out[c] = R @ true[c] + t
+        if "scale" in gauges:
+            out[lengths] *= math.exp(z[at])
+        return out
+
+    nz = len(groups) * (nrot + dim) + ("scale" in gauges)
+    z = np.zeros(nz)
+    for _ in range(30):
+        r = moved(z)[idx] - est[idx]
+        J = np.array([(moved(z + h)[idx] - est[idx] - r) / 1e-7
+                      for h in np.eye(nz) * 1e-7]).T.reshape(len(idx), nz)
+        step = np.linalg.lstsq(J, -r, rcond=None)[0] if nz else np.zeros(0)
+        z = z + step
+        if not nz or np.abs(step).max() < 1e-15:
+            break
+    miss = np.abs(moved(z)[idx] - est[idx]).max() if idx else 0.0
+    if not miss <= 1e-12:
+        raise ValueError(f"in_gauge: the held parameters {', '.join(held)} cannot be matched "
+                         f"along {', '.join(gauges) or 'no gauge'} (off by {miss:.3g})")
+    return moved(z)
+
+
 class Plant:
     """A simulated machine: reference kinematics at ``true_params`` seen through ``encoder``."""
 
@@ -323,6 +398,34 @@ class Plant:
                             (grid[first], grid[last]))
 
 
+    @staticmethod
+    def _rate_zero(rate, t: float, h: float) -> float:
+        """The driver value near the golden-section minimiser ``t`` where the passive rate
+        vanishes (regula falsi, Illinois, in t +- h / 4; ``t`` when no sign change brackets
+        it): values locate an extremum to sqrt(eps) only, the rate to rounding, which makes
+        the driver reading of an exact record exact too."""
+        a, b = t - h / 4, t + h / 4
+        fa, fb = rate(a), rate(b)
+        if not (np.isfinite(fa) and np.isfinite(fb) and fa * fb < 0):
+            return t
+        side, c = 0, t
+        for _ in range(200):
+            last, c = c, (a * fb - b * fa) / (fb - fa)
+            if c == last:
+                break
+            fc = rate(c)
+            if fc * fb > 0:
+                b, fb = c, fc
+                fa, side = (fa / 2 if side == -1 else fa), -1
+            elif fc * fa > 0:
+                a, fa = c, fc
+                fb, side = (fb / 2 if side == 1 else fb), 1
+            else:
+                return c
+            if abs(b - a) <= 4e-16 * max(1.0, abs(c)):
+                break
+        return c
+
     def mrp_events(self, locked: Mapping[int, float], driver: int, passive: int,
                    start_pose: Sequence[float], span: float, samples: int = 40
                    ) -> MrpRecord | SweepFailure:
@@ -381,6 +484,8 @@ class Plant:
             kind = "min" if inc[j - 1] < 0 else "max"
             sign = 1.0 if kind == "min" else -1.0
             t_star = golden_minimum(lambda t: sign * joint(t), grid[j - 1], grid[j + 1])
+            t_star = self._rate_zero(lambda t: ref.scheme_rates(pose_at(t), lock, driver)
+                                     [passive], t_star, h)
             t_mid, edges = t_star, (t_star, t_star)
             dx = self.encoder.dx
             if dx > 0:
