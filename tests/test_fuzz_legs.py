@@ -23,7 +23,7 @@ SITES = {
                   "theta1: -0.21443805686287343", "joints: [R, R, R], actuated: 1, actuator: "
                   "theta3", "dof: 3"],
     "fivebar3.yaml": ["crank: [a3, 0]", "length: d1", "platform_type: point", "pose: [0.2, 0.22]",
-                      "theta2: -2.9910760992888474", "P: [0, 0]"],
+                      "theta2: -2.732551597565303", "P: [0, 0]"],
 }
 
 

@@ -137,9 +137,12 @@ def test_fivebar_fk_is_a_circle_intersection(built):
         t = pkg.ik(x)
         e1 = D.anchor(robot, robot.legs[0], t[0])[0]
         e2 = D.anchor(robot, robot.legs[1], t[1])[0]
-        # intersection of the circles |P - e1| = |P - e2| = 0.25 on the side of x
-        mid, dist = (e1 + e2) / 2, np.linalg.norm(e2 - e1)
-        half = math.sqrt(0.25**2 - (dist / 2) ** 2)
+        # intersection of the circles |P - e1| = d1, |P - e2| = d2 on the side of x
+        r1, r2 = robot.nominal()["d1"], robot.nominal()["d2"]
+        dist = np.linalg.norm(e2 - e1)
+        along = (r1**2 - r2**2 + dist**2) / (2 * dist)
+        mid = e1 + along * (e2 - e1) / dist
+        half = math.sqrt(r1**2 - along**2)
         normal = np.array([-(e2 - e1)[1], (e2 - e1)[0]]) / dist
         cands = [mid + half * normal, mid - half * normal]
         want = min(cands, key=lambda c: np.linalg.norm(c - x))

@@ -13,6 +13,11 @@ estimate checked against the plant by value:
 * a full-rank set (nothing held) has every parameter within 4 predicted sigma (+ dx) of the
   plant; a gauge-fixed set is checked on its predictions only (the estimate is the plant in
   another frame).
+
+fivebar3 (point platform, revolute encoders) is calibrated with ``--use-driver``: its passive
+readings alone see the distal lengths only as elbow distances (docs/calibration.md, "Point
+platforms"); the driver reading at a quantised MRP (the midpoint of the passive reading's
+extremal plateau) errs by up to a few dx, so its noise is given as dx, the others dx/sqrt(12).
 """
 
 from __future__ import annotations
@@ -88,11 +93,11 @@ def predicted_misses(robot, pkg, path: Path, params) -> tuple[np.ndarray, np.nda
     return np.array(miss), np.array(own)
 
 
-# robot file, generated folder, --mrps, extra simulate options
+# robot file, generated folder, --mrps, extra calibrate options
 LIBRARY = {
     "4rpr": ("fourrpr", 24, []),
     "4rrr": ("fourrrr", 40, []),
-    "fivebar3": ("fivebar3", 40, []),
+    "fivebar3": ("fivebar3", 40, ["--use-driver", "--noise", f"{DX / np.sqrt(12)},driver={DX}"]),
     "hexapod7": ("hexapod7", 120, []),
     "octapod8": ("octapod8", 100, []),
 }
@@ -118,13 +123,13 @@ def calibrate_from_plant(tmp_path, name):
     pkg = load_package(ROOT / "generated" / folder)
     data = tmp_path / "mrp.csv"
     sim = mrpgen("simulate", f"robots/{name}.yaml", "--dx", DX, "--mrps", mrps, "--method",
-                 "events", "--seed", 0, *extra, "-o", data)
+                 "events", "--seed", 0, "-o", data)
     plant = json.loads(Path(f"{data}.plant.json").read_text())
     true = np.array([plant["parameters"][n] for n in robot.parameter_names])
     train, held = tmp_path / "train.csv", tmp_path / "held.csv"
     n = split_csv(data, train, held)
     res = mrpgen("calibrate", f"robots/{name}.yaml", train, "--engine", "c", "--dx", DX,
-                 "--json", check=False)
+                 *extra, "--json", check=False)
     out = json.loads(res.stdout)
     return robot, pkg, sim, plant, true, n, held, out, tmp_path
 
@@ -192,22 +197,15 @@ def test_4rrr(plant_data):
     check_against_plant(robot, pkg, true, held, out)
 
 
-def test_fivebar3_simulates(plant_data):
-    """Point platform, 3 R-R-R arms: simulate designs and measures MRPs near home on 3 of the
-    6 schemes (the others have no accepted point in 40 poses near home) and calibrate fits
-    the readings to below dx, but see test_fivebar3_calibrates."""
+def test_fivebar3(plant_data):
+    """Point platform, 3 R-R-R arms (d2 != d1, LB the scale reference): MRPs near home on at
+    least 4 of the 6 schemes, all three indicator subsets; with the driver readings full rank
+    (10 parameters), every parameter within 4 predicted sigma of the plant, held-out MRPs
+    predicted."""
     robot, pkg, sim, plant, true, n, held, out, folder = plant_data("fivebar3")
     assert plant["plant"] == "perturbed" and n == 40
     rows = list(csv.DictReader((folder / "mrp.csv").open()))
-    assert len({(r["locked"], r["driver"]) for r in rows}) >= 3
-    assert out["held"] and out["rank"] < len(robot.parameters)
-
-
-@pytest.mark.xfail(strict=True, reason="fivebar3 cannot yet self-calibrate from MRPs near home: "
-                   "the 3 schemes designed there leave a direction with condition ~1e6 "
-                   "(o2 and the arm lengths), Gauss-Newton drifts along it and does not "
-                   "converge in 20 iterations")
-def test_fivebar3_calibrates(plant_data):
-    """The limitation: not converged (see the xfail reason)."""
-    robot, pkg, sim, plant, true, n, held, out, folder = plant_data("fivebar3")
+    assert len({(r["locked"], r["driver"]) for r in rows}) >= 4
+    assert len({frozenset((r["locked"], r["passive"])) for r in rows}) == 3
+    assert not out.get("held") and out["rank"] == 10 == len(out["sigma"])
     check_against_plant(robot, pkg, true, held, out)

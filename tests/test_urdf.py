@@ -272,7 +272,8 @@ def _joint(name, kind, parent, child, xyz="0 0 0", axis=None) -> str:
 
 def _params_yaml(robot) -> str:
     return "\n".join(f"  {p.name}: {{nominal: {p.nominal!r}, unit: {json.dumps(p.unit)}, "
-                     f"doc: {json.dumps(p.doc)}}}" for p in robot.parameters)
+                     f"{'' if p.calibrate else 'calibrate: false, '}doc: {json.dumps(p.doc)}}}"
+                     for p in robot.parameters)
 
 
 def _hexapod_urdf(robot) -> tuple[str, str]:
@@ -362,7 +363,8 @@ def test_point_platform_fivebar3(tmp_path):
         out.append(_joint(f"elbow{k}", "revolute", f"crank{k}", f"distal{k}", "0.2 0 0",
                           "0 0 1"))
         tip = ("revolute", "platform", "0 0 1") if k == 1 else ("fixed", f"tip{k}", None)
-        out.append(_joint(f"tip{k}", tip[0], f"distal{k}", tip[1], "0.25 0 0", tip[2]))
+        out.append(_joint(f"tip{k}", tip[0], f"distal{k}", tip[1],
+                          f"{a.nominal()[f'd{k}']!r} 0 0", tip[2]))
         geometry += [f"  elbow{k}: {{xyz: [a{k}, 0, 0]}}", f"  tip{k}: {{xyz: [d{k}, 0, 0]}}"]
         if bound:
             geometry.append(f"  A{k}: {{xyz: {bound}}}")
