@@ -70,10 +70,8 @@ def test_quantised_encoders_end_within_a_few_dx(measured):
     assert np.abs(np.array([c["sigma"][n] for n in NAMES]) / sigma - 1).max() < 1e-8
 
 
-@pytest.mark.xfail(strict=True, reason="the plant's driver reading at an exact MRP is only "
-                   "good to ~1e-9 (golden section on the flat extremum of the passive reading "
-                   "locates the driver value to ~sqrt(eps)), so --use-driver on exact data "
-                   "stops at ~6e-9")
 def test_exact_encoders_with_the_driver_readings(measured):
+    """The plant reads the driver where the passive rate vanishes (exact to rounding), so
+    --use-driver on exact data recovers the plant too."""
     _, est = calibrate(measured[0.0], "c", "--use-driver")
     assert np.abs(est - TRUE).max() < 1e-10, est - TRUE
