@@ -769,24 +769,45 @@ def _start(d, guess, k, spatial):
     return y
 
 
+#: fit_pose keeps the start from the guess (refined) unless the best start fits the readings
+#: this many times better (squared closure residual, both refined): a pose on another assembly
+#: branch that fits about as well (e.g. at parameters 1 mm off) is not taken (mrp_fit_pose,
+#: MRP_GUESS_FACTOR).
+GUESS_FACTOR = 10.0
+
+
+def _cost(cj, x, theta, params):
+    """Squared closure residual at x (summed in order, as the C)."""
+    g = _fl(cj(x, theta, params)[0])
+    c = 0.0
+    for v in g:
+        c += v * v
+    return c
+
+
 def _fit_pose(cj, d, theta, params, guess):
-    np_, m = d.npose, d.m
+    np_ = d.npose
     n_starts, spatial, angles = _n_starts(d)
-    best, found, x = _INF, False, None
+    best, found, x, cost0, y0 = _INF, False, None, _INF, None
     for k in range(n_starts):
-        cost = 0.0
         y = _start(d, guess, k, spatial)
         st = _fit_from(cj, d, theta, params, y, 4)  # unconverged fits count too
         if st == SINGULAR or not _all_finite(y):
             continue
-        g = _fl(cj(y, theta, params)[0])
-        for i in range(m):
-            cost += g[i] * g[i]
+        cost = _cost(cj, y, theta, params)
+        if k == 0:
+            cost0, y0 = cost, y[:]
         if cost < best * (1.0 - 1e-9):
             best, found, x = cost, True, y[:]
     if not found:
         return list(guess), NO_CONVERGENCE
     _fit_from(cj, d, theta, params, x, 8)  # refine the best start (a guess for mrp)
+    if cost0 > best and cost0 < _INF:
+        # the guess's own start, refined the same way: kept when it fits about as well
+        _fit_from(cj, d, theta, params, y0, 8)
+        if _all_finite(y0) and _cost(cj, y0, theta, params) <= GUESS_FACTOR * _cost(
+                cj, x, theta, params):
+            x = y0
     if angles:
         dd = x[np_ - 1] - guess[np_ - 1]
         x[np_ - 1] = guess[np_ - 1] + (dd - _TWO_PI * _floor(dd / _TWO_PI + 0.5))
@@ -797,7 +818,8 @@ def fit_pose(model, theta, params=None, guess=None):
     """Pose that best fits all readings, as mrp_fit_pose: Gauss-Newton (4 steps) from `guess`
     (default HOME) and from 5 more starts with the last pose angle turned by multiples of
     2 pi / 6 (spatial: each also with roll / pitch offsets in {0, 0.5, -0.5}); the smallest
-    residual is refined (8 steps) and its last angle reported on the turn nearest the guess.
+    residual (the guess's own start unless another is GUESS_FACTOR times smaller) is refined
+    (8 steps) and its last angle reported on the turn nearest the guess.
     Returns (x, status); OK means a finite pose (a starting guess for mrp), not convergence."""
     d = _dims(model)
     x, status = _fit_pose(model.closure_and_jacobian, d, _vector(theta, d.m, "theta"),
@@ -1022,6 +1044,14 @@ def _fit_from_b(model, d, T, P, X, max_iter):
     return status
 
 
+def _sq_b(g, m):
+    """Per row of g (B, >= m): the sum of squares of its first m entries, in order."""
+    c = np.zeros(len(g))
+    for i in range(m):
+        c = c + g[:, i] * g[:, i]
+    return c
+
+
 def _fit_pose_b(model, d, T, P, G):
     """_fit_pose for a batch: T (B, M) readings, G (B, NPOSE) guesses: (X, statuses). The
     starts of all records run as one batch (row r * n_starts + k: start k of record r); the
@@ -1038,10 +1068,7 @@ def _fit_pose_b(model, d, T, P, G):
     st = _fit_from_b(model, d, TT, P, Y, 4)  # unconverged fits count too
     usable = ((st != SINGULAR) & np.isfinite(Y).all(axis=1)).reshape(B, n_starts)
     g = _cj_b(model, d, Y, TT, P)[0]
-    cost = np.zeros(B * n_starts)
-    for i in range(d.m):
-        cost = cost + g[:, i] * g[:, i]
-    cost = cost.reshape(B, n_starts)
+    cost = _sq_b(g, d.m).reshape(B, n_starts)
     Y = Y.reshape(B, n_starts, np_)
     best = np.full(B, _INF)
     found = np.zeros(B, dtype=bool)
@@ -1051,11 +1078,21 @@ def _fit_pose_b(model, d, T, P, G):
         best = np.where(better, cost[:, k], best)
         found |= better
         X[better] = Y[better, k]
+    own = found & usable[:, 0] & (cost[:, 0] > best)
+    Y0 = Y[:, 0].copy()
     status = np.full(B, NO_CONVERGENCE)
     f = np.flatnonzero(found)
     if f.size:
         Xf = X[f]
         _fit_from_b(model, d, T[f], P, Xf, 8)  # refine the best start (a guess for mrp)
+        o = np.flatnonzero(own[f])
+        if o.size:  # the guess's own start, refined the same way: kept if about as good
+            Yo = Y0[f[o]]
+            _fit_from_b(model, d, T[f[o]], P, Yo, 8)
+            c0 = _sq_b(_cj_b(model, d, Yo, T[f[o]], P)[0], d.m)
+            cb = _sq_b(_cj_b(model, d, Xf[o], T[f[o]], P)[0], d.m)
+            keep = np.isfinite(Yo).all(axis=1) & (c0 <= GUESS_FACTOR * cb)
+            Xf[o[keep]] = Yo[keep]
         if angles:
             dd = Xf[:, np_ - 1] - G[f, np_ - 1]
             Xf[:, np_ - 1] = G[f, np_ - 1] + (dd - _TWO_PI * np.floor(dd / _TWO_PI + 0.5))

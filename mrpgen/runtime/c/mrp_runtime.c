@@ -683,6 +683,11 @@ static int mrp_fit_from(const mrp_model *md, mrp_ws w, const double *theta,
  * last pose angle turned by multiples of 2 pi / 6 (spatial robots: each also with roll/pitch
  * offsets in {0, 0.5, -0.5}), 4 steps each; the smallest residual is refined (8 steps) and
  * reported on the turn nearest the guess. */
+/* mrp_fit_pose keeps the start from the guess (refined) unless the best start fits the
+ * readings this many times better (squared closure residual, both refined): a pose on another
+ * assembly branch that fits about as well (e.g. at parameters 1 mm off) is not taken. */
+#define MRP_GUESS_FACTOR 10.0
+
 static int mrp_fit_pose(const mrp_model *md, mrp_ws w, const double *theta,
     const double *params, const double *guess, double *x)
 {
@@ -690,7 +695,7 @@ static int mrp_fit_pose(const mrp_model *md, mrp_ws w, const double *theta,
     const double two_pi = 6.283185307179586;
     const int np = md->npose, m = md->m, spatial = md->npose - md->orientation == 3;
     const int angles = md->orientation < md->npose;
-    double best = HUGE_VAL;
+    double best = HUGE_VAL, cost0 = HUGE_VAL;
     double *y = mrp_take(&w, np), *g = mrp_take(&w, m), *J = mrp_take(&w, (long)m * np);
     int i, k, found = 0;
     for (k = 0; k < (spatial ? 6 * 9 : angles ? 6 : 1); ++k) {
@@ -706,6 +711,7 @@ static int mrp_fit_pose(const mrp_model *md, mrp_ws w, const double *theta,
         if (st == MRP_SINGULAR || !mrp_all_finite(y, np)) continue;
         md->closure_and_jacobian(y, theta, params, g, J);
         for (i = 0; i < m; ++i) cost += g[i] * g[i];
+        if (k == 0) cost0 = cost;
         if (cost < best * (1.0 - 1e-9)) {
             best = cost;
             found = 1;
@@ -717,6 +723,19 @@ static int mrp_fit_pose(const mrp_model *md, mrp_ws w, const double *theta,
         return MRP_NO_CONVERGENCE;
     }
     mrp_fit_from(md, w, theta, params, x, 8); /* refine the best start (a guess for mrp) */
+    if (cost0 > best && cost0 < HUGE_VAL) {
+        /* the guess's own start, refined the same way: kept when it fits about as well */
+        double c0 = 0.0, cb = 0.0;
+        for (i = 0; i < np; ++i) y[i] = guess[i];
+        mrp_fit_from(md, w, theta, params, y, 4);
+        mrp_fit_from(md, w, theta, params, y, 8);
+        md->closure_and_jacobian(x, theta, params, g, J);
+        for (i = 0; i < m; ++i) cb += g[i] * g[i];
+        md->closure_and_jacobian(y, theta, params, g, J);
+        for (i = 0; i < m; ++i) c0 += g[i] * g[i];
+        if (mrp_all_finite(y, np) && c0 <= MRP_GUESS_FACTOR * cb)
+            for (i = 0; i < np; ++i) x[i] = y[i];
+    }
     if (angles) {
         const double d = x[np - 1] - guess[np - 1];
         x[np - 1] = guess[np - 1] + (d - two_pi * floor(d / two_pi + 0.5));
