@@ -135,7 +135,7 @@ def build_functions(ca, model, lowered) -> tuple[dict, dict]:
                           ["x", "theta", "params"], ["g", "dg_dx", "dg_dtheta", "dg_dparams"])
     ikx = lowered_outputs(ca, by["ik"], {"x": x, "params": pa})["theta"]
     ik = ca.Function("ik", [x, pa], [ikx], ["x", "params"], ["theta"])
-    F = lowered_outputs(ca, by["indicators_rows"], {"x": x, "params": pa})["F"]
+    F = lowered_outputs(ca, by["indicators"], {"x": x, "params": pa})["F"]
     indicators = ca.Function("indicators", [x, pa], [F, ca.jacobian(F, x), ca.jacobian(F, pa)],
                              ["x", "params"], ["F", "dF_dx", "dF_dparams"])
     ik_jac = ca.Function("ik_jacobian", [x, pa], [ikx, ca.jacobian(ikx, x),

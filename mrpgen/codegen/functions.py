@@ -24,14 +24,14 @@ def function_specs(model: SymbolicModel) -> list[FunctionSpec]:
                      closure_in, (g, jx)),
         FunctionSpec("ik", "Inverse kinematics: all actuator readings at pose x.", pose_in,
                      (Output("theta", tuple(model.ik), "actuator readings"),)),
+        # every indicator alone: what traces, designs and FK checks call most
+        FunctionSpec("indicators", "All distinct indicators F_S = det[r_k, k in S].", pose_in,
+                     (Output("F", tuple(model.indicators), "one per delta-subset S"),)),
     ]
     glue = model.glue
     rows = Output("R", flat(model.indicator_rows), "r_k at the readings x implies, m x n_pose",
                   checked=False)
     if glue is None:  # few subsets: one straight-line gradient kernel each
-        specs.append(FunctionSpec("indicators_rows", "All indicators F_S = det[r_k, k in S].",
-                                  pose_in, (Output("F", tuple(model.indicators), "one per "
-                                                   "delta-subset S"), rows), static=True))
         for s, (dfdx, dfdp) in enumerate(model.indicator_gradients):
             specs.append(FunctionSpec(
                 f"indicator_gradient_{s}", f"Indicator of subset {s} and its full gradient.",
