@@ -125,9 +125,52 @@ static int mrp_solve_multi(int n, double *a, double *b, int nrhs)
     return MRP_OK;
 }
 
+/* mrp_solve_multi with one right-hand side: the same arithmetic on every entry that is read
+ * again (the columns left of the pivot are not updated: no later step reads them), without
+ * the loops over right-hand sides; the Newton steps of FK, the pose fit and the MRP call it. */
 static int mrp_solve(int n, double *a, double *b)
 {
-    return mrp_solve_multi(n, a, b, 1);
+    int i, j, k;
+    double scale = 0.0;
+    if (n == 0) return MRP_OK;
+    for (i = 0; i < n * n; ++i) {
+        if (fabs(a[i]) > scale) scale = fabs(a[i]);
+    }
+    if (!(scale > 0.0) || !isfinite(scale)) return MRP_SINGULAR;
+    for (k = 0; k < n; ++k) {
+        double *ak = a + k * n, best = fabs(ak[k]);
+        int p = k;
+        for (i = k + 1; i < n; ++i) {
+            if (fabs(a[i * n + k]) > best) {
+                best = fabs(a[i * n + k]);
+                p = i;
+            }
+        }
+        if (!(best > 1e-13 * scale)) return MRP_SINGULAR;
+        if (p != k) {
+            double *ap = a + p * n, t;
+            for (j = k; j < n; ++j) {
+                t = ak[j];
+                ak[j] = ap[j];
+                ap[j] = t;
+            }
+            t = b[k];
+            b[k] = b[p];
+            b[p] = t;
+        }
+        for (i = k + 1; i < n; ++i) {
+            double *ai = a + i * n;
+            const double f = ai[k] / ak[k];
+            for (j = k + 1; j < n; ++j) ai[j] -= f * ak[j];
+            b[i] -= f * b[k];
+        }
+    }
+    for (k = n - 1; k >= 0; --k) {
+        double s = b[k];
+        for (j = k + 1; j < n; ++j) s -= a[k * n + j] * b[j];
+        b[k] = s / a[k * n + k];
+    }
+    return MRP_OK;
 }
 
 /* Determinant of a small n x n matrix (row-major, destroyed) by partial-pivoting elimination. */
