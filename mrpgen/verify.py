@@ -197,14 +197,14 @@ def check_rates(rep: Report, robot, impls, ref, x, params, at: str = "") -> None
     rates = [ref.scheme_rates(x, list(sc.locked), sc.driver) for sc in schemes]
     for name, impl in impls.items():
         f = impl.indicators(x, params)
-        for sc, rate in zip(schemes, rates):
+        for s, (sc, rate) in enumerate(zip(schemes, rates)):
             fj = _signed_det_sign(sc.locked, sc.driver) * f[sc.driver_subset]
             for i, si in zip(sc.passive, sc.indicators):
                 fi = _signed_det_sign(sc.locked, i) * f[si]
                 predicted = gtheta[sc.driver] / gtheta[i] * fi / fj
                 rep.add(name, "scheme rates (relative)",
                         abs(predicted - rate[i]) / max(1.0, abs(rate[i])),
-                        f"{at}, scheme {sc.index}, subset {si} "
+                        f"{at}, scheme {s} ({sc.label}), subset {si} "
                         f"({subset_name(robot, impls['python'].SUBSETS[si])})")
 
 
@@ -229,7 +229,7 @@ def check_rate_at_zero(rep: Report, robot, impls, ref, x0, k) -> None:
             if not abs(F[si]) <= 1e-14 * np.prod(np.linalg.norm(rows, axis=1)):
                 rep.notes.append(f"no indicator zero found from sample {k}, subset {si} ({name})")
                 continue
-            for sc in pkg.SCHEMES:
+            for s, sc in enumerate(pkg.SCHEMES):
                 if si not in sc.indicators or sc.driver_subset == si:
                     continue
                 i = sc.passive[sc.indicators.index(si)]
@@ -240,7 +240,7 @@ def check_rate_at_zero(rep: Report, robot, impls, ref, x0, k) -> None:
                 rep.add(name, "rate at indicator zero (relative)",
                         abs(rates[i]) / max(1.0, np.abs(rates).max()),
                         f"zero of subset {si} ({subset_name(robot, pkg.SUBSETS[si])}) from "
-                        f"sample {k}, scheme {sc.index}")
+                        f"sample {k}, scheme {s} ({sc.label})")
 
 
 def _zero_step(robot, impl, x, f, gx) -> np.ndarray:
