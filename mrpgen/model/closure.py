@@ -305,10 +305,9 @@ def gradient_glue(prog: Program, rows: list[list[sp.Expr]], wrt: list[sp.Symbol]
     seed = prog.assign(sp.Add(*[w * r for wk, rk in zip(weights, rows)
                                 for w, r in zip(wk, rk) if r != 0]), "vjp")
     grad = prog.gradient(seed, wrt, cache, name="v")
-    defined = {sym for sym, _ in prog.statements[:forward]}
     read = set().union(*(e.free_symbols for _, e in prog.statements[forward + 1:]),
                        *(e.free_symbols for e in grad))
-    tape = [sym for sym, _ in prog.statements[:forward] if sym in read and sym in defined]
+    tape = [sym for sym, _ in prog.statements[:forward] if sym in read]
 
     # generic cofactors: forward Laplace statements (never evaluated: their values are inputs)
     a = [[sp.Symbol(f"A{i}_{j}", real=True) for j in range(delta)] for i in range(delta)]
