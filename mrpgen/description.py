@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import chains as ch
 from . import expr as ex
 from .errors import RobotFileError
 from .yamlsource import Source, read
@@ -91,7 +92,7 @@ class Leg:
     actuator: str
     offset: ex.Expr  # actuated joint coordinate = offset + actuator reading
     stroke: tuple[float, float] | None
-    kind: str = "prismatic"  # DISTANCE_CHAINS: prismatic, crank or slider
+    kind: str = "prismatic"  # DISTANCE_CHAINS: prismatic, crank or slider; or "chain"
     crank: tuple[ex.Expr, ...] | None = None  # crank vector A -> E at joint coordinate 0
     axis: tuple[ex.Expr, ...] | None = None  # spatial crank: revolute axis (normalised)
     direction: tuple[ex.Expr, ...] | None = None  # slider: direction of the line (normalised)
@@ -135,6 +136,9 @@ class RobotDescription:
     #: one-line warnings of the loader (nearly singular delta-subsets at home), printed by
     #: ``mrpgen build`` and ``mrpgen verify``; not part of the model (not hashed)
     warnings: tuple[str, ...] = field(default=(), compare=False)
+    #: general serial-chain legs (chains.py), actuated and passive: then the configuration is
+    #: z = (platform pose, every chain's joint coordinates) and ``home_pose`` is z at home
+    chains: tuple[ch.Chain, ...] = ()
 
     @property
     def m(self) -> int:
@@ -150,7 +154,7 @@ class RobotDescription:
 
     @property
     def npassive(self) -> int:
-        return len(self.constraints)
+        return len(self.constraints) + self.nchain_rows
 
     @property
     def dim(self) -> int:
@@ -158,7 +162,19 @@ class RobotDescription:
 
     @property
     def pose_names(self) -> tuple[str, ...]:
-        return POSE_NAMES[self.space, self.platform_type]
+        """The coordinates of the configuration: the platform's, then each chain's joints."""
+        return POSE_NAMES[self.space, self.platform_type] + tuple(
+            f"{c.leg}_{j.name}" for c in self.chains for j in c.joints)
+
+    @property
+    def nplatform(self) -> int:
+        """The platform's coordinates: the first entries of the configuration."""
+        return len(POSE_NAMES[self.space, self.platform_type])
+
+    @property
+    def nchain_rows(self) -> int:
+        """Closure rows Phi of the chain legs (the passive rows of a chain robot)."""
+        return sum(c.rows(self.space) for c in self.chains)
 
     @property
     def parameter_names(self) -> tuple[str, ...]:
@@ -376,6 +392,51 @@ def subset_warnings(robot: RobotDescription, threshold: float = NEAR_SINGULAR) -
     return tuple(lines)
 
 
+def chain_selectors(robot: RobotDescription) -> np.ndarray:
+    """The rows e_a^T picking each actuated joint's coordinate out of z (m x n_z)."""
+    slices = ch.chain_slices(robot)
+    by_leg = {c.leg: (c, sl) for c, sl in zip(robot.chains, slices)}
+    out = np.zeros((robot.m, len(robot.pose_names)))
+    for k, leg in enumerate(robot.legs):
+        chain, sl = by_leg[leg.name]
+        out[k, sl.start + chain.actuated] = 1.0
+    return out
+
+
+def chain_subset_warnings(robot: RobotDescription, phi_z: np.ndarray,
+                          threshold: float = NEAR_SINGULAR) -> tuple[str, ...]:
+    """Nearly singular delta-subsets at home of a chain robot: sigma_min / sigma_max of
+    [E_S; Phi_z] (the matrix whose determinant is the subset's indicator), angles scaled by the
+    robot's size and rows normalised."""
+    from itertools import combinations
+
+    sel = chain_selectors(robot)
+    # angles in units of the robot's size, so every column is a length; then unit rows
+    length = characteristic_length(robot)
+    angle = [i >= robot.dim for i in range(robot.nplatform)] + [
+        j.type == "R" for c in robot.chains for j in c.joints]
+    cols = np.where(angle, 1.0 / length, 1.0)
+    rows = phi_z * cols
+    rows = rows / np.maximum(np.linalg.norm(rows, axis=1, keepdims=True), 1e-300)
+    sel = sel * cols
+    sel = sel / np.maximum(np.linalg.norm(sel, axis=1, keepdims=True), 1e-300)
+    bad = []
+    for s in combinations(range(robot.m), robot.dof):
+        sv = np.linalg.svd(np.vstack([sel[list(s)], rows]), compute_uv=False)
+        if sv[-1] < threshold * sv[0]:
+            bad.append((float(sv[-1] / sv[0]), s))
+    names = robot.actuator_names
+    lines = [f"legs: the {robot.dof}-subset {'+'.join(names[i] for i in s)} is nearly singular "
+             f"at the home pose (normalised sigma_min {sig:.3g} < {threshold:g}): its indicator "
+             "and forward kinematics are ill conditioned there" for sig, s in sorted(bad)]
+    if len(lines) > MAX_SUBSET_WARNINGS:
+        rest = len(lines) - MAX_SUBSET_WARNINGS
+        lines = lines[:MAX_SUBSET_WARNINGS] + [
+            f"legs: {rest} more nearly singular {robot.dof}-subsets at the home pose "
+            f"(normalised sigma_min < {threshold:g}; `mrpgen schemes` lists the subsets)"]
+    return tuple(lines)
+
+
 # ----------------------------------------------------------------------------- loading
 
 TOP_KEYS = {"mrpgen": True, "name": True, "title": False, "space": True, "dof": True,
@@ -422,6 +483,8 @@ class _Loader:
         #: passive constraint rows found while reading the legs, and each one's place
         self.constraints: list[Constraint] = []
         self.constraint_places: list[str] = []
+        self.chains: tuple[ch.Chain, ...] = ()
+        self.ptype = "frame"
 
     # small typed accessors ------------------------------------------------------------
     def err(self, place: str, problem: str) -> RobotFileError:
@@ -539,12 +602,16 @@ class _Loader:
             raise self.err("platform_type", f"expected 'frame' or 'point', got {_kind(ptype)}")
         dof = self.integer(doc["dof"], "dof")
         taken: dict[str, str] = {}
+        self.ptype = ptype
 
         params = self.parameters(doc["parameters"], taken)
         env = {p.name: p.nominal for p in params}
         base = self.points(doc["base"], "base", dim, env, taken)
         platform = self.points(doc["platform"], "platform", dim, env, taken)
         legs = self.legs(doc["legs"], space, base, platform, env, taken)
+        if "passive_legs" in doc and self.chains:
+            raise self.err("passive_legs", "a robot with chain legs lists its passive chains "
+                           "among its legs (a chain leg without an actuated joint)")
         if "passive_legs" in doc:
             self.passive_legs(doc["passive_legs"], space, ptype, base, platform, env, taken)
         self.check_size(space, dof, legs, params)
@@ -561,7 +628,9 @@ class _Loader:
         digest = self.src.digest[:16]
         robot = RobotDescription(self.src.path, name, title, space, dof, params, base,
                                  platform, legs, pose_v, digest, ptype,
-                                 constraints=tuple(self.constraints))
+                                 constraints=tuple(self.constraints), chains=self.chains)
+        if self.chains:
+            return self.check_chain_mobility(self.assemble_home(robot, home))
         robot = self.check_home(robot, home)
         return self.check_mobility(robot)
 
@@ -608,6 +677,8 @@ class _Loader:
         if not isinstance(value, list) or not value:
             raise self.err("legs", "expected a non-empty list of legs")
         out = []
+        if any(isinstance(spec, dict) and "chain" in spec for spec in value):
+            return self.chain_legs(value, space, base, platform, env, taken)
         for i, spec in enumerate(value):
             place = f"legs[{i + 1}]"
             spec, name, b, p = self.leg_ends(spec, place, LEG_KEYS, base, platform, taken)
@@ -640,6 +711,35 @@ class _Loader:
             if chain in PLANE_CHAINS:
                 self.constraints.append(Constraint(name, "plane", b, p, axis=extra["axis"]))
                 self.constraint_places.append(f"{place}.axis")
+        return tuple(out)
+
+    def chain_legs(self, value, space, base, platform, env, taken) -> tuple[Leg, ...]:
+        """General serial-chain legs (chains.py): every leg of the robot is one. Their closure
+        rows are the robot's passive rows; each actuated chain is also a Leg (its actuator)."""
+        out, chains = [], []
+        for i, spec in enumerate(value):
+            place = f"legs[{i + 1}]"
+            if not isinstance(spec, dict) or "chain" not in spec:
+                raise self.err(place, "every leg of a robot with chain legs is a chain leg "
+                               "(give its `chain:`; distance legs cannot be mixed in)")
+            spec, name, b, p = self.leg_ends(spec, place, ch.CHAIN_LEG_KEYS, base, platform,
+                                             taken)
+            chain = ch.read_chain(self, spec, place, name, b, p, space, self.ptype, env)
+            chains.append(chain)
+            if chain.actuated is None:
+                continue
+            actuator = self.ident(spec["actuator"], f"{place}.actuator", "actuator name")
+            self.unique([actuator], [f"{place}.actuator"], "an actuator", taken)
+            offset = self.expression(spec["offset"], f"{place}.offset", frozenset(env))
+            self.value(offset, env, f"{place}.offset", spec["offset"])
+            stroke = self.stroke(spec.get("stroke"), f"{place}.stroke")
+            joints = tuple(j.type for j in chain.joints)
+            out.append(Leg(name, b, p, joints, chain.actuated, actuator, offset, stroke,
+                           "chain"))
+        if not out:
+            raise self.err("legs", "no leg has an actuated joint (mark one per actuated leg "
+                           "with `actuated: true`)")
+        self.chains = tuple(chains)
         return tuple(out)
 
     def leg_ends(self, spec, place, keys, base, platform, taken) -> tuple[dict, str, str, str]:
@@ -694,6 +794,17 @@ class _Loader:
                 axis = self.vector(spec["axis"], f"{place}.axis", 3, env)
                 self.constraints.append(Constraint(name, kind, b, p, axis=axis))
                 self.constraint_places.append(f"{place}.axis")
+
+    def vector_any(self, value, place: str, dim: int, env) -> tuple[ex.Expr, ...]:
+        """A list of dim expressions (the zero vector allowed), finite at the nominal values."""
+        if not isinstance(value, list) or len(value) != dim:
+            got = f"{len(value)} values" if isinstance(value, list) else _kind(value)
+            raise self.err(place, f"expected a list of {dim} values, got {got}")
+        parsed = tuple(self.expression(c, f"{place}[{i + 1}]", frozenset(env))
+                       for i, c in enumerate(value))
+        for i, (e, c) in enumerate(zip(parsed, value)):
+            self.value(e, env, f"{place}[{i + 1}]", c)
+        return parsed
 
     def vector(self, value, place: str, dim: int, env) -> tuple[ex.Expr, ...]:
         """A list of dim expressions, not the zero vector at the nominal parameters."""
@@ -867,6 +978,84 @@ class _Loader:
                            f"dof = {robot.dof} (need m > dof)")
         return replace(robot, warnings=subset_warnings(robot))
 
+
+    # chain legs: assembly and mobility at home ------------------------------------------
+    def assemble_home(self, robot: RobotDescription, home: dict) -> RobotDescription:
+        """Close every chain at the home platform pose (Gauss-Newton from the joints' ``home``
+        values; an actuated joint starts at offset + the middle of its stroke, or is held at
+        offset + home.theta when given); home_pose becomes the configuration z at home."""
+        readings = home.get("theta") or {}
+        if not isinstance(readings, dict):
+            raise self.err("home.theta", "expected a mapping actuator -> reading")
+        for key in readings:
+            if key not in robot.actuator_names:
+                raise self.err(f"home.theta.{key}", f"no actuator named {key!r}")
+        legs = {leg.name: leg for leg in robot.legs}
+        z = list(robot.home_pose)
+        for chain in robot.chains:
+            leg = legs.get(chain.leg)
+            for j, joint in enumerate(chain.joints):
+                guess = joint.home if joint.home is not None else 0.0
+                if leg is not None and j == chain.actuated and joint.home is None:
+                    mid = 0.5 * sum(leg.stroke) if leg.stroke else 0.0
+                    guess = robot.offset(leg) + readings.get(leg.actuator, mid)
+                z.append(float(guess))
+        z = np.array(z)
+        thetas = {}
+        for k, (chain, sl) in enumerate(zip(robot.chains, ch.chain_slices(robot))):
+            leg = legs.get(chain.leg)
+            place = f"legs[{k + 1}]"
+            fixed = {}
+            if leg is not None and leg.actuator in readings:
+                value = self.number(readings[leg.actuator], f"home.theta.{leg.actuator}")
+                fixed[chain.actuated] = robot.offset(leg) + value
+            with np.errstate(all="ignore"):
+                q, res = ch.assemble_leg(robot, chain, sl, z, fixed)
+            scale = max(1.0, characteristic_length(robot))
+            if not res <= 1e-10 * scale:
+                raise self.err(place, f"chain leg {chain.leg} does not close at the home pose "
+                               f"(residual {res:.3g} after Gauss-Newton from its joints' home "
+                               "values; give `home:` values near the assembly on its joints)")
+            z[sl] = q
+            if leg is not None:
+                theta = float(q[chain.actuated]) - robot.offset(leg)
+                if leg.stroke and not leg.stroke[0] <= theta <= leg.stroke[1]:
+                    raise self.err(f"{place}.stroke", f"leg {leg.name} closes at the home pose "
+                                   f"with {leg.actuator} = {theta:.6g}, outside the stroke "
+                                   f"[{leg.stroke[0]:g}, {leg.stroke[1]:g}]")
+                thetas[leg.name] = theta
+        return replace(robot, home_pose=tuple(float(v) for v in z),
+                       home_theta=tuple(thetas[leg.name] for leg in robot.legs))
+
+    def check_chain_mobility(self, robot: RobotDescription) -> RobotDescription:
+        """dof = n_z - rank Phi_z at home with Phi_z of full row rank, and the actuated joints
+        control every degree of freedom: rank [E_actuated; Phi_z] = n_z."""
+        z = np.array(robot.home_pose)
+        n = len(z)
+        with np.errstate(all="ignore"):
+            phi_z = ch.jacobian(robot, z)
+        if not np.all(np.isfinite(phi_z)):
+            raise self.err("legs", "the chain closure is not finite near the home pose")
+        sv = np.linalg.svd(phi_z, compute_uv=False)
+        rank = int(np.sum(sv > 1e-7 * max(sv[0], 1e-300)))
+        if rank != len(phi_z):
+            raise self.err("legs", f"the {len(phi_z)} closure rows of the chain legs have rank "
+                           f"{rank} at the home pose: dependent constraints (an overconstrained "
+                           "mechanism) are not supported")
+        if robot.dof != n - rank:
+            raise self.err("dof", f"declared dof {robot.dof} but the mobility at the home pose "
+                           f"is {n - rank} ({n} coordinates minus rank {rank} of the chain "
+                           "closure rows)")
+        sel = chain_selectors(robot)
+        sv = np.linalg.svd(np.vstack([sel, phi_z]), compute_uv=False)
+        both = int(np.sum(sv > 1e-7 * max(sv[0], 1e-300)))
+        if both != n:
+            raise self.err("dof", f"the actuated joints control only {both - rank} of the "
+                           f"{robot.dof} degrees of freedom at the home pose")
+        if robot.m <= robot.dof:
+            raise self.err("legs", f"not redundantly actuated: m = {robot.m} actuators for "
+                           f"dof = {robot.dof} (need m > dof)")
+        return replace(robot, warnings=chain_subset_warnings(robot, phi_z))
 
     def check_lower_mobility(self, robot: RobotDescription) -> RobotDescription:
         """With passive constraint rows H: dof = n_pose - rank H at home (H of full row rank),

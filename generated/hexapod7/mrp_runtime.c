@@ -201,6 +201,131 @@ static double mrp_det(int n, double *a)
     return det;
 }
 
+#ifdef MRP_CHAIN_INDICATORS
+/* The chain path's indicators (robots with chain legs define MRP_CHAIN_INDICATORS before
+ * including this file): F_S = det[E_S; Phi_z], rows of the closure Jacobian, evaluated here
+ * numerically rather than expanded into a generated program. */
+
+/* The adjugate of a square n x n matrix a (row-major, destroyed), stable where a is singular:
+ * complete-pivoting LU P a Q = L U, adj(a) = det(P) det(Q) Q adj(U) L^-1 P, where adj(U) is
+ * built by back substitution that never divides by the last pivot (the small one where a has
+ * rank n - 1). Rank <= n - 2 (a zero pivot before the last): adj = 0. Returns det(a).
+ * work: 2 n^2 doubles; iwork: 2 n ints. */
+static double mrp_adjugate(int n, double *a, double *adj, double *work, int *iwork)
+{
+    double *V = work, *W = work + (long)n * n;
+    int *pr = iwork, *pc = iwork + n;
+    int i, j, k, sign = 1;
+    double det = 1.0;
+    for (i = 0; i < n; ++i) pr[i] = pc[i] = i;
+    for (k = 0; k < n; ++k) {
+        int bi = k, bj = k;
+        double best = -1.0;
+        for (i = k; i < n; ++i) {
+            for (j = k; j < n; ++j) {
+                if (fabs(a[i * n + j]) > best) {
+                    best = fabs(a[i * n + j]);
+                    bi = i;
+                    bj = j;
+                }
+            }
+        }
+        if (bi != k) {
+            for (j = 0; j < n; ++j) {
+                const double t = a[k * n + j];
+                a[k * n + j] = a[bi * n + j];
+                a[bi * n + j] = t;
+            }
+            i = pr[k]; pr[k] = pr[bi]; pr[bi] = i;
+            sign = -sign;
+        }
+        if (bj != k) {
+            for (i = 0; i < n; ++i) {
+                const double t = a[i * n + k];
+                a[i * n + k] = a[i * n + bj];
+                a[i * n + bj] = t;
+            }
+            j = pc[k]; pc[k] = pc[bj]; pc[bj] = j;
+            sign = -sign;
+        }
+        det *= a[k * n + k];
+        if (a[k * n + k] == 0.0) {
+            if (k < n - 1) {  /* rank <= n - 2: every (n-1)-minor vanishes */
+                for (i = 0; i < n * n; ++i) adj[i] = 0.0;
+                return 0.0;
+            }
+            break;
+        }
+        for (i = k + 1; i < n; ++i) {
+            const double f = a[i * n + k] / a[k * n + k];
+            a[i * n + k] = f;
+            for (j = k + 1; j < n; ++j) a[i * n + j] -= f * a[k * n + j];
+        }
+    }
+    /* V = adj(U): V_jj = prod_{k != j} u_kk, V_ij = -(sum_{k=i+1..j} u_ik V_kj) / u_ii */
+    for (j = 0; j < n; ++j) {
+        double prod = 1.0;
+        for (k = 0; k < n; ++k) {
+            if (k != j) prod *= a[k * n + k];
+        }
+        for (i = 0; i < n; ++i) V[i * n + j] = 0.0;
+        V[j * n + j] = prod;
+        for (i = j - 1; i >= 0; --i) {
+            double acc = 0.0;
+            for (k = i + 1; k <= j; ++k) acc += a[i * n + k] * V[k * n + j];
+            V[i * n + j] = -acc / a[i * n + i];
+        }
+    }
+    /* W = L^-1 (unit lower triangular) */
+    for (j = 0; j < n; ++j) {
+        for (i = 0; i < n; ++i) W[i * n + j] = i == j ? 1.0 : 0.0;
+        for (i = j + 1; i < n; ++i) {
+            double acc = 0.0;
+            for (k = j; k < i; ++k) acc += a[i * n + k] * W[k * n + j];
+            W[i * n + j] = -acc;
+        }
+    }
+    /* adj(a)[pc[r]][pr[c]] = sign (V W)[r][c] */
+    for (i = 0; i < n; ++i) {
+        for (j = 0; j < n; ++j) {
+            double acc = 0.0;
+            for (k = 0; k < n; ++k) acc += V[i * n + k] * W[k * n + j];
+            adj[pc[i] * n + pr[j]] = sign * acc;
+        }
+    }
+    return sign * det;
+}
+
+/* The indicator of a subset from the closure Jacobian J (nrows x n, row-major): F = det A,
+ * A the rows rows[0..n-1] of J, and the weights of its gradient's vector-Jacobian product,
+ * W (nrows x n; zero off the subset's rows): W[rows[i]][j] = adj(A)[j][i], so that
+ * dF = sum_rb W_rb dJ_rb. Exact where A is singular (mrp_adjugate). work: 4 n^2 doubles; iwork:
+ * 2 n ints. */
+static double mrp_subset_det_weights(int n, int nrows, const int *rows, const double *J,
+    double *W, double *work, int *iwork)
+{
+    double *a = work, *adj = work + (long)n * n, F;
+    int i, j;
+    for (i = 0; i < n; ++i)
+        for (j = 0; j < n; ++j) a[i * n + j] = J[(long)rows[i] * n + j];
+    F = mrp_adjugate(n, a, adj, work + 2L * n * n, iwork);
+    for (i = 0; i < nrows * n; ++i) W[i] = 0.0;
+    for (i = 0; i < n; ++i)
+        for (j = 0; j < n; ++j) W[(long)rows[i] * n + j] = adj[j * n + i];
+    return F;
+}
+
+/* det of the rows rows[0..n-1] of J (nrows x n): the indicator alone. work: n^2 doubles. */
+static double mrp_subset_det(int n, const int *rows, const double *J, double *work)
+{
+    int i, j;
+    for (i = 0; i < n; ++i)
+        for (j = 0; j < n; ++j) work[i * n + j] = J[(long)rows[i] * n + j];
+    return mrp_det(n, work);
+}
+#endif /* MRP_CHAIN_INDICATORS */
+
+
 /* One-sided Jacobi SVD of A (rows x n, row-major, overwritten by U * diag(sv)): V (n x n) and
  * sv[n] (column norms at convergence, not sorted). */
 static void mrp_jacobi_svd(double *A, long rows, int n, double *V, double *sv)
@@ -304,7 +429,7 @@ static double mrp_wrap(double a)
  * (-pi, pi]. Point platforms have no orientation. */
 static void mrp_canonical_pose(const mrp_model *md, double *x)
 {
-    const int o = md->orientation, angles = md->npose - md->orientation;
+    const int o = md->orientation, angles = md->nplatform - md->orientation;
     const double pi = 3.14159265358979323846, half_pi = 1.57079632679489661923;
     if (angles == 1) {
         x[o] = mrp_wrap(x[o]);
@@ -665,8 +790,8 @@ static int mrp_fit_pose(const mrp_model *md, mrp_ws w, const double *theta,
     static const double tilt[3] = { 0.0, 0.5, -0.5 };
     const double two_pi = 6.283185307179586;
     const int np = md->npose, m = md->m + md->npassive;
-    const int spatial = md->npose - md->orientation == 3;
-    const int angles = md->orientation < md->npose;
+    const int spatial = md->nplatform - md->orientation == 3;
+    const int angles = md->orientation < md->nplatform, last = md->nplatform - 1;
     double best = HUGE_VAL, cost0 = HUGE_VAL;
     double *y = mrp_take(&w, np), *g = mrp_take(&w, m), *J = mrp_take(&w, (long)m * np);
     int i, k, found = 0;
@@ -674,10 +799,10 @@ static int mrp_fit_pose(const mrp_model *md, mrp_ws w, const double *theta,
         double cost = 0.0;
         int st;
         for (i = 0; i < np; ++i) y[i] = guess[i];
-        y[np - 1] += two_pi * (k % 6) / 6.0;
+        y[last] += two_pi * (k % 6) / 6.0;
         if (spatial) {
-            y[np - 3] += tilt[(k / 18) % 3]; /* the order of the Python runtime */
-            y[np - 2] += tilt[(k / 6) % 3];
+            y[last - 2] += tilt[(k / 18) % 3]; /* the order of the Python runtime */
+            y[last - 1] += tilt[(k / 6) % 3];
         }
         st = mrp_fit_from(md, w, theta, params, y, 4); /* unconverged fits count too */
         if (st == MRP_SINGULAR || !mrp_all_finite(y, np)) continue;
@@ -709,8 +834,8 @@ static int mrp_fit_pose(const mrp_model *md, mrp_ws w, const double *theta,
             for (i = 0; i < np; ++i) x[i] = y[i];
     }
     if (angles) {
-        const double d = x[np - 1] - guess[np - 1];
-        x[np - 1] = guess[np - 1] + (d - two_pi * floor(d / two_pi + 0.5));
+        const double d = x[last] - guess[last];
+        x[last] = guess[last] + (d - two_pi * floor(d / two_pi + 0.5));
     }
     return mrp_all_finite(x, np) ? MRP_OK : MRP_NO_CONVERGENCE;
 }

@@ -66,6 +66,9 @@ typedef struct {
      * m + npassive - 1 of closure_and_jacobian and jacobian_params, taken by every square
      * Newton system besides its legs */
     int npassive;
+    /* the platform's coordinates, the first of the pose: npose, or fewer for a robot with
+     * chain legs, whose pose is (platform pose, joint coordinates) */
+    int nplatform;
 } mrp_model;
 
 /* Doubles of workspace any runtime function but mrp_calibrate needs (compile-time constant;

@@ -192,6 +192,10 @@ def files(model, lowered) -> dict[str, str]:
         import casadi as ca
     except ImportError:
         return {}
+    if model.chain is not None:  # no straight-line indicators to convert
+        return {"casadi_manifest.json": json.dumps(
+            {"skipped": "robot with chain legs: its indicators are numeric determinants "
+                        "(runtime), not straight-line programs"}, indent=1) + "\n"}
     try:
         funcs, manifest = build_functions(ca, model, lowered)
     except ValueError as exc:  # an expression casadi has no counterpart for: no extras

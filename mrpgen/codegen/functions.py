@@ -24,6 +24,16 @@ def function_specs(model: SymbolicModel) -> list[FunctionSpec]:
                      closure_in, (g, jx)),
         FunctionSpec("ik", "Inverse kinematics: all actuator readings at pose x.", pose_in,
                      (Output("theta", tuple(model.ik), "actuator readings"),)),
+    ]
+    if model.chain is not None:  # chain robots: indicators det[E_S; Phi_z] in the runtime
+        weights, (dx, dp) = model.chain.weights, model.chain.vjp
+        specs.append(FunctionSpec(
+            "rows_vjp", "sum_rb W_rb dJ_rb / dz and / dparams (J = dg/dz, W rows x n_z).",
+            pose_in + (("W", flat(weights)),),
+            (Output("dFdx", tuple(dx), "sum W dJ/dz"),
+             Output("dFdp", tuple(dp), "sum W dJ/dparams")), static=True))
+        return specs
+    specs += [
         # every indicator alone: what traces, designs and FK checks call most
         FunctionSpec("indicators", "All distinct indicators F_S = det[r_k, k in S].", pose_in,
                      (Output("F", tuple(model.indicators), "one per delta-subset S"),)),

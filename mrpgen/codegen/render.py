@@ -92,10 +92,14 @@ def context(model: SymbolicModel, lowered: list[Lowered], model_hash: str) -> di
         "glue": model.glue is not None,
         "nminors": len(model.glue.minor_inputs) if model.glue else 0,
         "subset_minors": model.glue.subset_minors if model.glue else [],
-        "subset_rows": [list(r) for r in model.glue.subset_rows] if model.glue else [],
+        "subset_rows": ([list(r) for r in model.glue.subset_rows] if model.glue else
+                        [list(r) + list(range(robot.m, robot.m + robot.npassive))
+                         for r in model.subsets] if model.chain is not None else []),
         "ntape": len(model.glue.tape) if model.glue else 0,
         "nk": len(model.glue.minors) if model.glue else 0,
         "orientation": robot.dim,  # the pose is (position[dim], orientation...)
+        # chain robots: the configuration is (platform pose, joint coordinates)
+        "nplatform": robot.nplatform, "chain": model.chain is not None,
     }
     ctx["banner"] = env_banner().render(ctx).strip().splitlines()
     return ctx

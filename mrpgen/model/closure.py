@@ -83,6 +83,8 @@ class SymbolicModel:
     indicator_gradients: list[tuple[list[sp.Expr], list[sp.Expr]]] = field(default_factory=list)
     glue: GradientGlue | None = None
     timings: dict[str, float] = field(default_factory=dict)
+    #: chain robots (model/chain.py): the rows' adjugate-weighted VJP; indicators numeric
+    chain: object | None = None
 
 
 def rotation(space: str, x: list[sp.Symbol]) -> sp.Matrix:
@@ -193,6 +195,10 @@ def twist_row(prog: Program, k: int, w: list, arm: list) -> list:
 
 def derive(robot: RobotDescription, check_samples: int = 20) -> SymbolicModel:
     """Derive the symbolic model of ``robot``; raises MrpgenError on architectural singularity."""
+    if robot.chains:  # general serial chains: configuration z, numeric indicators
+        from .chain import derive_chain
+
+        return derive_chain(robot, check_samples)
     t0 = time.perf_counter()
     n, m, delta = len(robot.pose_names), robot.m, robot.dof
     # generated code reads in the robot's vocabulary: x_phi, th_theta2, p_LH (validated

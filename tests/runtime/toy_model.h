@@ -94,7 +94,7 @@ static const mrp_model *toy_model(void)
     static const mrp_model md = {
         3, 2, 2, 2, 3, 6, 1, 2, toy_schemes, toy_subsets, toy_nominal, toy_home, toy_smin,
         toy_smax, toy_cal, toy_closure_and_jacobian, toy_jacobian_theta, toy_jacobian_params,
-        toy_indicators_gradient, toy_ik, 0 };
+        toy_indicators_gradient, toy_ik, 0, 2 };
     return &md;
 }
 

@@ -225,6 +225,8 @@ class _Dims(NamedTuple):
     max_passive: int
     orientation: int
     npassive: int = 0
+    #: the platform's coordinates, the first of the pose (fewer than npose with chain legs)
+    nplatform: int = 0
 
     @property
     def rows(self) -> int:
@@ -235,7 +237,8 @@ class _Dims(NamedTuple):
 def _dims(model):
     d = _Dims(int(model.M), int(model.DOF), int(model.NPOSE), int(model.NPARAMS),
               int(model.NSUBSETS), int(model.MAX_PASSIVE), int(model.ORIENTATION),
-              int(getattr(model, "NPASSIVE", 0)))
+              int(getattr(model, "NPASSIVE", 0)),
+              int(getattr(model, "NPLATFORM", model.NPOSE)))
     if d.dof + d.npassive != d.npose:
         # the Newton systems are square (as in the C runtime)
         raise ValueError(f"model: DOF {d.dof} + NPASSIVE {d.npassive} != NPOSE {d.npose}")
@@ -348,6 +351,87 @@ def _det(n, a):
             for j in range(k, n):
                 a[i * n + j] -= f * a[k * n + j]
     return det
+
+
+def adjugate(n, a):
+    """(det, adj) of the n x n matrix a (row-major list, not modified), as mrp_adjugate:
+    complete-pivoting LU, adj(U) by back substitution that never divides by the last pivot;
+    rank <= n - 2 gives (0.0, zeros)."""
+    a = list(a)
+    pr, pc = list(range(n)), list(range(n))
+    sign, det = 1, 1.0
+    for k in range(n):
+        bi = bj = k
+        best = -1.0
+        for i in range(k, n):
+            for j in range(k, n):
+                v = abs(a[i * n + j])
+                if v > best:
+                    best, bi, bj = v, i, j
+        if bi != k:
+            for j in range(n):
+                a[k * n + j], a[bi * n + j] = a[bi * n + j], a[k * n + j]
+            pr[k], pr[bi] = pr[bi], pr[k]
+            sign = -sign
+        if bj != k:
+            for i in range(n):
+                a[i * n + k], a[i * n + bj] = a[i * n + bj], a[i * n + k]
+            pc[k], pc[bj] = pc[bj], pc[k]
+            sign = -sign
+        det *= a[k * n + k]
+        if a[k * n + k] == 0.0:
+            if k < n - 1:
+                return 0.0, [0.0] * (n * n)
+            break
+        for i in range(k + 1, n):
+            f = a[i * n + k] / a[k * n + k]
+            a[i * n + k] = f
+            for j in range(k + 1, n):
+                a[i * n + j] -= f * a[k * n + j]
+    V = [0.0] * (n * n)
+    for j in range(n):
+        prod = 1.0
+        for k in range(n):
+            if k != j:
+                prod *= a[k * n + k]
+        V[j * n + j] = prod
+        for i in range(j - 1, -1, -1):
+            acc = 0.0
+            for k in range(i + 1, j + 1):
+                acc += a[i * n + k] * V[k * n + j]
+            V[i * n + j] = -acc / a[i * n + i]
+    W = [1.0 if i == j else 0.0 for i in range(n) for j in range(n)]
+    for j in range(n):
+        for i in range(j + 1, n):
+            acc = 0.0
+            for k in range(j, i):
+                acc += a[i * n + k] * W[k * n + j]
+            W[i * n + j] = -acc
+    adj = [0.0] * (n * n)
+    for i in range(n):
+        for j in range(n):
+            acc = 0.0
+            for k in range(n):
+                acc += V[i * n + k] * W[k * n + j]
+            adj[pc[i] * n + pr[j]] = sign * acc
+    return sign * det, adj
+
+
+def subset_det_weights(n, nrows, rows, J):
+    """(F, W) as mrp_subset_det_weights: F = det of the rows `rows` of J (nrows x n, flat) and
+    the weights W (flat nrows x n, zero off the rows) with W[rows[i]][j] = adj[j][i]."""
+    a = [float(J[rows[i] * n + j]) for i in range(n) for j in range(n)]
+    F, adj = adjugate(n, a)
+    W = [0.0] * (nrows * n)
+    for i in range(n):
+        for j in range(n):
+            W[rows[i] * n + j] = adj[j * n + i]
+    return F, W
+
+
+def subset_det(n, rows, J):
+    """det of the rows `rows` of J (flat, n columns), as mrp_subset_det."""
+    return _det(n, [float(J[rows[i] * n + j]) for i in range(n) for j in range(n)])
 
 
 def det(a) -> float:
@@ -471,7 +555,7 @@ def _canonical_pose(d, x):
     """x's orientation in its canonical range, in place (as mrp_canonical_pose): planar phi in
     (-pi, pi]; spatial pitch in [-pi/2, pi/2] ((roll + pi, pi - pitch, yaw + pi) is the same
     rotation), roll and yaw in (-pi, pi]."""
-    o, angles = d.orientation, d.npose - d.orientation
+    o, angles = d.orientation, d.nplatform - d.orientation
     if angles == 1:
         x[o] = _wrap(x[o])
     elif angles == 3:
@@ -807,17 +891,17 @@ def fit_from(model, theta, params, x, max_iter=8):
 
 
 def _n_starts(d):
-    spatial = d.npose - d.orientation == 3
-    angles = d.orientation < d.npose
+    spatial = d.nplatform - d.orientation == 3
+    angles = d.orientation < d.nplatform
     return (6 * 9 if spatial else 6 if angles else 1), spatial, angles
 
 
 def _start(d, guess, k, spatial):
     y = list(guess)
-    y[d.npose - 1] += _TWO_PI * (k % 6) / 6.0
+    y[d.nplatform - 1] += _TWO_PI * (k % 6) / 6.0
     if spatial:
-        y[d.npose - 3] += _TILT[(k // 18) % 3]  # roll, then pitch (as the C)
-        y[d.npose - 2] += _TILT[(k // 6) % 3]
+        y[d.nplatform - 3] += _TILT[(k // 18) % 3]  # roll, then pitch (as the C)
+        y[d.nplatform - 2] += _TILT[(k // 6) % 3]
     return y
 
 
@@ -838,7 +922,6 @@ def _cost(cj, x, theta, params):
 
 
 def _fit_pose(cj, d, theta, params, guess):
-    np_ = d.npose
     n_starts, spatial, angles = _n_starts(d)
     best, found, x, cost0, y0 = _INF, False, None, _INF, None
     for k in range(n_starts):
@@ -861,8 +944,9 @@ def _fit_pose(cj, d, theta, params, guess):
                 cj, x, theta, params):
             x = y0
     if angles:
-        dd = x[np_ - 1] - guess[np_ - 1]
-        x[np_ - 1] = guess[np_ - 1] + (dd - _TWO_PI * _floor(dd / _TWO_PI + 0.5))
+        last = d.nplatform - 1
+        dd = x[last] - guess[last]
+        x[last] = guess[last] + (dd - _TWO_PI * _floor(dd / _TWO_PI + 0.5))
     return x, OK if _all_finite(x) else NO_CONVERGENCE
 
 
@@ -1113,14 +1197,14 @@ def _fit_pose_b(model, d, T, P, G):
     """_fit_pose for a batch: T (B, M) readings, G (B, NPOSE) guesses: (X, statuses). The
     starts of all records run as one batch (row r * n_starts + k: start k of record r); the
     best start of each record is then chosen in the order of the C."""
-    B, np_ = len(T), d.npose
+    B, np_, last = len(T), d.npose, d.nplatform - 1
     n_starts, spatial, angles = _n_starts(d)
     ks = np.tile(np.arange(n_starts), B)
     Y = np.repeat(G, n_starts, axis=0)
-    Y[:, np_ - 1] += np.array([_TWO_PI * (k % 6) / 6.0 for k in range(n_starts)])[ks]
+    Y[:, last] += np.array([_TWO_PI * (k % 6) / 6.0 for k in range(n_starts)])[ks]
     if spatial:
-        Y[:, np_ - 3] += np.array([_TILT[(k // 18) % 3] for k in range(n_starts)])[ks]
-        Y[:, np_ - 2] += np.array([_TILT[(k // 6) % 3] for k in range(n_starts)])[ks]
+        Y[:, last - 2] += np.array([_TILT[(k // 18) % 3] for k in range(n_starts)])[ks]
+        Y[:, last - 1] += np.array([_TILT[(k // 6) % 3] for k in range(n_starts)])[ks]
     TT = np.repeat(T, n_starts, axis=0)
     st = _fit_from_b(model, d, TT, P, Y, 4)  # unconverged fits count too
     usable = ((st != SINGULAR) & np.isfinite(Y).all(axis=1)).reshape(B, n_starts)
@@ -1151,8 +1235,8 @@ def _fit_pose_b(model, d, T, P, G):
             keep = np.isfinite(Yo).all(axis=1) & (c0 <= GUESS_FACTOR * cb)
             Xf[o[keep]] = Yo[keep]
         if angles:
-            dd = Xf[:, np_ - 1] - G[f, np_ - 1]
-            Xf[:, np_ - 1] = G[f, np_ - 1] + (dd - _TWO_PI * np.floor(dd / _TWO_PI + 0.5))
+            dd = Xf[:, last] - G[f, last]
+            Xf[:, last] = G[f, last] + (dd - _TWO_PI * np.floor(dd / _TWO_PI + 0.5))
         X[f] = Xf
         status[f] = np.where(np.isfinite(Xf).all(axis=1), OK, NO_CONVERGENCE)
     X[~found] = G[~found]
