@@ -1010,6 +1010,12 @@ class _Loader:
                 value = self.number(readings[leg.actuator], f"home.theta.{leg.actuator}")
                 fixed[chain.actuated] = robot.offset(leg) + value
             with np.errstate(all="ignore"):
+                if leg is not None and not fixed:
+                    # first with the actuated joint held at its start (the passive joints
+                    # turn the chain towards the platform point: the branch inside the
+                    # stroke), then free
+                    z[sl], _ = ch.assemble_leg(robot, chain, sl, z,
+                                               {chain.actuated: z[sl][chain.actuated]})
                 q, res = ch.assemble_leg(robot, chain, sl, z, fixed)
             scale = max(1.0, characteristic_length(robot))
             if not res <= 1e-10 * scale:

@@ -1,0 +1,170 @@
+"""The general chain path against the distance-leg path on the same machines (issue 8: "the two
+indicator paths agree"): the 4RPR and hexapod7 rewritten with chain legs
+(tests/chains/convert.py) must give the distance path's kinematics, indicator zero sets, MRPs,
+parameter sensitivities and calibration to 1e-12, in C and in Python. The two paths share only
+the runtime's Newton loops: the chain path keeps every joint coordinate, its indicator is the
+numeric det[E_S; Phi_z] with the adjugate-weighted second derivatives of Phi as gradient, the
+distance path eliminates the joints and expands det[r_k] symbolically."""
+
+from __future__ import annotations
+
+from importlib import import_module
+
+import numpy as np
+import pytest
+from chains.convert import as_chains
+from conftest import ROOT
+
+from mrpgen import description as D
+from mrpgen.codegen.build import build
+from mrpgen.experiments import design
+from mrpgen.package import load_package
+
+ROBOTS = {"fourrpr": ("4rpr.yaml", 24), "hexapod7": ("hexapod7.yaml", 8)}
+TOL = 1e-12
+
+
+@pytest.fixture(scope="module", params=list(ROBOTS))
+def pair(request, tmp_path_factory):
+    """(robot, distance package, chain package, design points, perturbed parameters)."""
+    name = request.param
+    src, n = ROBOTS[name]
+    tmp = tmp_path_factory.mktemp(f"chain_{name}")
+    path = as_chains(ROOT / "robots" / src, tmp / f"{name}chain.yaml", f"{name}chain")
+    chain = load_package(build(path, tmp / "pkg").out_dir)
+    robot = D.load(ROOT / "robots" / src)
+    dist = load_package(ROOT / "generated" / robot.name)
+    pairs = [(s, k) for s in range(len(dist.SCHEMES))
+             for k in range(len(dist.SCHEMES[s].passive))]
+    dps, _ = design.designs_near_home(dist, robot, pairs, n, seed=0)
+    assert len(dps) == n
+    p = dist.NOMINAL + np.random.default_rng(1).uniform(-1e-3, 1e-3, len(dist.NOMINAL))
+    return robot, dist, chain, dps, p
+
+
+def _complete(chain, theta, p, guess=None):
+    """The chain robot's configuration z that fits all readings (the C pose fit)."""
+    z, status = chain.c_library().fit_pose(theta, params=p, guess=guess)
+    assert status == 0
+    return z
+
+
+def test_dimensions(pair):
+    robot, dist, chain, _, _ = pair
+    # R-P (the R at the platform is the point closure); U-P = R-R-P (the S is)
+    n_joints = robot.m * (2 if robot.space == "planar" else 3)
+    assert chain.NPOSE == dist.NPOSE + n_joints
+    assert chain.NPASSIVE == robot.dim * robot.m and chain.DOF == dist.DOF
+    assert chain.SCHEMES == dist.SCHEMES and chain.SUBSETS == dist.SUBSETS
+    assert np.array_equal(chain.NOMINAL, dist.NOMINAL)
+
+
+@pytest.mark.parametrize("engine", ["python", "c"])
+def test_mrps_and_sensitivities_agree(pair, engine):
+    robot, dist, chain, dps, p = pair
+    a = dist if engine == "python" else dist.c_library()
+    b = chain if engine == "python" else chain.c_library()
+    npl = dist.NPOSE
+    for dp in dps:
+        k = dist.SCHEMES[dp.scheme].passive.index(dp.passive)
+        ra = a.mrp(dp.scheme, dp.theta, guess=dp.pose, k=k, params=p)
+        rb = b.mrp(dp.scheme, dp.theta, guess=_complete(chain, dp.theta, p), k=k, params=p)
+        assert ra.ok and rb.ok, (dp.scheme, k, ra.status, rb.status)
+        assert np.abs(ra.theta - rb.theta).max() < TOL
+        assert np.abs(ra.x - rb.x[:npl]).max() < TOL
+        assert np.abs(ra.dtheta_dparams - rb.dtheta_dparams).max() < TOL
+        # the joint coordinates close every chain: the readings are the actuated joints
+        assert np.abs(chain.closure(rb.x, rb.theta, p)).max() < 1e-13
+
+
+def test_indicator_zero_sets_agree(pair):
+    """F_chain(z(x)) = c_S(x) F_dist(x) with c_S nowhere zero near home (the legs' joint
+    blocks): the same sign pattern on random poses, and both vanish at every MRP."""
+    robot, dist, chain, dps, p = pair
+    rng = np.random.default_rng(4)
+    home = np.asarray(dist.HOME)
+    box = np.r_[np.full(robot.dim, 0.02), np.full(len(home) - robot.dim, 0.05)]
+    ratios = []
+    for _ in range(20):
+        x = home + rng.uniform(-1, 1, len(home)) * box
+        z = _complete(chain, dist.ik(x, p), p)
+        assert np.abs(z[:len(home)] - x).max() < 1e-10
+        ratios.append(chain.c_library().indicators(z, p) / dist.indicators(x, p))
+    ratios = np.array(ratios)
+    assert np.all(np.sign(ratios) == np.sign(ratios[0]))  # no zero crossing of c_S
+    assert np.all(np.abs(ratios) > 1e-6 * np.abs(ratios).max(axis=0))
+    for dp in dps:
+        si = dist.SCHEMES[dp.scheme].indicators[
+            dist.SCHEMES[dp.scheme].passive.index(dp.passive)]
+        r = dist.mrp(dp.scheme, dp.theta, guess=dp.pose,
+                     k=dist.SCHEMES[dp.scheme].passive.index(dp.passive), params=p)
+        z = _complete(chain, r.theta, p, guess=None)
+        fz = chain.c_library().indicators(z, p)
+        scale = np.abs(ratios[:, si]).mean() * np.abs(dist.indicators(home, p)[si])
+        assert abs(fz[si]) < 1e-9 * scale
+
+
+def test_indicator_gradient_matches_differences(pair):
+    """The chain path's dF/dz and dF/dparams (adjugate-weighted second derivatives) against
+    central differences of its own numeric determinant, at home and at an MRP."""
+    robot, dist, chain, dps, p = pair
+    dp = dps[0]
+    k = dist.SCHEMES[dp.scheme].passive.index(dp.passive)
+    zm = chain.mrp(dp.scheme, dp.theta, guess=_complete(chain, dp.theta, p), k=k, params=p).x
+    for z in (np.asarray(chain.HOME), zm):
+        for s in range(len(chain.SUBSETS)):
+            F, dz, dp_ = chain.indicator_gradient(s, z, p)
+            ind = chain.c_library().indicators
+            fd_z = np.array([(ind(z + h, p)[s] - ind(z - h, p)[s]) / 2e-6
+                             for h in np.eye(len(z)) * 1e-6])
+            fd_p = np.array([(ind(z, p + h)[s] - ind(z, p - h)[s]) / 2e-6
+                             for h in np.eye(len(p)) * 1e-6])
+            scale = max(np.abs(fd_z).max(), 1e-300)
+            assert np.abs(dz - fd_z).max() < 1e-6 * scale
+            assert np.abs(dp_ - fd_p).max() < 1e-6 * scale
+            c = chain.c_library().indicator_gradient(s, z, p)
+            assert c[0] == F and np.array_equal(c[1], dz) and np.array_equal(c[2], dp_)
+            assert chain.c_library().indicators(z, p)[s] == chain.indicators(z, p)[s]
+
+
+def test_forward_kinematics_agrees(pair):
+    robot, dist, chain, _, p = pair
+    rng = np.random.default_rng(7)
+    home = np.asarray(dist.HOME)
+    for s in range(len(dist.SUBSETS)):
+        x = home + rng.uniform(-0.02, 0.02, len(home))
+        th = dist.ik(x, p)
+        fa = dist.fk(th, dist.SUBSETS[s], params=p)
+        fb = chain.fk(th, chain.SUBSETS[s], params=p)
+        assert fa.ok and fb.ok
+        assert np.abs(fa.x - fb.x[:len(home)]).max() < TOL
+        assert np.abs(fa.x - x).max() < 1e-12
+
+
+def test_calibration_agrees(pair):
+    """Both calibration drivers on the same exact MRP records recover the same estimate."""
+    robot, dist, chain, dps, p = pair
+    records = []
+    for dp in dps:
+        k = dist.SCHEMES[dp.scheme].passive.index(dp.passive)
+        r = dist.mrp(dp.scheme, dp.theta, guess=dp.pose, k=k, params=p)
+        assert r.ok
+        records.append((dp.scheme, k, r.theta))
+    s = [r[0] for r in records]
+    k = [r[1] for r in records]
+    T = np.array([r[2] for r in records])
+    # the 4RPR: its calibrated parameters; hexapod7 (49 parameters, few records): the offsets,
+    # the others at the plant's values
+    names = ([n for n, c in zip(dist.PARAMETERS, dist.CALIBRATE) if c] if robot.space ==
+             "planar" else [f"L{i + 1}" for i in range(robot.m)])
+    cal = np.array([n in names for n in dist.PARAMETERS])
+    p0 = np.where(cal, dist.NOMINAL, p)
+    ca = import_module(dist.__name__ + ".calibration").calibrate(s, T, passive=k, params0=p0,
+                                                                 calibrate=names)
+    cb = import_module(chain.__name__ + ".calibration").calibrate(s, T, passive=k, params0=p0,
+                                                                  calibrate=names)
+    assert ca.status == cb.status == "converged" and ca.rank == cb.rank == len(names)
+    est_a = np.array([ca.parameters[n] for n in dist.PARAMETERS])
+    est_b = np.array([cb.parameters[n] for n in dist.PARAMETERS])
+    assert np.abs(est_a - est_b).max() < 1e-11
+    assert np.abs(est_b - p).max() < 1e-9  # exact records: the plant itself
