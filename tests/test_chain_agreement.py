@@ -20,7 +20,10 @@ from mrpgen.codegen.build import build
 from mrpgen.experiments import design
 from mrpgen.package import load_package
 
-ROBOTS = {"fourrpr": ("4rpr.yaml", 24), "hexapod7": ("hexapod7.yaml", 8)}
+#: the lower-mobility 3-RPS + UPS: the chain path's R-P-S legs keep their revolute angle, the
+#: distance path has a passive plane row per leg instead
+ROBOTS = {"fourrpr": ("4rpr.yaml", 24), "hexapod7": ("hexapod7.yaml", 8),
+          "threerps4": ("3rps4.yaml", 8)}
 TOL = 1e-12
 
 
@@ -39,7 +42,7 @@ def pair(request, tmp_path_factory):
     dps, _ = design.designs_near_home(dist, robot, pairs, n, seed=0)
     assert len(dps) == n
     p = dist.NOMINAL + np.random.default_rng(1).uniform(-1e-3, 1e-3, len(dist.NOMINAL))
-    return robot, dist, chain, dps, p
+    return robot, dist, chain, dps, p, D.load(path)
 
 
 def _complete(chain, theta, p, guess=None):
@@ -50,10 +53,10 @@ def _complete(chain, theta, p, guess=None):
 
 
 def test_dimensions(pair):
-    robot, dist, chain, _, _ = pair
-    # R-P (the R at the platform is the point closure); U-P = R-R-P (the S is)
-    n_joints = robot.m * (2 if robot.space == "planar" else 3)
-    assert chain.NPOSE == dist.NPOSE + n_joints
+    robot, dist, chain, _, _, crobot = pair
+    # R-P (the R at the platform is the point closure); U-P = R-R-P and R-P (the S is)
+    n_joints = sum({"R": 2, "U": 3}[leg.joints[0]] for leg in robot.legs)
+    assert chain.NPOSE == dist.NPOSE + n_joints == len(crobot.pose_names)
     assert chain.NPASSIVE == robot.dim * robot.m and chain.DOF == dist.DOF
     assert chain.SCHEMES == dist.SCHEMES and chain.SUBSETS == dist.SUBSETS
     assert np.array_equal(chain.NOMINAL, dist.NOMINAL)
@@ -61,7 +64,7 @@ def test_dimensions(pair):
 
 @pytest.mark.parametrize("engine", ["python", "c"])
 def test_mrps_and_sensitivities_agree(pair, engine):
-    robot, dist, chain, dps, p = pair
+    robot, dist, chain, dps, p, _ = pair
     a = dist if engine == "python" else dist.c_library()
     b = chain if engine == "python" else chain.c_library()
     npl = dist.NPOSE
@@ -80,13 +83,11 @@ def test_mrps_and_sensitivities_agree(pair, engine):
 def test_indicator_zero_sets_agree(pair):
     """F_chain(z(x)) = c_S(x) F_dist(x) with c_S nowhere zero near home (the legs' joint
     blocks): the same sign pattern on random poses, and both vanish at every MRP."""
-    robot, dist, chain, dps, p = pair
+    robot, dist, chain, dps, p, _ = pair
     rng = np.random.default_rng(4)
     home = np.asarray(dist.HOME)
-    box = np.r_[np.full(robot.dim, 0.02), np.full(len(home) - robot.dim, 0.05)]
     ratios = []
-    for _ in range(20):
-        x = home + rng.uniform(-1, 1, len(home)) * box
+    for x in _poses(dist, robot, p, rng, 20):
         z = _complete(chain, dist.ik(x, p), p)
         assert np.abs(z[:len(home)] - x).max() < 1e-10
         ratios.append(chain.c_library().indicators(z, p) / dist.indicators(x, p))
@@ -107,7 +108,7 @@ def test_indicator_zero_sets_agree(pair):
 def test_indicator_gradient_matches_differences(pair):
     """The chain path's dF/dz and dF/dparams (adjugate-weighted second derivatives) against
     central differences of its own numeric determinant, at home and at an MRP."""
-    robot, dist, chain, dps, p = pair
+    robot, dist, chain, dps, p, _ = pair
     dp = dps[0]
     k = dist.SCHEMES[dp.scheme].passive.index(dp.passive)
     zm = chain.mrp(dp.scheme, dp.theta, guess=_complete(chain, dp.theta, p), k=k, params=p).x
@@ -127,23 +128,34 @@ def test_indicator_gradient_matches_differences(pair):
             assert chain.c_library().indicators(z, p)[s] == chain.indicators(z, p)[s]
 
 
+def _poses(dist, robot, p, rng, n):
+    """Poses near home the robot can take: FK of readings 1 cm around home (on the motion
+    manifold of a lower-mobility robot too)."""
+    th0 = dist.ik(dist.HOME, p)
+    out = []
+    while len(out) < n:
+        r = dist.fk(th0 + rng.uniform(-0.01, 0.01, robot.m), dist.SUBSETS[0], params=p)
+        if r.ok:
+            out.append(r.x)
+    return out
+
+
 def test_forward_kinematics_agrees(pair):
-    robot, dist, chain, _, p = pair
+    robot, dist, chain, _, p, _ = pair
     rng = np.random.default_rng(7)
-    home = np.asarray(dist.HOME)
-    for s in range(len(dist.SUBSETS)):
-        x = home + rng.uniform(-0.02, 0.02, len(home))
+    poses = _poses(dist, robot, p, rng, len(dist.SUBSETS))
+    for s, x in enumerate(poses):
         th = dist.ik(x, p)
         fa = dist.fk(th, dist.SUBSETS[s], params=p)
         fb = chain.fk(th, chain.SUBSETS[s], params=p)
         assert fa.ok and fb.ok
-        assert np.abs(fa.x - fb.x[:len(home)]).max() < TOL
+        assert np.abs(fa.x - fb.x[:len(x)]).max() < TOL
         assert np.abs(fa.x - x).max() < 1e-12
 
 
 def test_calibration_agrees(pair):
     """Both calibration drivers on the same exact MRP records recover the same estimate."""
-    robot, dist, chain, dps, p = pair
+    robot, dist, chain, dps, p, _ = pair
     records = []
     for dp in dps:
         k = dist.SCHEMES[dp.scheme].passive.index(dp.passive)

@@ -15,14 +15,18 @@ SPATIAL_UPS = [{"type": "R", "axis": [1, 0, 0]}, {"type": "R", "axis": [0, 1, 0]
 
 
 def as_chains(src: Path, out: Path, name: str) -> Path:
-    """Rewrite every R-P-R / U-P-S leg of ``src`` as a chain leg; writes ``out``."""
+    """Rewrite every R-P-R / U-P-S / R-P-S leg of ``src`` as a chain leg; writes ``out``."""
     doc = yaml.safe_load(src.read_text())
     doc["name"] = name
     legs = []
     for leg in doc["legs"]:
         joints = tuple(leg.pop("joints"))
         leg.pop("actuated")
-        chain = {("R", "P", "R"): PLANAR_RPR, ("U", "P", "S"): SPATIAL_UPS}[joints]
+        if joints == ("R", "P", "S"):  # the base revolute about the leg's axis, P along z
+            chain = [{"type": "R", "axis": leg.pop("axis")},
+                     {"type": "P", "axis": [0, 0, 1], "actuated": True}]
+        else:
+            chain = {("R", "P", "R"): PLANAR_RPR, ("U", "P", "S"): SPATIAL_UPS}[joints]
         legs.append({**leg, "chain": [dict(j) for j in chain]})
     doc["legs"] = legs
     out.write_text(yaml.safe_dump(doc, sort_keys=False))
