@@ -102,7 +102,8 @@ def test_a_passive_chain_and_a_frame_closure_load(base_doc, tmp_path):
     doc = copy.deepcopy(base_doc)
     doc["dof"] = 2  # a passive rod (one revolute, |A3 B| long) constrains the 4RPR to 2 DOF
     doc["legs"].append({"name": "rod", "base": "A3", "platform": "B",
-                        "chain": [{"type": "R", "home": -2}], "tip": [float(np.hypot(0.15, 0.3)), 0]})
+                        "chain": [{"type": "R", "home": -2}],
+                        "tip": [float(np.hypot(0.15, 0.3)), 0]})
     robot = _load(doc, tmp_path)
     assert robot.m == 4 and len(robot.chains) == 5 and robot.npassive == 10
     assert robot.pose_names[-1] == "rod_q1"
