@@ -180,3 +180,26 @@ def test_calibration_agrees(pair):
     est_b = np.array([cb.parameters[n] for n in dist.PARAMETERS])
     assert np.abs(est_a - est_b).max() < 1e-11
     assert np.abs(est_b - p).max() < 1e-9  # exact records: the plant itself
+
+
+def test_chain_design_points_are_distance_mrps(pair):
+    """Design points of the chain robot (traced along its locked curves, mrpgen simulate's
+    default) are MRPs of the distance model too, with the same driver indicator (full
+    mobility)."""
+    robot, dist, chain, _, _, crobot = pair
+    pairs = [(s, k) for s in range(len(chain.SCHEMES))
+             for k in range(len(chain.SCHEMES[s].passive))][:6]
+    dps, _ = design.designs_near_home(chain, crobot, pairs, 4, seed=3)
+    assert len(dps) == 4
+    geo = design._Geometry(robot, dist.NOMINAL)
+    for dp in dps:
+        k = chain.SCHEMES[dp.scheme].passive.index(dp.passive)
+        x, status = dist.c_library().fit_pose(dp.theta)
+        r = dist.mrp(dp.scheme, dp.theta, guess=x, k=k)
+        assert status == 0 and r.ok
+        assert np.abs(r.theta - dp.theta).max() < 1e-12
+        assert np.abs(r.x - dp.pose[:len(r.x)]).max() < 1e-12
+        if robot.npassive == 0:  # (lower mobility: the distance path's ratio takes the
+            # passive rows in, the chain's only the readings on the motion manifold)
+            eta = geo.driver_indicator(dist, dist.SCHEMES[dp.scheme], r.x)
+            assert abs(eta - dp.driver_indicator) < 1e-9

@@ -708,11 +708,18 @@ def designs_near_home(pkg: ModuleType, robot: d.RobotDescription,
             s, k = pair
             got = None
             for _ in range(tries):
-                x = home + rngs[pair].uniform(-1.0, 1.0, npose) * box
-                P = _platform_point(robot, pkg.SCHEMES[s].passive[k], x)
-                dp = design_point(fast, robot, s, P, guess=x, k=k, dx=dx, margin=margin,
-                                  min_driver_indicator=min_driver_indicator,
-                                  max_length=HOME_MAX_LENGTH)
+                if robot.chains:  # a configuration z on a locked curve, not any pose
+                    start = chain_start(fast, pkg, robot, s, rngs[pair])
+                    if start is None:
+                        continue
+                    dp = chain_design_point(fast, pkg, robot, s, *start, k, dx, margin,
+                                            min_driver_indicator, HOME_MAX_LENGTH)
+                else:
+                    x = home + rngs[pair].uniform(-1.0, 1.0, npose) * box
+                    P = _platform_point(robot, pkg.SCHEMES[s].passive[k], x)
+                    dp = design_point(fast, robot, s, P, guess=x, k=k, dx=dx, margin=margin,
+                                      min_driver_indicator=min_driver_indicator,
+                                      max_length=HOME_MAX_LENGTH)
                 if dp.ok and _found_again(fast, pkg, dp, k) and not any(
                         o.scheme == s and o.passive == dp.passive
                         and np.abs(o.pose - dp.pose).max() < 1e-6 for o in designs):
@@ -844,3 +851,117 @@ def measure_designs(robot: d.RobotDescription, pkg: ModuleType, true_params: Seq
         else:
             records.append(res)
     return records, rejections
+
+
+# ----------------------------------------------------------------------------- chain robots
+
+#: chain robots: readings drawn within this fraction of each stroke around the home readings
+#: (+-0.05 without a stroke), then the locked curve through that configuration is traced for
+#: the watched actuator's reversals
+CHAIN_READING_BOX = 0.15
+CHAIN_TRACE_LENGTH = 1.5  # arc length traced each way (configuration coordinates)
+CHAIN_TRACE_STEP = 0.01
+
+
+def _chain_mrps(fast, sc_index: int, k: int, theta: np.ndarray, z: np.ndarray):
+    """MRPs of watched actuator k on the locked curve through z: sign changes of its
+    indicator along the C trace, refined by mrp (nearest first)."""
+    found = []
+    for direction in (1.0, -1.0):
+        curve = fast._lib.trace(sc_index, theta, z, None, CHAIN_TRACE_STEP,
+                                int(CHAIN_TRACE_LENGTH / CHAIN_TRACE_STEP), direction)
+        f = curve.indicators[:, k]
+        for j in range(len(f) - 1):
+            if f[j] == 0.0 or f[j] * f[j + 1] < 0.0:
+                res = fast.mrp(sc_index, curve.theta[j], curve.poses[j], None, k,
+                               4 * CHAIN_TRACE_STEP)
+                if res.ok and not any(np.abs(res.x - q.x).max() < 1e-9 for _, q in found):
+                    found.append((j, res))
+    return [r for _, r in sorted(found, key=lambda t: t[0])]
+
+
+def chain_design_point(fast, pkg: ModuleType, robot: d.RobotDescription, scheme: int,
+                       theta: np.ndarray, z: np.ndarray, k: int, dx: float, margin: float,
+                       min_driver_indicator: float, max_length: float
+                       ) -> DesignPoint | Rejected:
+    """A design point of a chain robot from a configuration z on the locked curve of
+    ``scheme`` (readings theta): the nearest MRP of its k-th watched actuator along the curve,
+    with the acceptance tests of :func:`design_point` (strokes, driver indicator, simple MRP,
+    curvature, clearance)."""
+    sc = pkg.SCHEMES[scheme]
+    passive, subset, driver = sc.passive[k], sc.indicators[k], sc.driver
+    p = np.asarray(pkg.NOMINAL, dtype=float)
+    P = _platform_point(robot, passive, z)
+    here = f"{robot.actuator_names[passive]} near P = {_point_text(P)}"
+
+    def reject(reason: str) -> Rejected:
+        return Rejected(P, f"{here}: {reason}")
+
+    mrps = _chain_mrps(fast, scheme, k, theta, z)
+    if not mrps:
+        return reject(f"no reversal within {CHAIN_TRACE_LENGTH:g} of the locked curve")
+    res = mrps[0]
+    x, th = np.asarray(res.x), np.asarray(res.theta)
+    P = _platform_point(robot, passive, x)
+    geo = _Geometry(robot, p)
+    if geo.lock_regular(fast, sc, x) <= 1e-8:
+        return reject("F = 0 only where the locked legs are singular")
+    bad = [f"{robot.actuator_names[q]} = {th[q]:.6g} outside [{lo:g}, {hi:g}]"
+           for q, (lo, hi) in enumerate(pkg.STROKES) if not lo <= th[q] <= hi]
+    if bad:
+        return reject("stroke: " + "; ".join(bad))
+    eta = chain_driver_indicator(fast, robot, sc, x, p, geo.scale)
+    if eta < min_driver_indicator:
+        return reject(f"driver {robot.actuator_names[driver]} near its own reversal or a "
+                      f"singularity: normalised indicator {eta:.3g} < {min_driver_indicator:g}")
+    kappa = _curvature(fast, sc, passive, x, th, p)
+    if not (math.isfinite(kappa) and abs(kappa) > 1e-6):
+        return reject(f"not a simple MRP: d2 {robot.actuator_names[passive]} / d "
+                      f"{robot.actuator_names[driver]}^2 = {kappa:.3g}")
+    clearance, limit = _clearance(fast, sc, passive, subset, x, p, geo.scale,
+                                  max_length=max_length)
+    scale, unit = _driver_scale(robot, driver, p)
+    need = math.sqrt(2.0 * dx / abs(kappa)) + 2.0 * margin * scale
+    if clearance < need:
+        return reject(f"driver {robot.actuator_names[driver]} too close to a limit: "
+                      f"{clearance * 1e3:.3g} {unit} of travel to {limit}, a sweep at dx = "
+                      f"{dx:g} needs {need * 1e3:.3g} {unit} (plateau + 2 x margin)")
+    return DesignPoint(P=P, scheme=scheme, label=sc.label, driver=driver, passive=passive,
+                       pose=x, theta=th, locked={q: float(th[q]) for q in sc.locked},
+                       kind="min" if kappa > 0 else "max", curvature=kappa,
+                       driver_indicator=eta, clearance=clearance, clearance_limit=limit,
+                       margin_scale=scale)
+
+
+def chain_driver_indicator(pkg: ModuleType, robot: d.RobotDescription, sc, z: np.ndarray,
+                           p: np.ndarray, scale: np.ndarray) -> float:
+    """The distance path's driver indicator for a chain robot: the Hadamard ratio of the
+    locked + driver readings' rows on the motion manifold, in an orthonormal basis of its
+    scaled platform coordinates (angles times L_c). For legs whose joints eliminate, these are
+    the distance rows up to a factor per row: the same value."""
+    npl, m = robot.nplatform, pkg.M
+    jac = np.asarray(pkg.jacobian_pose(z, pkg.ik(z, p), p)).reshape(-1, pkg.NPOSE)
+    phi_z = jac[m:]
+    basis = np.linalg.svd(phi_z)[2][len(phi_z):].T  # null space of Phi_z: n_z x dof
+    plat = basis[:npl] * scale[:npl, None]
+    u, sv, vt = np.linalg.svd(plat, full_matrices=False)
+    if sv[-1] <= 1e-12 * sv[0]:
+        return 0.0
+    ortho = basis @ (vt.T / sv) @ vt  # platform part orthonormal: (M^T M)^(-1/2)
+    rows = jac[list(pkg.SUBSETS[sc.driver_subset])] @ ortho
+    return float(abs(np.linalg.det(rows)) / np.prod(np.linalg.norm(rows, axis=1)))
+
+
+def chain_start(fast, pkg: ModuleType, robot: d.RobotDescription, scheme: int,
+                rng: np.random.Generator):
+    """(readings, z): a random configuration near home on a locked curve of ``scheme`` (FK of
+    the locked + driver readings drawn around the home readings), or None."""
+    sc = pkg.SCHEMES[scheme]
+    th0 = np.asarray(robot.home_theta, dtype=float)
+    width = np.array([CHAIN_READING_BOX * (hi - lo) if np.isfinite(hi - lo) else 0.05
+                      for lo, hi in pkg.STROKES])
+    theta = th0 + rng.uniform(-1.0, 1.0, len(th0)) * width
+    res = fast.fk(theta, list(pkg.SUBSETS[sc.driver_subset]), pkg.HOME, None)
+    if not res.ok:
+        return None
+    return np.asarray(fast.ik(res.x, None)), np.asarray(res.x)
