@@ -44,8 +44,9 @@ static int cmp(const void *a, const void *b)
 
 int main(void)
 {
-    enum { NP = CAT(PREFIX_UPPER, NPOSE), M = CAT(PREFIX_UPPER, M), NPAR = CAT(PREFIX_UPPER, NPARAMS) };
-    double x[NP], theta[M], params[NPAR], buf[M * NPAR + M * NP + 64], dx[NP], dp[NPAR], F;
+    enum { NP = CAT(PREFIX_UPPER, NPOSE), M = CAT(PREFIX_UPPER, M), NPAR = CAT(PREFIX_UPPER, NPARAMS),
+           ROWS = CAT(PREFIX_UPPER, M) + CAT(PREFIX_UPPER, NPASSIVE) };
+    double x[NP], theta[M], params[NPAR], buf[ROWS * NPAR + ROWS * NP + 64], dx[NP], dp[NPAR], F;
     double sink = 0.0;
     long n = 200000;
     ROBOT(nominal)(params);

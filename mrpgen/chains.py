@@ -144,15 +144,16 @@ def end_frame(space: str, chain: Chain, base, q, ops: Ops):
 
 def closure_residual(space: str, chain: Chain, base, point, platform_rot, q, ops: Ops):
     """Phi of one chain: end position - platform point (base frame), then for a frame closure
-    the orientation error (planar: end angle - phi; spatial: vee(R_x^T R_e - R_e^T R_x) / 2,
-    zero where the end frame is the platform frame's). ``platform_rot``: phi (planar) or the
-    platform's rotation matrix; ``point``: the platform point in the base frame."""
+    the orientation error vee(R_x^T R_e - R_e^T R_x) / 2 (planar: sin(end angle - phi)), zero
+    where the end frame is the platform frame's (and at half turns, far from any assembly).
+    ``platform_rot``: phi (planar) or the platform's rotation matrix; ``point``: the platform
+    point in the base frame."""
     pos, rot = end_frame(space, chain, base, q, ops)
     res = [p - b for p, b in zip(pos, point)]
     if chain.closure != "frame":
         return res
-    if space == "planar":
-        return res + [rot - platform_rot]
+    if space == "planar":  # vee(R_x^T R_e - R_e^T R_x) / 2 of a turn about z: 2 pi periodic
+        return res + [ops.sin(rot - platform_rot)]
     e = _mat([list(r) for r in zip(*platform_rot)], rot)  # R_x^T R_e
     return res + [(e[2][1] - e[1][2]) / 2, (e[0][2] - e[2][0]) / 2, (e[1][0] - e[0][1]) / 2]
 

@@ -24,6 +24,7 @@ from pathlib import Path, PurePosixPath
 import numpy as np
 import sympy as sp
 
+from . import chains as ch
 from . import description as desc
 from . import expr as ex
 from .errors import RobotFileError
@@ -39,7 +40,8 @@ MATCH = 1e-9
 SIDECAR_KEYS = {"mrpgen": True, "name": True, "title": False, "space": True, "dof": True,
                 "platform_type": False, "urdf": False, "base_frame": False,
                 "platform_frame": True, "closed_loop": True, "type": True, "name_mot": True,
-                "parameters": True, "geometry": False, "actuators": True, "home": True}
+                "parameters": True, "geometry": False, "actuators": True, "home": True,
+                "chains": False}
 ACTUATOR_KEYS = {"name": False, "leg": False, "offset": False, "stroke": False}
 GEOMETRY_KEYS = {"xyz": False, "rpy": False}
 BASE_FRAME_KEYS = {"frame": True, "rpy": False}
@@ -316,7 +318,7 @@ class _Sidecar(desc._Loader):
         dof = self.integer(doc["dof"], "dof")
         self.urdf = self.urdf_file(doc)
         model, raw = read_urdf(self.urdf)
-        self.model = model
+        self.model, self.raw = model, raw
         taken: dict[str, str] = {}
         params = self.parameters(doc["parameters"], taken)
         env = {p.name: p.nominal for p in params}
@@ -336,6 +338,12 @@ class _Sidecar(desc._Loader):
         actuated = self.name_mot(doc["name_mot"], legs)
         specs = self.actuators(doc["actuators"], doc["name_mot"])
 
+        chains = doc.get("chains", False)
+        if not isinstance(chains, bool):
+            raise self.err("chains", f"expected true or false, got {desc._kind(chains)}")
+        if chains:
+            return self.chain_robot(doc, name, title, space, ptype, dof, params, actuated,
+                                    specs, plat_f, taken)
         base_pts, plat_pts, out = {}, {}, []
         for k, (j_act, (joints, cut, kind3, place)) in enumerate(actuated):
             spec, aplace = specs[k]
@@ -372,6 +380,151 @@ class _Sidecar(desc._Loader):
                                       base_pts, plat_pts, legs_t, pose_v, digest, ptype)
         robot = self.check_home(robot, home)
         return self.check_mobility(robot)
+
+    # chain legs (chains: true) ----------------------------------------------------------
+    def chain_robot(self, doc, name, title, space, ptype, dof, params, actuated, specs,
+                    plat_f, taken) -> desc.RobotDescription:
+        """Every leg as a chain leg (docs/robot-format.md §5.2, §14.5): its URDF joints with
+        their origins (sidecar-bound ones as parameter expressions), axes and the cut, nothing
+        eliminated; the checks are the YAML loader's (assembly at home, mobility)."""
+        env = self.env
+        base_pts, plat_pts, legs, chains = {}, {}, [], []
+        for k, (j_act, (joints, cut, kind3, place)) in enumerate(actuated):
+            spec, aplace = specs[k]
+            leg_name = spec["leg"]
+            self.leg_places[f"legs[{k + 1}]"] = aplace
+            self.ident(leg_name, f"{aplace}.leg", "leg name")
+            self.unique([leg_name], [f"{aplace}.leg"], "a leg", taken)
+            actuator = self.ident(spec["name"], f"{aplace}.name", "actuator name")
+            self.unique([actuator], [f"{aplace}.name"], "an actuator", taken)
+            offset = self.expression(spec.get("offset", 0), f"{aplace}.offset", frozenset(env))
+            self.value(offset, env, f"{aplace}.offset", spec.get("offset", 0))
+            stroke = self.stroke(spec.get("stroke"), f"{aplace}.stroke")
+            a_name, b_name = f"{leg_name}_A", f"{leg_name}_B"
+            self.unique([a_name, b_name], [aplace, aplace], "a point", taken)
+            chain, b = self.urdf_chain(space, ptype, leg_name, joints, cut, kind3, j_act,
+                                       place, plat_f)
+            dim = desc.SPACES[space]
+            base_pts[a_name] = tuple(to_expr(sp.Integer(0)) for _ in range(dim))
+            plat_pts[b_name] = b
+            chains.append(ch.Chain(leg_name, a_name, b_name, *chain))
+            legs.append(desc.Leg(leg_name, a_name, b_name,
+                                 tuple(j.type for j in chains[-1].joints),
+                                 chains[-1].actuated, actuator, offset, stroke, "chain"))
+        legs_t = tuple(legs)
+        self.check_size(space, dof, legs_t, params)
+        home = self.mapping(doc["home"], "home", desc.HOME_KEYS)
+        pose_names = desc.POSE_NAMES[space, ptype]
+        pose = home["pose"]
+        if not isinstance(pose, list) or len(pose) != len(pose_names):
+            got = f"{len(pose)} values" if isinstance(pose, list) else desc._kind(pose)
+            raise self.err("home.pose", f"expected a list of {len(pose_names)} numbers "
+                           f"({', '.join(pose_names)}), got {got}")
+        pose_v = tuple(self.number(v, f"home.pose[{i + 1}]") for i, v in enumerate(pose))
+        digest = hashlib.sha256(bytes.fromhex(self.src.digest)
+                                + hashlib.sha256(self.raw).digest()).hexdigest()[:16]
+        robot = desc.RobotDescription(self.src.path, name, title, space, dof, params,
+                                      base_pts, plat_pts, legs_t, pose_v, digest, ptype,
+                                      chains=tuple(chains))
+        return self.check_chain_mobility(self.assemble_home(robot, home))
+
+    def urdf_chain(self, space, ptype, leg_name, joints, cut, kind3, j_act, place, plat_f):
+        """(joints, tip, tip_rotation, closure, actuated) of a Chain, and the platform point:
+        each URDF joint's placement in the previous joint's frame (the first in the base
+        frame), its axis in its own frame; the end at the cut's leg-side frame (3d: a point,
+        6d: a frame) or, for the chain that carries the platform, at the platform frame."""
+        tree, model = self.tree, self.model
+        frames = [model.getFrameId(model.names[j], _frame_type("JOINT")) for j in joints]
+        out, actuated = [], None
+        zero = to_expr(sp.Integer(0))
+        for i, (j, f) in enumerate(zip(joints, frames)):
+            try:
+                jt = tree.joint(j)
+            except ValueError as exc:
+                raise self.urdf_err(f"joint {_shown(model.names[j])}", str(exc)) from None
+            if i == 0:
+                rot, pos = tree.placement(f)
+                rot, pos = self.base_rot.T * rot, self.base_rot.T * (pos - self.base_pos)
+            else:
+                rot, pos = tree.relative(f, frames[i - 1])
+            axis = (jt.rot.T * jt.axis).applyfunc(lambda e: _snap(_num(e, self.subs)))
+            origin, rotation = self.chain_placement(space, rot, pos, f"joint {jt.name!r}",
+                                                    place)
+            if space == "planar":
+                if jt.letter == "R":
+                    if abs(abs(float(axis[2])) - 1) > MATCH:
+                        raise self.err(place, f"the revolute {jt.name!r} does not turn about "
+                                       "the z axis (a planar robot's revolutes are parallel "
+                                       "to z)")
+                    if float(axis[2]) < 0:
+                        raise self.err(place, f"the revolute {jt.name!r} turns about -z: a "
+                                       "planar chain's revolutes turn counter-clockwise "
+                                       "about z (flip its axis)")
+                    ax: tuple = ()
+                else:
+                    if abs(float(axis[2])) > MATCH:
+                        raise self.err(place, f"the prismatic joint {jt.name!r} does not move "
+                                       "in the xy plane")
+                    ax = tuple(to_expr(v) for v in axis[:2])
+            else:
+                ax = tuple(to_expr(v) for v in axis)
+            if j == j_act:
+                actuated = i
+            out.append(ch.ChainJoint(self.joint_ident(jt.name, place), jt.letter, ax, origin,
+                                     rotation))
+        last = frames[-1]
+        if cut is None:  # the chain carrying the platform: welded to it
+            rot, pos = tree.relative(plat_f, last)
+            closure, b = "frame", (zero,) * desc.SPACES[space]
+        else:
+            rot, pos = tree.relative(cut[0], last)
+            r2, p2 = tree.relative(cut[1], plat_f)
+            b = tuple(to_expr(_chop(sp.expand(v))) for v in p2[:desc.SPACES[space]])
+            closure = "point" if kind3 == "3d" else "frame"
+            rot = rot * r2.T  # the end frame such that it equals the platform frame
+        if closure == "frame" and ptype == "point":
+            raise self.err(place, "a point platform: close the legs with 3d closures")
+        tip, tip_rot = self.chain_placement(space, rot, pos, "the leg's end", place)
+        if closure == "point":
+            tip_rot = (zero,) * (1 if space == "planar" else 3)
+        return (tuple(out), tip, tip_rot, closure, actuated), b
+
+    def chain_placement(self, space, rot, pos, what, place):
+        """(origin, rotation) expressions of a placement: numbers for the rotation (rpy,
+        planar an angle about z), expressions for the translation."""
+        try:
+            r = np.array([[_num(v, self.subs) for v in row] for row in rot.tolist()])
+        except (TypeError, ValueError):
+            raise self.err(place, f"{what}: rotation not a number") from None
+        if any(not rot[i, j].is_number for i in range(3) for j in range(3)):
+            raise self.err(place, f"{what}: a rotation bound to parameters is not supported "
+                           "for chain legs (bind xyz only)")
+        pos = pos.applyfunc(lambda e: _chop(sp.expand(e)))
+        if space == "planar":
+            if abs(r[2, 2] - 1) > MATCH:
+                raise self.err(place, f"{what} is turned out of the xy plane (a planar robot's "
+                               "joint frames turn about z only)")
+            angle = float(np.arctan2(r[1, 0], r[0, 0]))
+            return (tuple(to_expr(v) for v in pos[:2]),
+                    (to_expr(_snap(angle)),))
+        pitch = float(np.arcsin(np.clip(-r[2, 0], -1.0, 1.0)))
+        roll = float(np.arctan2(r[2, 1], r[2, 2]))
+        yaw = float(np.arctan2(r[1, 0], r[0, 0]))
+        if abs(abs(r[2, 0]) - 1) < 1e-9:  # gimbal lock: roll absorbed in yaw
+            roll, yaw = 0.0, float(np.arctan2(-r[0, 1], r[1, 1]))
+        check = np.array(ch.rpy_matrix(ch.numeric_ops({}), roll, pitch, yaw), dtype=float)
+        if np.abs(check - r).max() > 1e-9:
+            raise self.err(place, f"{what}: rotation is not orthonormal")
+        return (tuple(to_expr(v) for v in pos),
+                tuple(to_expr(_snap(a)) for a in (roll, pitch, yaw)))
+
+    def joint_ident(self, name: str, place: str) -> str:
+        """A URDF joint name as a chain joint name (an identifier)."""
+        if not desc.IDENT.fullmatch(name) or name in desc.RESERVED:
+            raise self.err(place, f"URDF joint {_shown(name)} is not an identifier (letters, "
+                           "digits, underscore): chain legs name their coordinates after the "
+                           "URDF joints")
+        return name
 
     # sidecar pieces ---------------------------------------------------------------------
     def geometry(self, value, env) -> dict:

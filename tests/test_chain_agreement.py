@@ -12,29 +12,43 @@ from importlib import import_module
 
 import numpy as np
 import pytest
-from chains.convert import as_chains
+from chains.convert import as_chains, urdf_as_chains
 from conftest import ROOT
 
 from mrpgen import description as D
+from mrpgen import expr as ex
 from mrpgen.codegen.build import build
 from mrpgen.experiments import design
 from mrpgen.package import load_package
 
-#: the lower-mobility 3-RPS + UPS: the chain path's R-P-S legs keep their revolute angle, the
-#: distance path has a passive plane row per leg instead
-ROBOTS = {"fourrpr": ("4rpr.yaml", 24), "hexapod7": ("hexapod7.yaml", 8),
-          "threerps4": ("3rps4.yaml", 8)}
+#: (distance description, chain description maker, design points). The lower-mobility 3-RPS
+#: + UPS: the chain path's R-P-S legs keep their revolute angle, the distance path has a passive
+#: plane row per leg instead. The URDF robots with `chains: true`: every URDF joint kept (the
+#: leg carrying the platform welded to it: a frame closure); 4rrr's are crank legs.
+ROBOTS = {
+    "fourrpr": ("4rpr.yaml", lambda tmp: (as_chains(ROOT / "robots" / "4rpr.yaml",
+                                                    tmp / "c.yaml", "fourrprchain"), None), 24),
+    "hexapod7": ("hexapod7.yaml", lambda tmp: (as_chains(ROOT / "robots" / "hexapod7.yaml",
+                                                         tmp / "c.yaml", "hexachain"), None), 8),
+    "threerps4": ("3rps4.yaml", lambda tmp: (as_chains(ROOT / "robots" / "3rps4.yaml",
+                                                       tmp / "c.yaml", "rpschain"), None), 8),
+    "fourrpr_urdf": ("4rpr.yaml", lambda tmp: (ROOT / "robots" / "4rpr.urdf", urdf_as_chains(
+        ROOT / "robots" / "4rpr.loops.yml", tmp / "c.yml", "fourrprurdfchain")), 12),
+    "fourrrr_urdf": ("4rrr.yaml", lambda tmp: (ROOT / "robots" / "4rrr.urdf", urdf_as_chains(
+        ROOT / "robots" / "4rrr.loops.yml", tmp / "c.yml", "fourrrrurdfchain")), 10),
+}
 TOL = 1e-12
 
 
 @pytest.fixture(scope="module", params=list(ROBOTS))
 def pair(request, tmp_path_factory):
-    """(robot, distance package, chain package, design points, perturbed parameters)."""
+    """(robot, distance package, chain package, design points, perturbed parameters, chain
+    robot)."""
     name = request.param
-    src, n = ROBOTS[name]
+    src, make, n = ROBOTS[name]
     tmp = tmp_path_factory.mktemp(f"chain_{name}")
-    path = as_chains(ROOT / "robots" / src, tmp / f"{name}chain.yaml", f"{name}chain")
-    chain = load_package(build(path, tmp / "pkg").out_dir)
+    path, closures = make(tmp)
+    chain = load_package(build(path, tmp / "pkg", closures=closures).out_dir)
     robot = D.load(ROOT / "robots" / src)
     dist = load_package(ROOT / "generated" / robot.name)
     pairs = [(s, k) for s in range(len(dist.SCHEMES))
@@ -42,7 +56,7 @@ def pair(request, tmp_path_factory):
     dps, _ = design.designs_near_home(dist, robot, pairs, n, seed=0)
     assert len(dps) == n
     p = dist.NOMINAL + np.random.default_rng(1).uniform(-1e-3, 1e-3, len(dist.NOMINAL))
-    return robot, dist, chain, dps, p, D.load(path)
+    return robot, dist, chain, dps, p, D.load(path, closures)
 
 
 def _complete(chain, theta, p, guess=None):
@@ -54,10 +68,10 @@ def _complete(chain, theta, p, guess=None):
 
 def test_dimensions(pair):
     robot, dist, chain, _, _, crobot = pair
-    # R-P (the R at the platform is the point closure); U-P = R-R-P and R-P (the S is)
-    n_joints = sum({"R": 2, "U": 3}[leg.joints[0]] for leg in robot.legs)
+    n_joints = sum(len(c.joints) for c in crobot.chains)
     assert chain.NPOSE == dist.NPOSE + n_joints == len(crobot.pose_names)
-    assert chain.NPASSIVE == robot.dim * robot.m and chain.DOF == dist.DOF
+    assert chain.NPASSIVE == sum(c.rows(robot.space) for c in crobot.chains)
+    assert chain.DOF == dist.DOF
     assert chain.SCHEMES == dist.SCHEMES and chain.SUBSETS == dist.SUBSETS
     assert np.array_equal(chain.NOMINAL, dist.NOMINAL)
 
@@ -165,10 +179,8 @@ def test_calibration_agrees(pair):
     s = [r[0] for r in records]
     k = [r[1] for r in records]
     T = np.array([r[2] for r in records])
-    # the 4RPR: its calibrated parameters; hexapod7 (49 parameters, few records): the offsets,
-    # the others at the plant's values
-    names = ([n for n, c in zip(dist.PARAMETERS, dist.CALIBRATE) if c] if robot.space ==
-             "planar" else [f"L{i + 1}" for i in range(robot.m)])
+    # the actuators' offsets (few records), the others at the plant's values
+    names = sorted({n for leg in robot.legs for n in ex.names_in(leg.offset)})
     cal = np.array([n in names for n in dist.PARAMETERS])
     p0 = np.where(cal, dist.NOMINAL, p)
     ca = import_module(dist.__name__ + ".calibration").calibrate(s, T, passive=k, params0=p0,

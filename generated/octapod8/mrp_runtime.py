@@ -845,39 +845,48 @@ def trace(model, scheme, theta, params, start, step, n_steps, direction=1) -> Tr
 # ---------------------------------------------------------------- pose fit
 
 
-def _fit_from(cj, d, theta, params, x, max_iter):
-    """Gauss-Newton on all closure residuals from x (a list, in place), as mrp_fit_from."""
+def _fit_from(cj, d, theta, params, x, max_iter, first=0):
+    """Gauss-Newton on all closure residuals from x (a list, in place) in the coordinates
+    first.. (the others held), as mrp_fit_part / mrp_fit_from."""
     np_, m = d.npose, d.rows
+    n = np_ - first
     for _it in range(max_iter):
         step, size = 0.0, 1.0
         g, J = cj(x, theta, params)
         g, J = _fl(g), _fl(J)
-        b = [0.0] * np_
-        a = [0.0] * (np_ * np_)
-        for i in range(np_):
+        b = [0.0] * n
+        a = [0.0] * (n * n)
+        for i in range(n):
             bi = 0.0
             for r in range(m):
-                bi -= J[r * np_ + i] * g[r]
+                bi -= J[r * np_ + first + i] * g[r]
             b[i] = bi
-            for j in range(np_):
+            for j in range(n):
                 s = 0.0
                 for r in range(m):
-                    s += J[r * np_ + i] * J[r * np_ + j]
-                a[i * np_ + j] = s
-        if _solve(np_, a, b, 1) != OK:
+                    s += J[r * np_ + first + i] * J[r * np_ + first + j]
+                a[i * n + j] = s
+        if _solve(n, a, b, 1) != OK:
             return SINGULAR
-        for i in range(np_):
-            x[i] += b[i]
+        for i in range(n):
+            x[first + i] += b[i]
             if abs(b[i]) > step:
                 step = abs(b[i])
-            if abs(x[i]) > size:
-                size = abs(x[i])
+            if abs(x[first + i]) > size:
+                size = abs(x[first + i])
         if not math.isfinite(step):
             return NO_CONVERGENCE
         # a starting guess for mrp, which refines it
         if step <= 1e-8 * size:
             return OK
     return NO_CONVERGENCE
+
+
+def _fit_start(cj, d, theta, params, x):
+    """A start of fit_pose, as mrp_fit_start: chain legs' joints first (platform held)."""
+    if d.nplatform < d.npose:
+        _fit_from(cj, d, theta, params, x, 4, d.nplatform)
+    return _fit_from(cj, d, theta, params, x, 4)
 
 
 def fit_from(model, theta, params, x, max_iter=8):
@@ -926,7 +935,7 @@ def _fit_pose(cj, d, theta, params, guess):
     best, found, x, cost0, y0 = _INF, False, None, _INF, None
     for k in range(n_starts):
         y = _start(d, guess, k, spatial)
-        st = _fit_from(cj, d, theta, params, y, 4)  # unconverged fits count too
+        st = _fit_start(cj, d, theta, params, y)  # unconverged fits count too
         if st == SINGULAR or not _all_finite(y):
             continue
         cost = _cost(cj, y, theta, params)

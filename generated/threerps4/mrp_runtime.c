@@ -742,37 +742,55 @@ static int mrp_trace(const mrp_model *md, mrp_ws w, int scheme, const double *th
 
 /* ---------------------------------------------------------------- pose fit */
 
-/* Gauss-Newton on all closure residuals from x (in place), at most max_iter steps. */
-static int mrp_fit_from(const mrp_model *md, mrp_ws w, const double *theta,
-    const double *params, double *x, int max_iter)
+/* Gauss-Newton on all closure residuals from x (in place), at most max_iter steps, in the
+ * coordinates first .. npose - 1 (the others held). */
+static int mrp_fit_part(const mrp_model *md, mrp_ws w, const double *theta,
+    const double *params, double *x, int max_iter, int first)
 {
     const int np = md->npose, m = md->m + md->npassive; /* every closure row */
+    const int n = np - first;
     double *g = mrp_take(&w, m), *J = mrp_take(&w, (long)m * np);
     double *a = mrp_take(&w, (long)np * np), *b = mrp_take(&w, np);
     int i, j, r, it;
     for (it = 0; it < max_iter; ++it) {
         double step = 0.0, size = 1.0;
         md->closure_and_jacobian(x, theta, params, g, J);
-        for (i = 0; i < np; ++i) {
+        for (i = 0; i < n; ++i) {
             b[i] = 0.0;
-            for (r = 0; r < m; ++r) b[i] -= J[r * np + i] * g[r];
-            for (j = 0; j < np; ++j) {
+            for (r = 0; r < m; ++r) b[i] -= J[r * np + first + i] * g[r];
+            for (j = 0; j < n; ++j) {
                 double s = 0.0;
-                for (r = 0; r < m; ++r) s += J[r * np + i] * J[r * np + j];
-                a[i * np + j] = s;
+                for (r = 0; r < m; ++r) s += J[r * np + first + i] * J[r * np + first + j];
+                a[i * n + j] = s;
             }
         }
-        if (mrp_solve(np, a, b) != MRP_OK) return MRP_SINGULAR;
-        for (i = 0; i < np; ++i) {
-            x[i] += b[i];
+        if (mrp_solve(n, a, b) != MRP_OK) return MRP_SINGULAR;
+        for (i = 0; i < n; ++i) {
+            x[first + i] += b[i];
             if (fabs(b[i]) > step) step = fabs(b[i]);
-            if (fabs(x[i]) > size) size = fabs(x[i]);
+            if (fabs(x[first + i]) > size) size = fabs(x[first + i]);
         }
         if (!isfinite(step)) return MRP_NO_CONVERGENCE;
         /* a starting guess for mrp, which refines it */
         if (step <= 1e-8 * size) return MRP_OK;
     }
     return MRP_NO_CONVERGENCE;
+}
+
+static int mrp_fit_from(const mrp_model *md, mrp_ws w, const double *theta,
+    const double *params, double *x, int max_iter)
+{
+    return mrp_fit_part(md, w, theta, params, x, max_iter, 0);
+}
+
+/* A start of mrp_fit_pose: a robot with chain legs first fits its joint coordinates to the
+ * start's platform pose (held; 4 steps: each chain closes at that pose as well as the readings
+ * allow), then everything (4 steps); other robots everything only. */
+static int mrp_fit_start(const mrp_model *md, mrp_ws w, const double *theta,
+    const double *params, double *x)
+{
+    if (md->nplatform < md->npose) (void)mrp_fit_part(md, w, theta, params, x, 4, md->nplatform);
+    return mrp_fit_from(md, w, theta, params, x, 4);
 }
 
 /* Pose that best fits all readings: Gauss-Newton from guess and from 5 more starts with the
@@ -804,7 +822,7 @@ static int mrp_fit_pose(const mrp_model *md, mrp_ws w, const double *theta,
             y[last - 2] += tilt[(k / 18) % 3]; /* the order of the Python runtime */
             y[last - 1] += tilt[(k / 6) % 3];
         }
-        st = mrp_fit_from(md, w, theta, params, y, 4); /* unconverged fits count too */
+        st = mrp_fit_start(md, w, theta, params, y); /* unconverged fits count too */
         if (st == MRP_SINGULAR || !mrp_all_finite(y, np)) continue;
         md->closure_and_jacobian(y, theta, params, g, J);
         for (i = 0; i < m; ++i) cost += g[i] * g[i];
@@ -824,7 +842,7 @@ static int mrp_fit_pose(const mrp_model *md, mrp_ws w, const double *theta,
         /* the guess's own start, refined the same way: kept when it fits about as well */
         double c0 = 0.0, cb = 0.0;
         for (i = 0; i < np; ++i) y[i] = guess[i];
-        mrp_fit_from(md, w, theta, params, y, 4);
+        mrp_fit_start(md, w, theta, params, y);
         mrp_fit_from(md, w, theta, params, y, 8);
         md->closure_and_jacobian(x, theta, params, g, J);
         for (i = 0; i < m; ++i) cb += g[i] * g[i];

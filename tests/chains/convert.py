@@ -31,3 +31,12 @@ def as_chains(src: Path, out: Path, name: str) -> Path:
     doc["legs"] = legs
     out.write_text(yaml.safe_dump(doc, sort_keys=False))
     return out
+
+
+def urdf_as_chains(sidecar: Path, out: Path, name: str) -> Path:
+    """The URDF sidecar ``sidecar`` with ``chains: true`` (every leg a chain leg) and ``name``."""
+    doc = yaml.safe_load(sidecar.read_text())
+    doc["name"] = name
+    doc["chains"] = True
+    out.write_text(yaml.safe_dump(doc, sort_keys=False))
+    return out
