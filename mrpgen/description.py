@@ -699,8 +699,9 @@ class _Loader:
                 supported = ", ".join(f"{'-'.join(c)} (joint {p} actuated)" for c, (p, _)
                                       in sorted(DISTANCE_CHAINS[space].items()))
                 raise self.err(place, f"unsupported {space} chain {'-'.join(chain)} with joint "
-                               f"{act} actuated (this version supports {supported}: legs "
-                               "whose passive joints reduce to one distance equation)")
+                               f"{act} actuated (distance legs are {supported}: legs "
+                               "whose passive joints reduce to one distance equation; write "
+                               "any other chain of R and P joints as a chain leg, `chain:`)")
             extra = self.kind_fields(spec, place, space, kind, env)
             actuator = self.ident(spec["actuator"], f"{place}.actuator", "actuator name")
             self.unique([actuator], [f"{place}.actuator"], "an actuator", taken)

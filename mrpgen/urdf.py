@@ -742,8 +742,9 @@ class _Sidecar(desc._Loader):
                 where = "type" + place[len("closed_loop"):]
             raise self.err(where, f"the leg of {model.names[j_act]!r} is the {space} chain "
                            f"{'-'.join(chain_s)} with joint {act_pos + 1} actuated{hint}; "
-                           f"this version supports {supported}: legs whose passive joints "
-                           "reduce to one distance equation")
+                           f"distance legs are {supported}: legs whose passive joints "
+                           "reduce to one distance equation; `chains: true` in the sidecar "
+                           "keeps every joint instead (any chain)")
         # the leg's end point (centre of its last point joint) in the root frame and on the
         # platform; distances inside the leg are taken in the leg's own link frames
         rb, pb = self.base_rot, self.base_pos
