@@ -236,6 +236,16 @@ def candidate_records(robot, pkg, per_scheme: int | None = None, seed: int = 0,
     strokes, the driver regular there (normalised indicator >= 0.05; planar 0.1) and the
     MRP found again from its readings alone as the calibration driver does; ``per_scheme``
     (default 4) per scheme (``method='random'`` uses this sampler for a planar robot too)."""
+    if robot.chains:  # configurations are not any pose: design points traced near home
+        from .experiments import design
+
+        pairs = [(s, k) for s, sc in enumerate(pkg.SCHEMES) for k in range(len(sc.passive))]
+        dps, _ = design.designs_near_home(pkg, robot, pairs, (per_scheme or 4) * len(pairs),
+                                          seed, dx=1e-4)
+        points = [(dp.scheme, pkg.SCHEMES[dp.scheme].passive.index(dp.passive), dp.theta,
+                   dp.pose, f"{dp.scheme}:{j}") for j, dp in enumerate(dps)]
+        return _from_points(pkg, points, None, "candidate design points traced near home "
+                            "(design.py, chain legs)")
     if (method or ("design" if robot.space == "planar" else "random")) == "design":
         from .experiments import design
 

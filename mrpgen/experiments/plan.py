@@ -61,8 +61,9 @@ def candidates(robot, pkg, names=None, dx: float = 1e-4, grid: int = GRID,
                min_driver_indicator: float | None = None, seed: int = 0,
                per_pair: int = PER_PAIR) -> Candidates:
     """Accepted design points of every scheme and passive actuator (module docstring, 1):
-    planar robots on a grid of the passive platform point, spatial ones near home."""
-    if robot.space != "planar":
+    planar robots on a grid of the passive platform point, spatial ones (and robots with chain
+    legs, whose configurations are not any pose) near home."""
+    if robot.space != "planar" or robot.chains:
         return spatial_candidates(robot, pkg, names, dx, seed, per_pair, min_driver_indicator)
     if min_driver_indicator is None:
         min_driver_indicator = D.MIN_DRIVER_INDICATOR
