@@ -206,6 +206,18 @@ BAD = [
                                                    + "-->\n</robot>"),
      None, "urdf", None, "file larger than 1000000 bytes: not a URDF"),
     ("urdf_not_text", "4rpr", lambda t: "<robot \udcff", None, "urdf", None, "not UTF-8"),
+    # chain legs (chains: true)
+    ("chains_not_bool", "4rpr", None, _sub("dof: 3", "dof: 3\nchains: 1"), "loops", "chains",
+     "expected true or false"),
+    ("chains_rotation_bound", "4rpr", None,
+     lambda t: _sub("dof: 3", "dof: 3\nchains: true")(
+         _sub("A2: {xyz: [LH, 0, 0]}", "A2: {xyz: [LH, 0, 0], rpy: [0, 0, LH - 0.5]}")(t)),
+     "loops", "closed_loop[1]", "a rotation bound to parameters is not supported"),
+    ("chains_revolute_not_planar", "4rpr", _sub('<axis xyz="0 0 1"/>', '<axis xyz="1 0 0"/>'),
+     _sub("dof: 3", "dof: 3\nchains: true"), "loops", "platform_frame",
+     "does not turn about the z axis"),
+    ("chains_dof_wrong", "4rpr", None, _sub("dof: 3", "dof: 2\nchains: true"), "loops", "dof",
+     "declared dof 2 but the mobility"),
 ]
 
 
