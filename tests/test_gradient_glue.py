@@ -51,7 +51,7 @@ def test_cofactors_against_numpy(pkg):
     for rank in (n, n - 1, n - 2):
         for _ in range(5):
             a = rng.standard_normal((n, rank)) @ rng.standard_normal((rank, n))
-            det, c = pkg._cofactors_raw(a.ravel().tolist(), first_column_minors(a))
+            det, c = pkg._cofactors_raw(*a.tolist(), first_column_minors(a))
             c = np.array(c).reshape(n, n)
             scale = np.abs(cofactor_matrix(a)).max() + np.abs(a).max() ** (n - 1) * 1e-3
             if rank == n:
@@ -143,3 +143,61 @@ def test_glue_with_passive_constraint_rows(tmp_path):
         fx, fp = fd_gradient(pkg, s, x, p)
         scale = np.abs(np.r_[fx, fp]).max()
         assert np.abs(dFdx - fx).max() < 1e-6 * scale and np.abs(dFdp - fp).max() < 1e-6 * scale
+
+
+
+def raw_gradient(pkg, name: str, s: int, x: np.ndarray, p: np.ndarray, into: str = ""):
+    """(status, F, dFdx, dFdp) of the C <robot>_<name>(s, x, params, F, dFdx, dFdp) called on
+    raw buffers; ``into`` "x" / "p": dFdx / dFdp written over that input, in place."""
+    import ctypes
+
+    fn = getattr(pkg.c_library()._lib, f"{pkg.NAME}_{name}")
+    fn.restype = ctypes.c_int
+    xb, pb = np.array(x, dtype=float), np.array(p, dtype=float)
+    F = np.empty(len(pkg.SUBSETS) if name == "indicators_gradient" else 1)
+    dx = xb if into == "x" else np.empty(len(xb))
+    dp = pb if into == "p" else np.empty(len(pb))
+    ptr = lambda a: a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))  # noqa: E731
+    status = fn(ctypes.c_int(s), ptr(xb), ptr(pb), ptr(F), ptr(dx), ptr(dp))
+    return status, F, dx, dp
+
+
+@pytest.mark.parametrize("name", ["indicator_gradient", "indicators_gradient"])
+def test_glued_gradient_in_place(pkg, name):
+    """The kernels read their private scratch where needed and write it where computed, but
+    every read of x and params comes before the first write of a caller's output: a gradient
+    written over its own input (dFdx into x, dFdp into params) equals central differences of
+    the indicator, as the out-of-place call does."""
+    rng = np.random.default_rng(11)
+    p = np.array(pkg.NOMINAL)
+    for s in (0, len(pkg.SUBSETS) - 1):
+        x = np.array(pkg.HOME) + rng.uniform(-1, 1, len(pkg.HOME)) * 0.02
+        fx, fp = fd_gradient(pkg, s, x, p)
+        scale = np.abs(np.r_[fx, fp]).max()
+        for into in ("", "x", "p"):
+            status, F, dx, dp = raw_gradient(pkg, name, s, x, p, into)
+            assert status == 0, (s, into)
+            assert np.abs(dx - fx).max() < 1e-6 * scale, (s, into)
+            assert np.abs(dp - fp).max() < 1e-6 * scale, (s, into)
+            assert abs(F[s if name == "indicators_gradient" else 0]
+                       - pkg.indicators(x, p)[s]) <= 1e-12 * scale, (s, into)
+
+
+def test_glued_gradient_never_returns_non_finite(pkg):
+    """A parameter of a leg outside the subset set to inf or NaN: F_s is finite, the rows'
+    vector-Jacobian product is not (zero weights times non-finite rows); the glue's one-sum
+    check must report it (a status), never OK with a non-finite gradient."""
+    p0 = np.array(pkg.NOMINAL)
+    x = np.array(pkg.HOME)
+    s = 0
+    outside = [k for k in range(pkg.M) if k not in pkg.SUBSETS[s]][0]
+    names = [n for n in pkg.PARAMETERS if n[1:] == f"{outside + 1}x" and n[0] == "b"]
+    j = pkg.PARAMETERS.index(names[0])
+    for bad in (np.inf, -np.inf, np.nan):
+        p = p0.copy()
+        p[j] = bad
+        F = pkg.indicators(x, p)
+        assert np.isfinite(F[s]) and not np.isfinite(F).all()
+        status, F1, dx, dp = raw_gradient(pkg, "indicator_gradient", s, x, p)
+        assert np.isfinite(F1[0])
+        assert status != pkg.OK or np.isfinite(np.r_[dx, dp]).all(), (bad, status)

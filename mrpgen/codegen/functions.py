@@ -40,23 +40,31 @@ def function_specs(model: SymbolicModel) -> list[FunctionSpec]:
                           Output("dFdp", tuple(dfdp), f"dF_{s}/dparams")), static=True))
         return specs
     # many subsets: any subset's gradient from three shared kernels (model.GradientGlue), glued
-    # in the templates; nothing per subset is generated
+    # in the templates; nothing per subset is generated. One input array per matrix row (A_i,
+    # W_k): the glue passes rows of R and of C where they are, and one row of zeros for the legs
+    # outside the subset. All arrays but x, params and the user's outputs are the glue's own
+    # (private: the C reads them where needed and writes them where computed); the glue checks
+    # the gradient's finiteness itself (one sum)
+    a_rows = tuple((f"A{i}", tuple(r)) for i, r in enumerate(glue.cofactor_inputs))
+    w_rows = tuple((f"W{k}", tuple(r)) for k, r in enumerate(glue.weights))
     specs += [
         FunctionSpec("indicators_rows", "All indicators F_S = det[r_k, k in S], the rows, the "
                      "first-column minors and the rows' tape.", pose_in,
                      (Output("F", tuple(model.indicators), "one per delta-subset S"), rows,
                       Output("K", tuple(glue.minors), "minors of sizes 2..delta-1", checked=False),
                       Output("T", tuple(glue.tape), "forward values of the rows", checked=False)),
-                     static=True),
-        FunctionSpec("cofactors", "Determinant and cofactors of a delta x delta matrix from its "
-                     "first-column minors.",
-                     (("A", flat(glue.cofactor_inputs)), ("K", tuple(glue.minor_inputs))),
+                     static=True, private=("R", "K", "T")),
+        FunctionSpec("cofactors", "Determinant and cofactors of a delta x delta matrix (rows A_i)"
+                     " from its first-column minors.",
+                     a_rows + (("K", tuple(glue.minor_inputs)),),
                      (Output("det", (glue.determinant,), "det A"),
                       Output("C", flat(glue.cofactors), "dDet/dA_ij, row-major",
-                             checked=False)), static=True),
-        FunctionSpec("rows_vjp", "sum_kb W_kb d r_kb / dx and / dparams (W m x n_pose).",
-                     pose_in + (("W", flat(glue.weights)), ("T", tuple(glue.tape))),
-                     (Output("dFdx", tuple(glue.vjp[0]), "sum W dR/dx"),
-                      Output("dFdp", tuple(glue.vjp[1]), "sum W dR/dparams")), static=True),
+                             checked=False)),
+                     static=True, private=tuple(a for a, _ in a_rows) + ("K", "det", "C")),
+        FunctionSpec("rows_vjp", "sum_kb W_kb d r_kb / dx and / dparams (W_k: row k's weights).",
+                     pose_in + w_rows + (("T", tuple(glue.tape)),),
+                     (Output("dFdx", tuple(glue.vjp[0]), "sum W dR/dx", checked=False),
+                      Output("dFdp", tuple(glue.vjp[1]), "sum W dR/dparams", checked=False)),
+                     static=True, private=tuple(w for w, _ in w_rows) + ("T",)),
     ]
     return specs

@@ -9,6 +9,7 @@ from .. import __version__
 from ..model import SymbolicModel
 from ..model.schemes import scheme_label
 from .escape import FILTERS
+from .layout import interleaved_lines
 from .printers import CPrinter, PyPrinter
 from .sources import runtime_files, template_dir
 from .spec import Lowered
@@ -27,6 +28,8 @@ def environment() -> jinja2.Environment:
 def c_lines(f: Lowered, printer: CPrinter) -> list[str]:
     """The C body: reads, statements, and the writes of non-zero entries (the outputs holding
     zeros are cleared by a loop first: a sparse Jacobian is not a column of `= 0.0` lines)."""
+    if f.spec.private:
+        return interleaved_lines(f, printer)
     lines = [f"const double {s} = {arr}[{i}];" for arr, i, s in f.reads]
     lines += [f"const double {s} = {printer.doprint(e)};" for s, e in f.body]
     for o in f.spec.outputs:

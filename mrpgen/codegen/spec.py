@@ -34,6 +34,10 @@ class FunctionSpec:
     inputs: tuple[tuple[str, tuple[sp.Symbol, ...]], ...]
     outputs: tuple[Output, ...]
     static: bool = False  # internal helper (C: static, not in the header)
+    #: arrays that are the caller's own scratch, never overlapping another argument: the C
+    #: reads them where first needed and writes them where computed (codegen.layout); empty:
+    #: every read first, every write last
+    private: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
