@@ -61,10 +61,12 @@ def function_specs(model: SymbolicModel) -> list[FunctionSpec]:
                       Output("C", flat(glue.cofactors), "dDet/dA_ij, row-major",
                              checked=False)),
                      static=True, private=tuple(a for a, _ in a_rows) + ("K", "det", "C")),
-        FunctionSpec("rows_vjp", "sum_kb W_kb d r_kb / dx and / dparams (W_k: row k's weights).",
-                     pose_in + w_rows + (("T", tuple(glue.tape)),),
+        FunctionSpec("rows_vjp", "sum_kb W_kb d r_kb / dx and / dparams (W_k: row k's weights) "
+                     "from the rows R and the tape.",
+                     pose_in + w_rows + (("R", flat(model.indicator_rows)),
+                                         ("T", tuple(glue.tape))),
                      (Output("dFdx", tuple(glue.vjp[0]), "sum W dR/dx", checked=False),
                       Output("dFdp", tuple(glue.vjp[1]), "sum W dR/dparams", checked=False)),
-                     static=True, private=tuple(w for w, _ in w_rows) + ("T",)),
+                     static=True, private=tuple(w for w, _ in w_rows) + ("R", "T")),
     ]
     return specs

@@ -46,8 +46,8 @@ class GradientGlue:
     * cofactors of a generic n x n matrix A from its first-column minors (``minor_inputs``:
       the subset's minors, gathered through ``subset_minors``): the reverse pass of its Laplace
       expansion only, division-free, so exact where R_S is singular (at the MRP);
-    * the rows' vector-Jacobian product sum_kb W_kb d r_kb / d(x, params) from the tape: the
-      reverse pass only.
+    * the rows' vector-Jacobian product sum_kb W_kb d r_kb / d(x, params) from R and the tape:
+      the reverse pass only.
     """
 
     subset_rows: list[tuple[int, ...]]  # per subset: its rows of R (legs, then passive rows)
@@ -58,7 +58,7 @@ class GradientGlue:
     determinant: sp.Expr
     cofactors: list[list[sp.Expr]]
     weights: list[list[sp.Symbol]]  # W_kb, m x n
-    tape: list[sp.Symbol]  # forward program values the reverse pass reads
+    tape: list[sp.Symbol]  # forward program values the reverse pass reads (but R's entries)
     vjp: tuple[list[sp.Expr], list[sp.Expr]]  # sum W dR/dx, sum W dR/dparams
 
 
@@ -307,7 +307,9 @@ def gradient_glue(prog: Program, rows: list[list[sp.Expr]], wrt: list[sp.Symbol]
     grad = prog.gradient(seed, wrt, cache, name="v")
     read = set().union(*(e.free_symbols for _, e in prog.statements[forward + 1:]),
                        *(e.free_symbols for e in grad))
-    tape = [sym for sym, _ in prog.statements[:forward] if sym in read]
+    # values that are entries of the rows are read from R, which the glue holds anyway
+    entries = {e for row in rows for e in row}
+    tape = [sym for sym, _ in prog.statements[:forward] if sym in read and sym not in entries]
 
     # generic cofactors: forward Laplace statements (never evaluated: their values are inputs)
     a = [[sp.Symbol(f"A{i}_{j}", real=True) for j in range(delta)] for i in range(delta)]
