@@ -11,7 +11,9 @@ C and Python; and with --baseline REV (a git revision of this repository, e.g. t
 a change), the same C timings and sizes of the code that revision generates, built and timed in
 this run, with the ratio new / baseline; and the per-item cost from Python of the batched C
 entry points (ik_many, indicators_many, mrp_many) for batches of 1, 100 and 10 000 items beside
-one ctypes call per item.
+one ctypes call per item. With valgrind on the PATH, also the instructions per call of the
+same C functions (callgrind, bench/harness_count.c at -O2; exact and independent of the load on
+the machine), for the new code and the baseline.
 """
 
 from __future__ import annotations
@@ -50,6 +52,30 @@ def c_times(folder: Path, name: str) -> dict[str, float]:
                     "-o", str(exe)], check=True)
     out = subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout
     return {k: float(v) for k, v in (line.split() for line in out.splitlines())}
+
+
+def c_instructions(folder: Path, name: str) -> dict[str, float] | None:
+    """Instructions per call of each quantity (valgrind callgrind; None without valgrind): the
+    totals of 1000 and 2000 calls, their difference over 1000 (set-up cancels)."""
+    valgrind = shutil.which("valgrind")
+    if valgrind is None:
+        return None
+    tmp = Path(tempfile.mkdtemp())
+    exe = tmp / f"count_{name}"
+    cc = os.environ.get("CC") or shutil.which("cc") or "gcc"
+    subprocess.run([cc, "-O2", "-std=c99", f'-DROBOT_HEADER="{name}.h"', f"-DPREFIX={name}",
+                    f"-DPREFIX_UPPER={name.upper()}", f"-I{folder}",
+                    str(ROOT / "bench" / "harness_count.c"), str(folder / f"{name}.c"), "-lm",
+                    "-o", str(exe)], check=True)
+
+    def total(q: str, calls: int) -> int:
+        out = tmp / f"cg.{q}.{calls}"
+        subprocess.run([valgrind, "--tool=callgrind", f"--callgrind-out-file={out}", str(exe),
+                        q, str(calls)], check=True, capture_output=True)
+        line = next(ln for ln in out.read_text().splitlines() if ln.startswith("totals:"))
+        return int(line.split()[1])
+
+    return {q: (total(q, 2000) - total(q, 1000)) / 1000 for q in QUANTITIES}
 
 
 #: the runtime copied verbatim into every package (not counted as generated code)
@@ -186,15 +212,24 @@ def bench(robot_file: str, baseline: str | None = None) -> None:
     runtime = sum(len(q.read_text().splitlines()) for q in pkg_dir.iterdir() if q.name in RUNTIME)
     print(f"  generated lines: C {lines_c}, Python {lines_py} (plus {runtime} lines of runtime "
           "copied verbatim)")
+    count = c_instructions(pkg_dir, robot.name)
+    if count and not baseline:
+        print("  C instructions per call (callgrind): "
+              + ", ".join(f"{q} {count[q]:.0f}" for q in QUANTITIES))
     if baseline:
         old = baseline_package(baseline, robot_file, robot.name)
         old_c = c_times(old, robot.name)
+        old_count = c_instructions(old, robot.name) if count else None
         old_lc, old_lpy = generated_lines(old)
         print(f"  baseline {baseline}: generated lines C {old_lc}, Python {old_lpy} "
               f"(new / baseline: C {lines_c / old_lc:.2f}, Python {lines_py / old_lpy:.2f})")
         for q in QUANTITIES:
-            print(f"  {q:26s} C ns: new {c[q]:8.1f}, baseline {old_c[q]:8.1f}, "
-                  f"new / baseline {c[q] / old_c[q]:.2f}")
+            line = (f"  {q:26s} C ns: new {c[q]:8.1f}, baseline {old_c[q]:8.1f}, "
+                    f"new / baseline {c[q] / old_c[q]:.2f}")
+            if count and old_count:
+                line += (f"; instructions: new {count[q]:6.0f}, baseline {old_count[q]:6.0f}, "
+                         f"new / baseline {count[q] / old_count[q]:.2f}")
+            print(line)
 
 
 def main(argv: list[str]) -> None:
