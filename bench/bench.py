@@ -9,9 +9,10 @@ gradient, all indicators plus one full gradient; and the same quantities from th
 reference in the same process, with the ratio Pinocchio / generated C; the lines of generated
 C and Python; and with --baseline REV (a git revision of this repository, e.g. the commit before
 a change), the same C timings and sizes of the code that revision generates, built and timed in
-this run, with the ratio new / baseline; and the per-item cost from Python of the batched C
-entry points (ik_many, indicators_many, mrp_many) for batches of 1, 100 and 10 000 items beside
-one ctypes call per item. With valgrind on the PATH, also the instructions per call of the
+this run (new and baseline timing programs in turn, medians over 5 rounds), with the ratio
+new / baseline; and the per-item cost from Python of the batched C entry points (ik_many,
+indicators_many, mrp_many) for batches of 1, 100 and 10 000 items beside one ctypes call per
+item. With valgrind on the PATH, also the instructions per call of the
 same C functions (callgrind, bench/harness_count.c at -O2; exact and independent of the load on
 the machine), for the new code and the baseline.
 """
@@ -43,15 +44,27 @@ def median_time(fn, number: int, repeat: int = 7) -> float:
     return statistics.median(t / number for t in timeit.repeat(fn, number=number, repeat=repeat))
 
 
-def c_times(folder: Path, name: str) -> dict[str, float]:
+def c_timer(folder: Path, name: str) -> Path:
+    """bench/harness_bench.c compiled at -O2 against the package in ``folder``."""
     exe = Path(tempfile.mkdtemp()) / f"bench_{name}"
     cc = os.environ.get("CC") or shutil.which("cc") or "gcc"
     subprocess.run([cc, "-O2", "-std=c99", f'-DROBOT_HEADER="{name}.h"', f"-DPREFIX={name}",
                     f"-DPREFIX_UPPER={name.upper()}", f"-I{folder}",
                     str(ROOT / "bench" / "harness_bench.c"), str(folder / f"{name}.c"), "-lm",
                     "-o", str(exe)], check=True)
-    out = subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout
-    return {k: float(v) for k, v in (line.split() for line in out.splitlines())}
+    return exe
+
+
+def c_times(*exes: Path, rounds: int = 1) -> list[dict[str, float]]:
+    """ns per call of each quantity for each timing program; with several programs (new and
+    baseline) they run in turn, ``rounds`` times, and each figure is the median over the
+    rounds, so that a change of load on the machine hits both alike."""
+    runs: list[list[dict[str, float]]] = [[] for _ in exes]
+    for _ in range(rounds):
+        for i, exe in enumerate(exes):
+            out = subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout
+            runs[i].append({k: float(v) for k, v in (line.split() for line in out.splitlines())})
+    return [{q: statistics.median(r[q] for r in rs) for q in rs[0]} for rs in runs]
 
 
 def c_instructions(folder: Path, name: str) -> dict[str, float] | None:
@@ -195,7 +208,12 @@ def bench(robot_file: str, baseline: str | None = None) -> None:
         "indicators_plus_gradient": lambda: ([ref.indicator(x, s) for s in subsets], ref_grad()),
     }
     del xs
-    c = c_times(pkg_dir, robot.name)
+    exe = c_timer(pkg_dir, robot.name)
+    old = baseline_package(baseline, robot_file, robot.name) if baseline else None
+    if old is None:
+        c = c_times(exe)[0]
+    else:  # new and baseline in turn: medians over 5 rounds
+        c, old_c = c_times(exe, c_timer(old, robot.name), rounds=5)
     print(f"  {'quantity':26s} {'C ns':>9s} {'C ctypes us':>12s} {'Python us':>10s} "
           f"{'Pinocchio us':>13s} {'Pin/C':>9s} {'Pin/Py':>7s}")
     for q in QUANTITIES:
@@ -217,8 +235,6 @@ def bench(robot_file: str, baseline: str | None = None) -> None:
         print("  C instructions per call (callgrind): "
               + ", ".join(f"{q} {count[q]:.0f}" for q in QUANTITIES))
     if baseline:
-        old = baseline_package(baseline, robot_file, robot.name)
-        old_c = c_times(old, robot.name)
         old_count = c_instructions(old, robot.name) if count else None
         old_lc, old_lpy = generated_lines(old)
         print(f"  baseline {baseline}: generated lines C {old_lc}, Python {old_lpy} "

@@ -201,3 +201,28 @@ def test_glued_gradient_never_returns_non_finite(pkg):
         status, F1, dx, dp = raw_gradient(pkg, "indicator_gradient", s, x, p)
         assert np.isfinite(F1[0])
         assert status != pkg.OK or np.isfinite(np.r_[dx, dp]).all(), (bad, status)
+
+
+def test_glue_on_a_planar_robot(tmp_path):
+    """A planar robot beyond PER_SUBSET_GRADIENTS (5 R-P-R legs, 10 subsets): rows dg/dx, not
+    twist rows; the glued gradient of every subset against central differences, the C against
+    the Python, the in-place call against the out-of-place one."""
+    from mrpgen.codegen.build import build
+
+    build(ROOT / "tests" / "data" / "fiverpr.yaml", tmp_path / "g")
+    pkg = load_package(tmp_path / "g")
+    assert len(pkg.SUBSETS) == 10 and hasattr(pkg, "_cofactors_raw")
+    lib = pkg.c_library()
+    rng = np.random.default_rng(2)
+    p = np.array(pkg.NOMINAL)
+    for s in range(len(pkg.SUBSETS)):
+        x = np.array(pkg.HOME) + rng.uniform(-1, 1, 3) * [0.02, 0.02, 0.1]
+        F, dFdx, dFdp = pkg.indicator_gradient(s, x, p)
+        fx, fp = fd_gradient(pkg, s, x, p)
+        scale = np.abs(np.r_[fx, fp]).max()
+        assert np.abs(dFdx - fx).max() < 1e-6 * scale and np.abs(dFdp - fp).max() < 1e-6 * scale
+        cF, cx, cp = lib.indicator_gradient(s, x, p)
+        assert abs(cF - F) <= 1e-12 * scale and np.abs(cx - dFdx).max() <= 1e-12 * scale
+        assert np.abs(cp - dFdp).max() <= 1e-12 * scale
+        status, _, ix, ip = raw_gradient(pkg, "indicator_gradient", s, x, p, "p")
+        assert status == 0 and np.array_equal(ix, cx) and np.array_equal(ip, cp)
