@@ -3,18 +3,18 @@
     python bench/bench.py [--baseline REV] [robots/4rpr.yaml robots/hexapod7.yaml]
 
 Prints, per robot: build time by stage (fresh output folder and compiler cache); C ns/call
-(native loop, median of 15 runs of 200k calls, bench/harness_bench.c at -O2), Python us/call
-(median of timeit repeats) for residual+Jacobian, all indicators, one indicator with its full
-gradient, all indicators plus one full gradient; and the same quantities from the Pinocchio
-reference in the same process, with the ratio Pinocchio / generated C; the lines of generated
-C and Python; and with --baseline REV (a git revision of this repository, e.g. the commit before
-a change), the same C timings and sizes of the code that revision generates, built and timed in
-this run (new and baseline timing programs in turn, medians over 5 rounds), with the ratio
-new / baseline; and the per-item cost from Python of the batched C entry points (ik_many,
-indicators_many, mrp_many) for batches of 1, 100 and 10 000 items beside one ctypes call per
-item. With valgrind on the PATH, also the instructions per call of the
-same C functions (callgrind, bench/harness_count.c at -O2; exact and independent of the load on
-the machine), for the new code and the baseline.
+(native loop, median of 15 runs of 200k calls, bench/harness_bench.c at -O2, the thread's CPU
+time), Python us/call (median of timeit repeats) for residual+Jacobian, all indicators, one
+indicator with its full gradient, all indicators plus one full gradient; and the same
+quantities from the Pinocchio reference in the same process, with the ratio Pinocchio /
+generated C; the lines of generated C and Python; and with --baseline REV (a git revision of
+this repository, e.g. the commit before a change), the same C timings and sizes of the code
+that revision generates, built and timed in this run (new and baseline timing programs in
+turn, medians over 5 rounds), with the ratio new / baseline; and the per-item cost from Python
+of the batched C entry points (ik_many, indicators_many, mrp_many) for batches of 1, 100 and
+10 000 items beside one ctypes call per item. With valgrind on the PATH, also the instructions
+per call of the same C functions (callgrind, bench/harness_count.c at -O2; exact and
+independent of the load on the machine), for the new code and the baseline.
 """
 
 from __future__ import annotations
@@ -55,7 +55,12 @@ def c_timer(folder: Path, name: str) -> Path:
     return exe
 
 
-def c_times(*exes: Path, rounds: int = 1) -> list[dict[str, float]]:
+def c_times(folder: Path, name: str) -> dict[str, float]:
+    """ns per call of each quantity for the package in ``folder``."""
+    return run_timers(c_timer(folder, name))[0]
+
+
+def run_timers(*exes: Path, rounds: int = 1) -> list[dict[str, float]]:
     """ns per call of each quantity for each timing program; with several programs (new and
     baseline) they run in turn, ``rounds`` times, and each figure is the median over the
     rounds, so that a change of load on the machine hits both alike."""
@@ -211,9 +216,9 @@ def bench(robot_file: str, baseline: str | None = None) -> None:
     exe = c_timer(pkg_dir, robot.name)
     old = baseline_package(baseline, robot_file, robot.name) if baseline else None
     if old is None:
-        c = c_times(exe)[0]
+        c = run_timers(exe)[0]
     else:  # new and baseline in turn: medians over 5 rounds
-        c, old_c = c_times(exe, c_timer(old, robot.name), rounds=5)
+        c, old_c = run_timers(exe, c_timer(old, robot.name), rounds=5)
     print(f"  {'quantity':26s} {'C ns':>9s} {'C ctypes us':>12s} {'Python us':>10s} "
           f"{'Pinocchio us':>13s} {'Pin/C':>9s} {'Pin/Py':>7s}")
     for q in QUANTITIES:

@@ -1,5 +1,6 @@
 /* Timing loop for generated functions; ROBOT(name) expands to <robot>_<name>.
- * Compiled by bench/bench.py with -DROBOT_HEADER and -DPREFIX. Prints ns/call medians. */
+ * Compiled by bench/bench.py with -DROBOT_HEADER and -DPREFIX. Prints ns/call medians of the
+ * thread's CPU time (on a shared machine, the slices other processes take are not counted). */
 #define _POSIX_C_SOURCE 199309L
 #include <stdio.h>
 #include <stdlib.h>
@@ -13,7 +14,7 @@
 static double now(void)
 {
     struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
     return t.tv_sec + 1e-9 * t.tv_nsec;
 }
 
