@@ -147,8 +147,9 @@ def batched(pkg, lib) -> None:
               + f"   (single / 10000-batch: {t1 / per[-1]:.0f}x)")
 
 
-def baseline_package(rev: str, robot_file: str, name: str) -> Path:
-    """Generate (no compile) ``robot_file`` with the mrpgen of git revision ``rev``."""
+def baseline_package(rev: str, robot_file: str, name: str) -> tuple[Path, float]:
+    """Build ``robot_file`` (fresh compiler cache) with the mrpgen of git revision ``rev``: the
+    package folder and the build's total seconds (its stages, compile included)."""
     tmp = Path(tempfile.mkdtemp())
     src = tmp / "src"
     src.mkdir()
@@ -157,11 +158,12 @@ def baseline_package(rev: str, robot_file: str, name: str) -> Path:
     subprocess.run(["tar", "-x", "-C", str(src)], input=archive, check=True)
     out = tmp / name
     code = ("import sys; from mrpgen.codegen.build import build; "
-            "build(sys.argv[1], sys.argv[2], compile=False)")
-    subprocess.run([sys.executable, "-c", code, str(Path(robot_file).resolve()), str(out)],
-                   cwd=src, env={**os.environ, "PYTHONPATH": str(src)}, check=True,
-                   capture_output=True)
-    return out
+            "print(sum(build(sys.argv[1], sys.argv[2]).timings.values()))")
+    res = subprocess.run([sys.executable, "-c", code, str(Path(robot_file).resolve()), str(out)],
+                         cwd=src, env={**os.environ, "PYTHONPATH": str(src),
+                                       "MRPGEN_CACHE": str(tmp / "cache")},
+                         check=True, capture_output=True, text=True)
+    return out, float(res.stdout.split()[-1])
 
 
 def bench(robot_file: str, baseline: str | None = None) -> None:
@@ -214,7 +216,7 @@ def bench(robot_file: str, baseline: str | None = None) -> None:
     }
     del xs
     exe = c_timer(pkg_dir, robot.name)
-    old = baseline_package(baseline, robot_file, robot.name) if baseline else None
+    old, old_build = baseline_package(baseline, robot_file, robot.name) if baseline else (None, 0)
     if old is None:
         c = run_timers(exe)[0]
     else:  # new and baseline in turn: medians over 5 rounds
@@ -242,7 +244,9 @@ def bench(robot_file: str, baseline: str | None = None) -> None:
     if baseline:
         old_count = c_instructions(old, robot.name) if count else None
         old_lc, old_lpy = generated_lines(old)
-        print(f"  baseline {baseline}: generated lines C {old_lc}, Python {old_lpy} "
+        print(f"  baseline {baseline}: build {old_build:.2f} s (new / baseline "
+              f"{sum(res.timings.values()) / old_build:.2f}); generated lines C {old_lc}, "
+              f"Python {old_lpy} "
               f"(new / baseline: C {lines_c / old_lc:.2f}, Python {lines_py / old_lpy:.2f})")
         for q in QUANTITIES:
             line = (f"  {q:26s} C ns: new {c[q]:8.1f}, baseline {old_c[q]:8.1f}, "
