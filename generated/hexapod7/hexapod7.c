@@ -1677,7 +1677,6 @@ static int hexapod7_cofactors(const double *A0, const double *A1, const double *
 /* sum_kb W_kb d r_kb / dx and / dparams (W_k: row k's weights) from the rows R and the tape. 516 ops. */
 static int hexapod7_rows_vjp(const double *x, const double *params, const double *W0, const double *W1, const double *W2, const double *W3, const double *W4, const double *W5, const double *W6, const double *R, const double *T, double *dFdx, double *dFdp)
 {
-    int i;
     (void)x;
     const double cos_x_roll = T[0];
     const double sin_x_pitch = T[3];
@@ -1863,7 +1862,13 @@ static int hexapod7_rows_vjp(const double *x, const double *params, const double
     const double p_b5x = params[33];
     const double p_b6x = params[36];
     const double p_b7x = params[39];
-    for (i = 0; i < 49; ++i) dFdp[i] = 0.0;
+    dFdp[42] = 0.0;
+    dFdp[43] = 0.0;
+    dFdp[44] = 0.0;
+    dFdp[45] = 0.0;
+    dFdp[46] = 0.0;
+    dFdp[47] = 0.0;
+    dFdp[48] = 0.0;
     dFdp[20] = -v621;
     dFdp[19] = -v622;
     dFdp[18] = -v623;

@@ -2183,7 +2183,6 @@ static int octapod8_cofactors(const double *A0, const double *A1, const double *
 /* sum_kb W_kb d r_kb / dx and / dparams (W_k: row k's weights) from the rows R and the tape. 582 ops. */
 static int octapod8_rows_vjp(const double *x, const double *params, const double *W0, const double *W1, const double *W2, const double *W3, const double *W4, const double *W5, const double *W6, const double *W7, const double *R, const double *T, double *dFdx, double *dFdp)
 {
-    int i;
     (void)x;
     const double cos_x_roll = T[0];
     const double sin_x_pitch = T[3];
@@ -2393,7 +2392,14 @@ static int octapod8_rows_vjp(const double *x, const double *params, const double
     const double p_b6x = params[39];
     const double p_b7x = params[42];
     const double p_b8x = params[45];
-    for (i = 0; i < 56; ++i) dFdp[i] = 0.0;
+    dFdp[48] = 0.0;
+    dFdp[49] = 0.0;
+    dFdp[50] = 0.0;
+    dFdp[51] = 0.0;
+    dFdp[52] = 0.0;
+    dFdp[53] = 0.0;
+    dFdp[54] = 0.0;
+    dFdp[55] = 0.0;
     dFdp[23] = -v809;
     dFdp[22] = -v810;
     dFdp[21] = -v811;

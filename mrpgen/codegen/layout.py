@@ -1,12 +1,13 @@
 """The C body of a kernel with private arrays: reads where first needed, writes where computed.
 
 A kernel that loads every input first and stores every output last keeps hundreds of values
-live at once, which the compiler spills to the stack (hexapod7's gradient kernels: a third of
-their instructions were stack moves). Private arrays (``FunctionSpec.private``: the caller's own
-scratch, overlapping no other argument) are read just before their first use and written as
-soon as their value is known. Reads of the other inputs are as lazy, but all of them come before
-the first write to an output that is not private, so an output overlapping an input (an
-in-place call) still finds the input unchanged, as with the plain layout.
+live at once, which the compiler spills to the stack (hexapod7's gradient kernels). Private
+arrays (``FunctionSpec.private``: the caller's own scratch, overlapping no other argument) are
+read just before their first use and written as soon as their value is known; an entry that
+is zero is stored once (not cleared by a loop and written again, which is slower) unless most
+entries are. Reads of the other inputs are as lazy, but all of them come before the first
+write to an output that is not private, so an output overlapping an input (an in-place call)
+still finds the input unchanged, as with the plain layout.
 """
 
 from __future__ import annotations
@@ -39,9 +40,13 @@ def interleaved_lines(f: Lowered, printer: C99CodePrinter) -> list[str]:
     def store(line: str, arr: str) -> None:
         (held if public_left and arr not in private else lines).append(line)
 
-    for o in f.spec.outputs:  # outputs holding zeros: cleared by a loop before any entry
-        if any(e == 0 for arr, _, e in f.writes if arr == o.name):
+    for o in f.spec.outputs:  # zeros: one store each, or a loop first where most entries are
+        zeros = [i for arr, i, e in f.writes if arr == o.name and e == 0]
+        if 2 * len(zeros) > len(o.exprs):  # (a zeroed entry written again is slower)
             store(f"for (i = 0; i < {len(o.exprs)}; ++i) {o.name}[i] = 0.0;", o.name)
+        else:
+            for i in zeros:
+                store(f"{o.name}[{i}] = 0.0;", o.name)
     after: dict[int, list[tuple[str, int, object]]] = {}
     for arr, i, e in f.writes:
         if e != 0:

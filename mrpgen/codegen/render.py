@@ -64,14 +64,15 @@ def context(model: SymbolicModel, lowered: list[Lowered], model_hash: str) -> di
     names = robot.actuator_names
     funcs = []
     for f in lowered:
+        body = c_lines(f, c)
         funcs.append({
             "name": f.spec.name, "doc": f.spec.doc, "static": f.spec.static, "ops": f.ops,
             "inputs": [a for a, _ in f.spec.inputs],
             "outputs": [{"name": o.name, "size": len(o.exprs), "doc": o.doc,
                          "checked": o.checked} for o in f.spec.outputs],
             "unused": [a for a, _ in f.spec.inputs if a not in {r[0] for r in f.reads}],
-            "c_body": c_lines(f, c),
-            "c_loop": any(e == 0 for _, _, e in f.writes),
+            "c_body": body,
+            "c_loop": any(line.startswith("for (i = 0;") for line in body),
             # one Python body for floats (m=math) and for numpy batches (m=np)
             "py_body": [_module(line) for line in py_lines(f, py)],
             "py_out": [(n, [_module(v) for v in vals]) for n, vals in py_outputs(f, py)],
