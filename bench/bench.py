@@ -3,15 +3,18 @@
     python bench/bench.py [--baseline REV] [robots/4rpr.yaml robots/hexapod7.yaml]
 
 Prints, per robot: build time by stage (fresh output folder and compiler cache); C ns/call
-(native loop, median of 15 runs of 200k calls, bench/harness_bench.c at -O2), Python us/call
-(median of timeit repeats) for residual+Jacobian, all indicators, one indicator with its full
-gradient, all indicators plus one full gradient; and the same quantities from the Pinocchio
-reference in the same process, with the ratio Pinocchio / generated C; the lines of generated
-C and Python; and with --baseline REV (a git revision of this repository, e.g. the commit before
-a change), the same C timings and sizes of the code that revision generates, built and timed in
-this run, with the ratio new / baseline; and the per-item cost from Python of the batched C
-entry points (ik_many, indicators_many, mrp_many) for batches of 1, 100 and 10 000 items beside
-one ctypes call per item.
+(native loop, median of 15 runs of 200k calls, bench/harness_bench.c at -O2, the thread's CPU
+time), Python us/call (median of timeit repeats) for residual+Jacobian, all indicators, one
+indicator with its full gradient, all indicators plus one full gradient; and the same
+quantities from the Pinocchio reference in the same process, with the ratio Pinocchio /
+generated C; the lines of generated C and Python; and with --baseline REV (a git revision of
+this repository, e.g. the commit before a change), the same C timings and sizes of the code
+that revision generates, built and timed in this run (new and baseline timing programs in
+turn, medians over 5 rounds), with the ratio new / baseline; and the per-item cost from Python
+of the batched C entry points (ik_many, indicators_many, mrp_many) for batches of 1, 100 and
+10 000 items beside one ctypes call per item. With valgrind on the PATH, also the instructions
+per call of the same C functions (callgrind, bench/harness_count.c at -O2; exact and
+independent of the load on the machine), for the new code and the baseline.
 """
 
 from __future__ import annotations
@@ -41,15 +44,56 @@ def median_time(fn, number: int, repeat: int = 7) -> float:
     return statistics.median(t / number for t in timeit.repeat(fn, number=number, repeat=repeat))
 
 
-def c_times(folder: Path, name: str) -> dict[str, float]:
+def c_timer(folder: Path, name: str) -> Path:
+    """bench/harness_bench.c compiled at -O2 against the package in ``folder``."""
     exe = Path(tempfile.mkdtemp()) / f"bench_{name}"
     cc = os.environ.get("CC") or shutil.which("cc") or "gcc"
     subprocess.run([cc, "-O2", "-std=c99", f'-DROBOT_HEADER="{name}.h"', f"-DPREFIX={name}",
                     f"-DPREFIX_UPPER={name.upper()}", f"-I{folder}",
                     str(ROOT / "bench" / "harness_bench.c"), str(folder / f"{name}.c"), "-lm",
                     "-o", str(exe)], check=True)
-    out = subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout
-    return {k: float(v) for k, v in (line.split() for line in out.splitlines())}
+    return exe
+
+
+def c_times(folder: Path, name: str) -> dict[str, float]:
+    """ns per call of each quantity for the package in ``folder``."""
+    return run_timers(c_timer(folder, name))[0]
+
+
+def run_timers(*exes: Path, rounds: int = 1) -> list[dict[str, float]]:
+    """ns per call of each quantity for each timing program; with several programs (new and
+    baseline) they run in turn, ``rounds`` times, and each figure is the median over the
+    rounds, so that a change of load on the machine hits both alike."""
+    runs: list[list[dict[str, float]]] = [[] for _ in exes]
+    for _ in range(rounds):
+        for i, exe in enumerate(exes):
+            out = subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout
+            runs[i].append({k: float(v) for k, v in (line.split() for line in out.splitlines())})
+    return [{q: statistics.median(r[q] for r in rs) for q in rs[0]} for rs in runs]
+
+
+def c_instructions(folder: Path, name: str) -> dict[str, float] | None:
+    """Instructions per call of each quantity (valgrind callgrind; None without valgrind): the
+    totals of 1000 and 2000 calls, their difference over 1000 (set-up cancels)."""
+    valgrind = shutil.which("valgrind")
+    if valgrind is None:
+        return None
+    tmp = Path(tempfile.mkdtemp())
+    exe = tmp / f"count_{name}"
+    cc = os.environ.get("CC") or shutil.which("cc") or "gcc"
+    subprocess.run([cc, "-O2", "-std=c99", f'-DROBOT_HEADER="{name}.h"', f"-DPREFIX={name}",
+                    f"-DPREFIX_UPPER={name.upper()}", f"-I{folder}",
+                    str(ROOT / "bench" / "harness_count.c"), str(folder / f"{name}.c"), "-lm",
+                    "-o", str(exe)], check=True)
+
+    def total(q: str, calls: int) -> int:
+        out = tmp / f"cg.{q}.{calls}"
+        subprocess.run([valgrind, "--tool=callgrind", f"--callgrind-out-file={out}", str(exe),
+                        q, str(calls)], check=True, capture_output=True)
+        line = next(ln for ln in out.read_text().splitlines() if ln.startswith("totals:"))
+        return int(line.split()[1])
+
+    return {q: (total(q, 2000) - total(q, 1000)) / 1000 for q in QUANTITIES}
 
 
 #: the runtime copied verbatim into every package (not counted as generated code)
@@ -103,8 +147,9 @@ def batched(pkg, lib) -> None:
               + f"   (single / 10000-batch: {t1 / per[-1]:.0f}x)")
 
 
-def baseline_package(rev: str, robot_file: str, name: str) -> Path:
-    """Generate (no compile) ``robot_file`` with the mrpgen of git revision ``rev``."""
+def baseline_package(rev: str, robot_file: str, name: str) -> tuple[Path, float]:
+    """Build ``robot_file`` (fresh compiler cache) with the mrpgen of git revision ``rev``: the
+    package folder and the build's total seconds (its stages, compile included)."""
     tmp = Path(tempfile.mkdtemp())
     src = tmp / "src"
     src.mkdir()
@@ -113,11 +158,12 @@ def baseline_package(rev: str, robot_file: str, name: str) -> Path:
     subprocess.run(["tar", "-x", "-C", str(src)], input=archive, check=True)
     out = tmp / name
     code = ("import sys; from mrpgen.codegen.build import build; "
-            "build(sys.argv[1], sys.argv[2], compile=False)")
-    subprocess.run([sys.executable, "-c", code, str(Path(robot_file).resolve()), str(out)],
-                   cwd=src, env={**os.environ, "PYTHONPATH": str(src)}, check=True,
-                   capture_output=True)
-    return out
+            "print(sum(build(sys.argv[1], sys.argv[2]).timings.values()))")
+    res = subprocess.run([sys.executable, "-c", code, str(Path(robot_file).resolve()), str(out)],
+                         cwd=src, env={**os.environ, "PYTHONPATH": str(src),
+                                       "MRPGEN_CACHE": str(tmp / "cache")},
+                         check=True, capture_output=True, text=True)
+    return out, float(res.stdout.split()[-1])
 
 
 def bench(robot_file: str, baseline: str | None = None) -> None:
@@ -169,7 +215,12 @@ def bench(robot_file: str, baseline: str | None = None) -> None:
         "indicators_plus_gradient": lambda: ([ref.indicator(x, s) for s in subsets], ref_grad()),
     }
     del xs
-    c = c_times(pkg_dir, robot.name)
+    exe = c_timer(pkg_dir, robot.name)
+    old, old_build = baseline_package(baseline, robot_file, robot.name) if baseline else (None, 0)
+    if old is None:
+        c = run_timers(exe)[0]
+    else:  # new and baseline in turn: medians over 5 rounds
+        c, old_c = run_timers(exe, c_timer(old, robot.name), rounds=5)
     print(f"  {'quantity':26s} {'C ns':>9s} {'C ctypes us':>12s} {'Python us':>10s} "
           f"{'Pinocchio us':>13s} {'Pin/C':>9s} {'Pin/Py':>7s}")
     for q in QUANTITIES:
@@ -186,15 +237,24 @@ def bench(robot_file: str, baseline: str | None = None) -> None:
     runtime = sum(len(q.read_text().splitlines()) for q in pkg_dir.iterdir() if q.name in RUNTIME)
     print(f"  generated lines: C {lines_c}, Python {lines_py} (plus {runtime} lines of runtime "
           "copied verbatim)")
+    count = c_instructions(pkg_dir, robot.name)
+    if count and not baseline:
+        print("  C instructions per call (callgrind): "
+              + ", ".join(f"{q} {count[q]:.0f}" for q in QUANTITIES))
     if baseline:
-        old = baseline_package(baseline, robot_file, robot.name)
-        old_c = c_times(old, robot.name)
+        old_count = c_instructions(old, robot.name) if count else None
         old_lc, old_lpy = generated_lines(old)
-        print(f"  baseline {baseline}: generated lines C {old_lc}, Python {old_lpy} "
+        print(f"  baseline {baseline}: build {old_build:.2f} s (new / baseline "
+              f"{sum(res.timings.values()) / old_build:.2f}); generated lines C {old_lc}, "
+              f"Python {old_lpy} "
               f"(new / baseline: C {lines_c / old_lc:.2f}, Python {lines_py / old_lpy:.2f})")
         for q in QUANTITIES:
-            print(f"  {q:26s} C ns: new {c[q]:8.1f}, baseline {old_c[q]:8.1f}, "
-                  f"new / baseline {c[q] / old_c[q]:.2f}")
+            line = (f"  {q:26s} C ns: new {c[q]:8.1f}, baseline {old_c[q]:8.1f}, "
+                    f"new / baseline {c[q] / old_c[q]:.2f}")
+            if count and old_count:
+                line += (f"; instructions: new {count[q]:6.0f}, baseline {old_count[q]:6.0f}, "
+                         f"new / baseline {count[q] / old_count[q]:.2f}")
+            print(line)
 
 
 def main(argv: list[str]) -> None:

@@ -9,6 +9,7 @@ from .. import __version__
 from ..model import SymbolicModel
 from ..model.schemes import scheme_label
 from .escape import FILTERS
+from .layout import interleaved_lines
 from .printers import CPrinter, PyPrinter
 from .sources import runtime_files, template_dir
 from .spec import Lowered
@@ -27,6 +28,8 @@ def environment() -> jinja2.Environment:
 def c_lines(f: Lowered, printer: CPrinter) -> list[str]:
     """The C body: reads, statements, and the writes of non-zero entries (the outputs holding
     zeros are cleared by a loop first: a sparse Jacobian is not a column of `= 0.0` lines)."""
+    if f.spec.private:
+        return interleaved_lines(f, printer)
     lines = [f"const double {s} = {arr}[{i}];" for arr, i, s in f.reads]
     lines += [f"const double {s} = {printer.doprint(e)};" for s, e in f.body]
     for o in f.spec.outputs:
@@ -61,14 +64,15 @@ def context(model: SymbolicModel, lowered: list[Lowered], model_hash: str) -> di
     names = robot.actuator_names
     funcs = []
     for f in lowered:
+        body = c_lines(f, c)
         funcs.append({
             "name": f.spec.name, "doc": f.spec.doc, "static": f.spec.static, "ops": f.ops,
             "inputs": [a for a, _ in f.spec.inputs],
             "outputs": [{"name": o.name, "size": len(o.exprs), "doc": o.doc,
                          "checked": o.checked} for o in f.spec.outputs],
             "unused": [a for a, _ in f.spec.inputs if a not in {r[0] for r in f.reads}],
-            "c_body": c_lines(f, c),
-            "c_loop": any(e == 0 for _, _, e in f.writes),
+            "c_body": body,
+            "c_loop": any(line.startswith("for (i = 0;") for line in body),
             # one Python body for floats (m=math) and for numpy batches (m=np)
             "py_body": [_module(line) for line in py_lines(f, py)],
             "py_out": [(n, [_module(v) for v in vals]) for n, vals in py_outputs(f, py)],
