@@ -151,6 +151,13 @@ class PinocchioReference:
     vectors have one entry per leg in description order.
     """
 
+    def __new__(cls, robot: d.RobotDescription, params=None):
+        """Robots with general chain legs get the chain reference (chain_ref.py)."""
+        if robot.chains:
+            from .chain_ref import ChainReference
+            return ChainReference(robot, params)
+        return super().__new__(cls)
+
     def __init__(self, robot: d.RobotDescription, params=None):
         self.robot = robot
         values = robot.values(params)
