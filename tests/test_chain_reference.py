@@ -6,6 +6,9 @@ an offset between their axes: no distance equation exists)."""
 
 from __future__ import annotations
 
+import contextlib
+import io
+import json
 import math
 import sys
 from pathlib import Path
@@ -29,8 +32,8 @@ H = 1e-6
 
 def planar_chain_4rpr(out: Path, name: str = "fourrprc", frame_leg: bool = False) -> Path:
     """robots/4rpr.yaml as chains, each R joint starting at the leg's home direction (from 0
-    the loader assembles leg 2 with a negative length); ``frame_leg``: leg 1 as R-P-R closed
-    in a frame (3 rows) instead of R-P at the point."""
+    the loader assembles leg 2 with a negative length); ``frame_leg``: leg 1 as R-P-R (the
+    last R with an origin rotation) closed in a frame with a tip rotation (3 rows)."""
     src = D.load(ROOT / "robots" / "4rpr.yaml")
     path = as_chains(ROOT / "robots" / "4rpr.yaml", out / f"{name}.yaml", name)
     doc = yaml.safe_load(path.read_text())
@@ -40,22 +43,25 @@ def planar_chain_4rpr(out: Path, name: str = "fourrprc", frame_leg: bool = False
         v = np.array([x, y]) + rot @ src.platform_point(leg.platform) - src.base_point(leg.base)
         spec["chain"][0]["home"] = math.atan2(v[1], v[0])
     if frame_leg:
-        doc["legs"][0]["chain"].append({"type": "R"})
+        doc["legs"][0]["chain"].append({"type": "R", "rotation": [0.3]})
         doc["legs"][0]["closure"] = "frame"
+        doc["legs"][0]["tip_rotation"] = [-0.2]
     path.write_text(yaml.safe_dump(doc, sort_keys=False))
     return path
 
 
 def spatial_chain(src: Path, out: Path, name: str, frame_leg: bool = False) -> Path:
-    """A spatial robot as chains; ``frame_leg``: leg 1's S as three revolutes (z, y, x) and a
-    frame closure (6 rows)."""
+    """A spatial robot as chains; ``frame_leg``: leg 1's S as three revolutes (z, y, x, the
+    first with an origin rotation) and a frame closure with a tip rotation (6 rows)."""
     path = as_chains(src, out / f"{name}.yaml", name) if "chain" not in src.read_text() else src
     if frame_leg:
         doc = yaml.safe_load(path.read_text())
         doc["name"] = name
-        doc["legs"][0]["chain"] += [{"type": "R", "axis": a} for a in
-                                    ([0, 0, 1], [0, 1, 0], [1, 0, 0])]
+        doc["legs"][0]["chain"] += [{"type": "R", "axis": a, "rotation": r} for a, r in
+                                    (([0, 0, 1], [0.1, -0.2, 0.3]), ([0, 1, 0], [0, 0, 0]),
+                                     ([1, 0, 0], [0, 0, 0]))]
         doc["legs"][0]["closure"] = "frame"
+        doc["legs"][0]["tip_rotation"] = [0.2, 0.1, -0.3]
         path = out / f"{name}.yaml"
         path.write_text(yaml.safe_dump(doc, sort_keys=False))
     return path
@@ -231,3 +237,60 @@ def test_closed_forms_on_the_4rpr_chain(tmp_path):
             assert abs(math.remainder(q[0] - math.atan2(v[1], v[0]), 2 * math.pi)) < 1e-13
             want = np.linalg.norm(v) - robot.offset(leg, values)
             assert abs(ref.readings(z)[k] - want) < 1e-13
+
+
+@pytest.fixture(scope="module")
+def hexapod7u(tmp_path_factory):
+    return _built("hexapod7u", CASES["hexapod7u"], tmp_path_factory)
+
+
+def plant_records(robot, pkg, plant, configs=2):
+    """MRPs measured on the plant (exact encoders, event method): locked at the readings of
+    the generated nominal MRPs found from random closed configurations (radius 1)."""
+    nom = ChainReference(robot)
+    out = []
+    for z in nom.random_configurations(configs, np.random.default_rng(5)):
+        th = nom.readings(z)
+        for s, sc in enumerate(pkg.SCHEMES):
+            res = pkg.mrp(s, th, z, None, 0, radius=1.0)
+            if not res.ok or res.theta.min() < 0.01:
+                continue
+            rec = plant.mrp_events({k: float(res.theta[k]) for k in sc.locked}, sc.driver,
+                                   sc.passive[0], res.x, 0.02)
+            if rec.ok:
+                out.append((s, rec))
+    return out
+
+
+def test_plant_on_a_chain_robot_and_calibration_of_the_offsets(hexapod7u, tmp_path):
+    """The plant simulates hexapod7u through the chain reference: its records are the
+    reference's Newton MRPs and the generated MRPs at the true parameters; `mrpgen calibrate`
+    recovers the U offsets e_k (+-1 mm on the plant) from them."""
+    from mrpgen.cli import main
+    from mrpgen.experiments.plant import Encoder, Plant, write_csv
+
+    robot, engines, pkg = hexapod7u
+    names = list(robot.parameter_names)
+    true = robot.nominal_vector()
+    offsets = [names.index(f"e{k + 1}") for k in range(7)]
+    true[offsets] += 1e-3 * np.array([1, -1, 1, -1, 1, -1, 1])
+    plant = Plant(robot, true, Encoder())
+    assert isinstance(plant.ref, ChainReference)
+    recs = plant_records(robot, pkg, plant)
+    assert len(recs) >= 10
+    for s, rec in recs[:4]:
+        sc = pkg.SCHEMES[s]
+        read = np.array([rec.readings[n] for n in robot.actuator_names])
+        _, want = plant.ref.mrp(sc.locked, sc.passive[0], read, rec.pose)
+        assert np.abs(read - want).max() < 1e-12
+        got = engines["c"].mrp(s, read, rec.pose, true, 0)
+        assert got.ok and np.abs(np.asarray(got.theta) - read).max() < 1e-12
+    data = tmp_path / "h7u.csv"
+    write_csv([r for _, r in recs], data, robot)
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        assert main(["calibrate", str(robot.path), str(data), "--calibrate",
+                     ",".join(names[i] for i in offsets), "-g", str(Path(pkg.__file__).parent),
+                     "--json"]) == 0
+    est = json.loads(buf.getvalue())["parameters"]
+    assert max(abs(est[names[i]] - true[i]) for i in offsets) < 1e-9
