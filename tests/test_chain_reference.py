@@ -183,6 +183,8 @@ def test_fk_matches_the_reference(built):
     for z, sub in zip(zs, ([0] + [len(pkg.SUBSETS) - 1] * 2), strict=True):
         sel = list(pkg.SUBSETS[sub])
         th = ref.readings(z)
+        others = [k for k in range(robot.m) if k not in sel]
+        th[others] += 0.05  # readings fk must not read
         guess = z + rng.uniform(-0.01, 0.01, len(z))
         want, status = ref.fk(th, sel, guess)
         assert status == "ok" and np.abs(want - z).max() < 1e-10
