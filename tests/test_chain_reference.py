@@ -115,6 +115,10 @@ def test_dispatch_and_home(built):
     assert isinstance(ref, ChainReference)
     assert np.abs(ref.phi(robot.home_pose)).max() < 1e-12
     assert np.allclose(ref.readings(robot.home_pose), robot.home_theta, atol=1e-12)
+    z = np.array(robot.home_pose) + np.random.default_rng(9).uniform(-0.01, 0.01, ref.n_pose)
+    closed = ref.project_passive(z)  # completion: the platform kept, every chain closed
+    assert np.array_equal(closed[:ref.nplatform], z[:ref.nplatform])
+    assert np.abs(ref.phi(closed)).max() < 1e-13
 
 
 def _closure_checks(robot, engines):

@@ -207,6 +207,16 @@ class ChainReference:
         """d(g, Phi)/dz, shape (m + nPhi, n_z)."""
         return np.vstack([self.selectors(), self.phi_jacobian(z)])
 
+    def closure_jacobian_theta(self, z, theta=None) -> np.ndarray:
+        """dg/dtheta of the leg rows: -I (m, m)."""
+        return -np.eye(self.m)
+
+    indicator_rows = closure_jacobian_pose  # the rows the indicators are determinants of
+
+    def project_passive(self, z) -> np.ndarray:
+        """z's platform pose with every chain closed on it (from z's joints)."""
+        return self.complete(z[:self.nplatform], z)
+
     # ------------------------------------------------------------------ solves
     def complete(self, pose, guess=None, tol: float = 1e-14) -> np.ndarray:
         """z with the platform at ``pose`` and every chain closed on it (Gauss-Newton per chain
