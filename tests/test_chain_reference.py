@@ -10,22 +10,22 @@ import contextlib
 import io
 import json
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
+from chains.convert import as_chains
 
 from mrpgen import description as D
+from mrpgen.cli import main
 from mrpgen.codegen.build import build
+from mrpgen.experiments.plant import Encoder, Plant, write_csv
 from mrpgen.package import c_library, load_package
 from mrpgen.reference.chain_ref import ChainReference
 from mrpgen.reference.pinocchio_ref import PinocchioReference
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests"))
-from chains.convert import as_chains  # noqa: E402
 
 H = 1e-6
 
@@ -272,9 +272,6 @@ def test_plant_on_a_chain_robot_and_calibration_of_the_offsets(hexapod7u, tmp_pa
     """The plant simulates hexapod7u through the chain reference: its records are the
     reference's Newton MRPs and the generated MRPs at the true parameters; `mrpgen calibrate`
     recovers the U offsets e_k (+-1 mm on the plant) from them."""
-    from mrpgen.cli import main
-    from mrpgen.experiments.plant import Encoder, Plant, write_csv
-
     robot, engines, pkg = hexapod7u
     names = list(robot.parameter_names)
     true = robot.nominal_vector()
