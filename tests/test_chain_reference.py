@@ -227,9 +227,15 @@ def test_mrps_and_sensitivities_match_the_reference(built):
     assert found >= 2
 
 
-def test_closed_forms_on_the_4rpr_chain(tmp_path):
-    """R-P legs: prismatic coordinate |B - A|, revolute atan2(B - A), reading |B - A| - offset."""
-    robot = D.load(planar_chain_4rpr(tmp_path))
+@pytest.fixture(scope="module")
+def fourrprc(tmp_path_factory):
+    return _built("fourrprc", CASES["fourrprc"], tmp_path_factory)
+
+
+def test_closed_forms_on_the_4rpr_chain(fourrprc):
+    """R-P legs: prismatic coordinate |B - A|, revolute atan2(B - A), reading |B - A| - offset
+    (the reference's completion and readings, and the generated ik and closure)."""
+    robot, engines, _ = fourrprc
     ref, zs, _ = state(robot, 4)
     values = robot.values(ref.params)
     for z in zs:
@@ -243,6 +249,11 @@ def test_closed_forms_on_the_4rpr_chain(tmp_path):
             assert abs(math.remainder(q[0] - math.atan2(v[1], v[0]), 2 * math.pi)) < 1e-13
             want = np.linalg.norm(v) - robot.offset(leg, values)
             assert abs(ref.readings(z)[k] - want) < 1e-13
+            for name, eng in engines.items():
+                assert abs(np.asarray(eng.ik(z, ref.params))[k] - want) < 1e-13, name
+        for name, eng in engines.items():  # closed at the closed-form readings
+            got = np.asarray(eng.closure(z, ref.readings(z), ref.params))
+            assert np.abs(got).max() < 1e-13, name
 
 
 @pytest.fixture(scope="module")
