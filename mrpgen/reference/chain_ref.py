@@ -15,7 +15,7 @@ with the spatial Euler angles reversed (:attr:`ChainReference.z_to_q`).
 
 Rows (as the generated code): m leg rows g_k = q_(a_k) - offset_k - theta_k, then Phi: per
 chain the end position minus the platform point, for a frame closure also the orientation error
-(planar: the angle of R_x^T R_e; spatial: vee(E - E^T) / 2 with E = R_x^T R_e). dPhi/dz comes
+(vee(E - E^T) / 2 with E = R_x^T R_e; planar its z entry, the sine of E's angle). dPhi/dz comes
 from Pinocchio's frame Jacobians (LOCAL_WORLD_ALIGNED), with d vee(E - E^T) / 2 = M(E) R_x^T
 (w_e - w_x) for the orientation rows, M(E) = (tr(E) I - E) / 2.
 """
@@ -161,8 +161,8 @@ class ChainReference:
             out += list(dpos[:2] if self.planar else dpos)
             if c.closure == "frame":
                 e = rot_x.T @ end.rotation
-                out += [float(np.arctan2(e[1, 0], e[0, 0]))] if self.planar else list(
-                    _vee_skew(e))
+                # planar: the z entry of vee(E - E^T) / 2, sin of the angle of E
+                out += [float(e[1, 0] - e[0, 1]) / 2] if self.planar else list(_vee_skew(e))
         return np.array(out)
 
     def phi_jacobian(self, z) -> np.ndarray:
@@ -179,8 +179,9 @@ class ChainReference:
             out.append(dlin[:2] if self.planar else dlin)
             if c.closure == "frame":
                 dang = je[3:] - jx_z[3:]
-                if self.planar:
-                    out.append(dang[2:3])
+                if self.planar:  # d sin(angle) = cos(angle) (w_e - w_x)_z
+                    e = rot_x.T @ self.data.oMf[fid].rotation
+                    out.append(0.5 * (e[0, 0] + e[1, 1]) * dang[2:3])
                 else:
                     e = rot_x.T @ self.data.oMf[fid].rotation
                     out.append(0.5 * (np.trace(e) * np.eye(3) - e) @ rot_x.T @ dang)
