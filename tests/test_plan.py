@@ -139,13 +139,19 @@ def test_base_set_holds_the_rigid_motions(tmp_path):
     assert np.linalg.matrix_rank(cb.J[idx]) == 14
 
 
-def test_spatial_candidates_hexapod7():
+@pytest.fixture(scope="module")
+def hexapod7():
+    """(robot, package, candidates with 2 per scheme and passive actuator) of hexapod7."""
+    import generated.hexapod7 as hx
+    rh = description.load(ROOT / "robots" / "hexapod7.yaml")
+    return rh, hx, PL.spatial_candidates(rh, hx, dx=DX, per_pair=2)
+
+
+def test_spatial_candidates_hexapod7(hexapod7):
     """hexapod7: spatial candidates are MRPs the generated code finds again from their readings,
     the plan holds exactly the 12 spatial rigid motions (6 + 6) and its predicted p95 beats
     random designs of the same size."""
-    import generated.hexapod7 as hx
-    rh = description.load(ROOT / "robots" / "hexapod7.yaml")
-    c = PL.spatial_candidates(rh, hx, dx=DX, per_pair=2)
+    rh, hx, c = hexapod7
     assert len(c.J) >= 60
     lo, hi = hx.STROKES.T
     for dp, k in zip(c.points, c.rec.passive):
@@ -182,3 +188,44 @@ def test_map_curves_are_the_locked_motions(robot, planned, tmp_path):
     path = tmp_path / "map.png"
     report.plan_map(robot, pkg, out, path)
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 10_000
+
+
+def test_refine_spatial_hexapod7(hexapod7):
+    """casadi/IPOPT refinement of a spatial plan: the refined points are MRPs of the generated
+    model (``mrp`` from the recorded pose returns it, the watched indicator vanishes there,
+    strokes and driver threshold hold, and the readings alone find it again), and the A
+    criterion recomputed from the generated sensitivities at the refined points is smaller."""
+    pytest.importorskip("casadi")
+    rh, hx, c = hexapod7
+    base, _ = PL.base_set(c)
+    cb = PL.restrict(c, base)
+    idx = PL.select(cb, 50, "A")
+    new, ks, info = PL.refine(rh, hx, cb, idx, "A", DX, max_iter=30)
+    assert len(new) == 50 and info["ipopt_iterations"] > 0
+    A, scale = PL._rows(cb)
+    before = float(PL.criterion(A[idx].T @ A[idx], "A", scale))
+    c2 = PL.from_design_points(hx, new, cb.names, ks)  # identify's rows at the new points
+    A2 = (c2.J / scale) / np.sqrt(c2.v)[:, None]
+    after = float(PL.criterion(A2.T @ A2, "A", scale))
+    assert after < 0.9 * before
+    moved = 0
+    lo, hi = hx.STROKES.T
+    cal = __import__(hx.__name__ + ".calibration", fromlist=["fit_pose"])
+    for j, dp, k in zip(idx, new, ks):
+        old = cb.points[j]
+        assert dp.scheme == old.scheme and dp.passive == old.passive
+        moved += np.abs(dp.pose - old.pose).max() > 1e-6
+        res = hx.mrp(dp.scheme, dp.theta, dp.pose, hx.NOMINAL, k)
+        assert res.status == hx.OK
+        assert np.abs(res.x - dp.pose).max() < 1e-9
+        assert np.abs(res.theta - dp.theta).max() < 1e-9
+        assert np.allclose([dp.theta[q] for q in hx.SCHEMES[dp.scheme].locked],
+                           [dp.locked[q] for q in hx.SCHEMES[dp.scheme].locked], atol=0)
+        F = hx.indicators(dp.pose, hx.NOMINAL)[hx.SCHEMES[dp.scheme].indicators[k]]
+        assert abs(F) < 1e-9 * max(1.0, np.abs(hx.indicators(old.pose, hx.NOMINAL)).max())
+        assert np.all((dp.theta >= lo) & (dp.theta <= hi))
+        assert dp.driver_indicator >= 0.05
+        guess, _ = cal.fit_pose(dp.theta)  # from the readings alone, as the driver does
+        again = hx.mrp(dp.scheme, dp.theta, guess, hx.NOMINAL, k)
+        assert again.status == hx.OK and np.abs(again.x - dp.pose).max() < 1e-9
+    assert moved >= 10

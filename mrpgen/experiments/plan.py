@@ -46,6 +46,7 @@ FORMAT = "mrpgen-plan-1"
 GRID = 9  # candidate grid of the passive platform point, per axis
 PER_PAIR = 6  # spatial candidates per (scheme, passive actuator)
 SPATIAL_TRIES = 10  # poses near home tried per spatial candidate
+REDESIGN_TOL = 1e-4  # a refined point's exact MRP within this of IPOPT's pose (m, rad)
 
 
 @dataclass
@@ -237,6 +238,32 @@ def predicted_mean_abs(cov: np.ndarray, samples: int = 20000, seed: int = 0) -> 
 # ----------------------------------------------------------------------------- refinement
 
 
+def _min_driver_indicator(robot) -> float:
+    """The candidates' driver threshold (``design``: spatial robots 0.05, planar 0.1)."""
+    return (D.SPATIAL_MIN_DRIVER_INDICATOR if robot.space == "spatial"
+            else D.MIN_DRIVER_INDICATOR)
+
+
+def redesign(robot, pkg, dp, k: int, x, dx: float):
+    """The design point of ``dp``'s scheme and passive actuator at the moved pose x, with the
+    candidates' acceptance tests (``design.design_point`` at the passive leg's platform point,
+    guess x; spatial robots also found again from the readings alone, as
+    ``design.designs_near_home``), or None when a test fails or the MRP is more than
+    REDESIGN_TOL from x (IPOPT stopped at its iteration limit leaves F_S(x) ~ 1e-6, not 0:
+    the design point is the exact MRP next to x)."""
+    spatial = robot.space == "spatial"
+    fast = D.fast_package(pkg) if spatial else pkg
+    P = D._platform_point(robot, pkg.SCHEMES[dp.scheme].passive[k], np.asarray(x, float))
+    kw = {"max_length": D.HOME_MAX_LENGTH} if spatial else {}
+    dq = D.design_point(fast, robot, dp.scheme, P, k=k, dx=dx, guess=x,
+                        min_driver_indicator=_min_driver_indicator(robot), **kw)
+    if not dq.ok or np.abs(dq.pose - x).max() >= REDESIGN_TOL:
+        return None
+    if spatial and not D._found_again(fast, pkg, dq, k):
+        return None
+    return dq
+
+
 def refine(robot, pkg, c: Candidates, idx, kind: str = "D", dx: float = 1e-4,
            box=(0.02, 0.25), max_iter: int = 60, log=None):
     """Continuous refinement of the selected poses with casadi/IPOPT (module docstring, 5).
@@ -245,7 +272,9 @@ def refine(robot, pkg, c: Candidates, idx, kind: str = "D", dx: float = 1e-4,
 
     from ..codegen import casadi_export as cx
 
+    t = time.perf_counter()
     funcs = cx.model_functions(pkg, robot)  # the package's casadi Functions (or from its SLP)
+    t_model = time.perf_counter() - t
     A0, scale = _rows(c)
     idx = list(idx)
     p_nom = np.asarray(pkg.NOMINAL, dtype=float)
@@ -279,7 +308,7 @@ def refine(robot, pkg, c: Candidates, idx, kind: str = "D", dx: float = 1e-4,
             prod = prod * nrm[q]
         had = ca.det(rows) ** 2 / prod
         g.append(had)
-        lbg.append((1.2 * D.MIN_DRIVER_INDICATOR) ** 2)
+        lbg.append((1.2 * _min_driver_indicator(robot)) ** 2)
         ubg.append(1.0)
         step = np.r_[np.full(dim, box[0]), np.full(pkg.NPOSE - dim, box[1])]
         x0 += list(dp.pose)
@@ -301,20 +330,17 @@ def refine(robot, pkg, c: Candidates, idx, kind: str = "D", dx: float = 1e-4,
     stats = solver.stats()
     xs = np.array(sol["x"]).reshape(len(idx), pkg.NPOSE)
     # re-design every refined point with all acceptance tests; keep the candidate otherwise
+    t_solve = time.perf_counter() - t
     new, ks, kept = [], [], 0
     for j, x in zip(idx, xs):
         dp, k = c.points[j], int(c.rec.passive[j])
-        sc = pkg.SCHEMES[dp.scheme]
-        pt = geo.points(x)[list(robot.platform_points).index(robot.legs[sc.passive[k]].platform)]
-        dq = D.design_point(pkg, robot, dp.scheme, pt, k=k, dx=dx, guess=x)
-        if dq.ok and np.abs(dq.pose - x).max() < 1e-6:
-            new.append(dq)
-        else:
-            new.append(dp)
-            kept += 1
+        dq = redesign(robot, pkg, dp, k, x, dx)
+        new.append(dp if dq is None else dq)
+        kept += dq is None
         ks.append(k)
     info = {"ipopt_status": stats.get("return_status"), "ipopt_iterations":
-            int(stats.get("iter_count", 0)), "seconds": time.perf_counter() - t,
+            int(stats.get("iter_count", 0)), "seconds": time.perf_counter() - t + t_model,
+            "model_seconds": t_model, "ipopt_seconds": t_solve,
             "points_kept_at_candidate": kept}
     return new, ks, info
 
@@ -349,9 +375,7 @@ def plan(robot, pkg, n_mrps: int, names=None, dx: float = 1e-4, kind: str = "A",
     final = c.points and [c.points[j] for j in idx]
     ks = [int(c.rec.passive[j]) for j in idx]
     refined = None
-    if do_refine and robot.space != "planar":
-        refined = {"used": False, "reason": "refinement is for planar robots only"}
-    elif do_refine:
+    if do_refine:
         try:
             new, ks2, refined = refine(robot, pkg, c, idx, kind, dx, log=log)
             c2 = from_design_points(pkg, new, c.names, ks2)
