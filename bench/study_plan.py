@@ -45,6 +45,33 @@ from mrpgen.package import load_generated  # noqa: E402
 
 STATE: dict = {}
 COUNTS = {"4rpr": (32, 96), "fourrpr20": (96,)}
+FK_CACHE_SIZE = 2_000_000  # entries (about 0.5 kB each)
+
+
+def _memo_fk():
+    """Memoise the plant's reference FK in this process. The plant is the same in every trial
+    (only the encoder phases change), and the part of a record's sweep before the encoder is
+    read (the coarse scan, the golden section, the rate zero) calls FK with the same arguments
+    for the same design point in every trial: those calls are answered from the cache. FK is a
+    pure function of (robot, parameters, readings, legs, guess, tol, max_iter), the key, so the
+    records are bit-identical to uncached ones. The cache stops growing at FK_CACHE_SIZE."""
+    from mrpgen.reference.pinocchio_ref import PinocchioReference as R
+
+    if getattr(R.fk, "memo", None) is not None:
+        return
+    fk, memo = R.fk, {}
+
+    def cached(self, theta, actuators, guess, tol=1e-13, max_iter=50):
+        key = (self.robot.name, self.params.tobytes(), np.asarray(theta, float).tobytes(),
+               tuple(actuators), np.asarray(guess, float).tobytes(), tol, max_iter)
+        hit = memo.get(key)
+        if hit is None:
+            hit = fk(self, theta, actuators, guess, tol, max_iter)
+            if len(memo) < FK_CACHE_SIZE:
+                memo[key] = hit
+        return hit[0].copy(), hit[1]
+    cached.memo = memo
+    R.fk = cached
 
 
 def _error(case, dps, weights, enc):
@@ -175,7 +202,9 @@ def predict(args) -> int:
 
 
 def _progress(done, total, t0):
-    if not sys.stderr.isatty():
+    if not sys.stderr.isatty():  # a log file: one line per trial
+        print(f"  {done}/{total} trials, {time.perf_counter() - t0:.0f} s", file=sys.stderr,
+              flush=True)
         return
     w = 30
     f = int(w * done / total)
@@ -196,6 +225,8 @@ def main() -> int:
     ap.add_argument("--cases", default="4rpr,fourrpr20")
     ap.add_argument("--no-extras", dest="extras", action="store_false",
                     help="skip the paper grid and the repeated-points design")
+    ap.add_argument("--no-fk-cache", action="store_true", help="solve every plant FK again "
+                    "(the same figures, about twice the time)")
     ap.add_argument("-o", "--output", default="out/plan_study.json")
     ap.add_argument("--predict", action="store_true", help="predictions only (no plant): "
                     "the 4RPR's discrete plan against random designs per candidate grid and "
@@ -220,14 +251,20 @@ def main() -> int:
                             str(gen)], check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
         cases[cname] = _case(cname, rf, gen, args, out_dir, timing, predicted)
     STATE.update(cases=cases, dx=args.dx, seed=args.seed)
+    if not args.no_fk_cache:
+        _memo_fk()
     t0 = time.perf_counter()
     rows = []
-    with multiprocessing.get_context("fork").Pool(max(1, args.processes)) as pool:
-        for r in pool.imap(_trial, range(args.trials)):  # in trial order: worker-independent
-            rows.append(r)
-            _progress(len(rows), args.trials, t0)
-            if len(rows) % 5 == 0 and len(rows) < args.trials:  # partial results, to -o
-                _report(args, rows, predicted, timing, cases, t0, quiet=True)
+    pool = (multiprocessing.get_context("fork").Pool(args.processes)
+            if args.processes > 1 else None)  # one: in this process (no fork, profilable)
+    trials = pool.imap(_trial, range(args.trials)) if pool else map(_trial, range(args.trials))
+    for r in trials:  # in trial order: worker-independent
+        rows.append(r)
+        _progress(len(rows), args.trials, t0)
+        if len(rows) % 5 == 0 and len(rows) < args.trials:  # partial results, to -o
+            _report(args, rows, predicted, timing, cases, t0, quiet=True)
+    if pool:
+        pool.close()
     _report(args, rows, predicted, timing, cases, t0)
     return 0
 
