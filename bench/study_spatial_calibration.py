@@ -20,6 +20,7 @@ quarter predicted from its readings (`--validate`). Printed:
 from __future__ import annotations
 
 import argparse
+import math
 import statistics
 import sys
 import tempfile
@@ -50,7 +51,41 @@ def trial(robot, pkg, designs, t: int, dx: float, folder: Path) -> dict:
     write_csv(recs[cut:], held, robot)
     out = calibrate.run(robot, pkg, str(train), engine="c", dx=dx or None, validate=str(held))
     out["_true"], out["_all"] = true, recs
+    if dx and out["status"] == "converged":
+        out["_held"] = held_quantisation(robot, pkg, held, true, dx)
     return out
+
+
+def held_quantisation(robot, pkg, held: Path, true, dx: float) -> dict:
+    """The held-out records' own quantisation, apart from the estimate's error: each record
+    predicted at the plant's true parameters (calibrate.predict: the error is then its
+    readings' quantisation alone), against its expected sd from the noise model re-derived
+    here: every reading (passive and locked) off by U(-dx/2, dx/2), sd dx/sqrt(12), the
+    locked ones through d theta0_i / d theta_l by central differences of the generated `mrp`
+    (h = 1e-6, re-solved from the record's model MRP pose). Returns rms and expected rms
+    (both in dx) over the records."""
+    from mrpgen.data import read_measurements
+    from mrpgen.identify import records_from_measurements
+
+    meas = read_measurements(str(held), robot)
+    p = np.asarray(true, dtype=float)
+    err = np.array([r["error"] for r in calibrate.predict(robot, pkg, meas, p)["records"]])
+    rec = records_from_measurements(robot, pkg, meas, params=p)
+    v, h = [], 1e-6
+    for s, k, t, x in zip(rec.schemes, rec.passive, rec.readings, rec.poses):
+        sc = pkg.SCHEMES[s]
+        i, grad = sc.passive[k], []
+        for q in sc.locked:
+            ends = []
+            for sgn in (1.0, -1.0):
+                th = np.array(t, dtype=float)
+                th[q] += sgn * h
+                res = pkg.mrp(s, th, x, p, k)
+                ends.append(res.theta[i] if res.status == pkg.OK else np.nan)
+            grad.append((ends[0] - ends[1]) / (2 * h))
+        v.append(1.0 + float(np.sum(np.square(grad))))
+    return {"rms": float(np.sqrt(np.mean(err**2))) / dx,
+            "expected": float(np.sqrt(np.mean(v) / 12.0)), "records": len(err)}
 
 
 def main() -> None:
@@ -71,7 +106,7 @@ def main() -> None:
         v = ex0["validation"]
         print(f"exact data: {ex0['status']}, {ex0['records_used']} MRPs, rank {ex0['rank']}; "
               f"{len(v['records'])} held out predicted to max {v['max']:.2e} m")
-        rms, exp, errs, sig, status, used = [], [], [], [], [], []
+        rms, exp, errs, sig, status, used, quant = [], [], [], [], [], [], []
         for t in range(a.trials):
             out = trial(robot, pkg, designs, t, a.dx, Path(tmp))
             status.append(out["status"])
@@ -87,6 +122,7 @@ def main() -> None:
                          out["validation"]["records_total"]))
             rms.append(out["validation"]["rms"])
             exp.append(out["validation"]["expected_rms"])
+            quant.append(out["_held"])
         if errs:
             ratios = np.sqrt(np.mean(np.square(errs), axis=0)) / np.median(sig, axis=0)
         ok = status.count("converged")
@@ -99,6 +135,19 @@ def main() -> None:
               "(the others: no model MRP found from their readings)")
         print(f"held-out rms: median {statistics.median(rms):.3f} dx, max {max(rms):.3f} dx "
               f"(expected from the noise model: median {statistics.median(exp):.3f} dx)")
+        ratio = np.array(rms) / np.array(exp)
+        pooled = math.sqrt(np.mean(np.square(rms)) / np.mean(np.square(exp)))
+        print(f"held-out rms / expected (calibrate's noise model, per trial): median "
+              f"{np.median(ratio):.3f}, max {ratio.max():.3f}; pooled over trials {pooled:.3f}")
+        qr = np.array([q["rms"] for q in quant])
+        qe = np.array([q["expected"] for q in quant])
+        print(f"  quantisation alone (held-out predicted at the true parameters): rms median "
+              f"{np.median(qr):.3f} dx, expected (finite differences of mrp) median "
+              f"{np.median(qe):.3f} dx, pooled ratio "
+              f"{math.sqrt(np.mean(qr**2) / np.mean(qe**2)):.3f}; the estimate's share, "
+              f"sqrt(rms^2 - quantisation^2): achieved "
+              f"{math.sqrt(max(np.mean(np.square(rms)) - np.mean(qr**2), 0)):.3f} dx, "
+              f"expected {math.sqrt(max(np.mean(np.square(exp)) - np.mean(qe**2), 0)):.3f} dx")
         worst = int(np.argmax(ratios))
         print(f"error after rigid alignment / predicted sigma, rms over trials, "
               f"{len(ratios)} parameters: median {np.median(ratios):.2f}, max "
