@@ -323,6 +323,16 @@ def print_table(res, cases=None):
               f"{r['p95_dx']:.3g} dx | {fmt(r['random_over_this'])} | "
               f"{fmt(r['heuristic_over_this'])} | {r['achieved_over_predicted']:.2f} | "
               f"{r['rejected_points']} | {r['failed_calibrations']} |")
+    print("ratios of achieved medians (robust to a few bad trials):")
+    for name, r in D_.items():
+        cname, rest = name.split(" ", 1)
+        if not rest.startswith("plan"):
+            continue
+        n = rest.rsplit(" ", 1)[-1]
+        others = [(k.split(" ")[1], v) for k, v in D_.items() if k.startswith(cname)
+                  and k.split(" ")[1] in ("random", "heuristic") and k.endswith(f" {n}")]
+        print(f"  {name}: " + ", ".join(f"{kind} / this {v['median_dx'] / r['median_dx']:.2f}"
+                                        for kind, v in others))
 
 
 if __name__ == "__main__":
