@@ -23,9 +23,6 @@ import numpy as np
 
 from . import expr as ex
 
-#: one-line summary of what a chain leg may hold, for error messages
-SUPPORTED = ("chain legs: revolute (R) and prismatic (P) joints, at most one actuated, closed "
-             "on the platform at a point or in a frame")
 MAX_CHAIN_JOINTS = 12
 ASSEMBLY_ITERATIONS = 60
 
@@ -189,14 +186,15 @@ def chain_slices(robot) -> list[slice]:
     return out
 
 
-def residuals(robot, z, params=None) -> np.ndarray:
-    """Phi(z; pi) of every chain, stacked (floats)."""
-    env = robot.values(params)
-    ops = numeric_ops(env)
+def residuals(robot, z, params=None, only: int | None = None) -> np.ndarray:
+    """Phi(z; pi) of every chain, stacked (floats); ``only``: that chain's rows alone."""
+    ops = numeric_ops(robot.values(params))
     z = [float(v) for v in z]
     pos, rot = platform_frame(robot, z, ops)
     out: list[float] = []
-    for chain, sl in zip(robot.chains, chain_slices(robot)):
+    for k, (chain, sl) in enumerate(zip(robot.chains, chain_slices(robot))):
+        if only is not None and k != only:
+            continue
         base = [ops.value(e) for e in robot.base_points[chain.base]]
         b = [ops.value(e) for e in robot.platform_points[chain.platform]]
         point = platform_point(robot, pos, rot, b)
@@ -222,14 +220,12 @@ def assemble_leg(robot, chain: Chain, sl: slice, z: np.ndarray, fixed: dict[int,
     z[sl], with the joints in ``fixed`` held at their values by extra rows). Returns the
     coordinates and the final residual norm."""
     z = np.array(z, dtype=float)
-    rows = robot.chains.index(chain)
-    start = sum(c.rows(robot.space) for c in robot.chains[:rows])
-    nrows = chain.rows(robot.space)
+    index = robot.chains.index(chain)
 
     def res(q):
         y = z.copy()
         y[sl] = q
-        r = residuals(robot, y)[start:start + nrows]
+        r = residuals(robot, y, only=index)
         extra = [q[j] - v for j, v in fixed.items()]
         return np.concatenate([r, extra])
 
@@ -272,7 +268,6 @@ def read_chain(ld, spec: dict, place: str, name: str, base: str, platform: str, 
     description loader, for its typed accessors and one-line errors)."""
     d = 2 if space == "planar" else 3
     nrot = 1 if space == "planar" else 3
-    names = frozenset(env)
     joints_spec = spec["chain"]
     if not isinstance(joints_spec, list) or not joints_spec:
         raise ld.err(f"{place}.chain", "expected a non-empty list of joints "
@@ -339,5 +334,4 @@ def read_chain(ld, spec: dict, place: str, name: str, base: str, platform: str, 
                          "`actuated: true`)")
         if actuated is not None and key in ("actuator", "offset") and key not in spec:
             raise ld.err(place, f"missing required field {key!r} (leg {name} is actuated)")
-    del names
     return Chain(name, base, platform, tuple(joints), tip, tip_rot, closure, actuated)

@@ -379,11 +379,17 @@ def subset_conditioning(robot: RobotDescription, pose=None, theta=None,
 def subset_warnings(robot: RobotDescription, threshold: float = NEAR_SINGULAR) -> tuple[str, ...]:
     """One line per nearly singular delta-subset at home (worst first, at most
     MAX_SUBSET_WARNINGS, then one line counting the rest)."""
-    bad = sorted(((sig, s) for s, sig in subset_conditioning(robot) if sig < threshold))
+    return _subset_lines(robot, [(sig, s) for s, sig in subset_conditioning(robot)
+                                 if sig < threshold], threshold)
+
+
+def _subset_lines(robot: RobotDescription, bad: list, threshold: float) -> tuple[str, ...]:
+    """The warnings for the (sigma, subset) pairs ``bad``, worst first, at most
+    MAX_SUBSET_WARNINGS lines and one counting the rest."""
     names = robot.actuator_names
     lines = [f"legs: the {robot.dof}-subset {'+'.join(names[i] for i in s)} is nearly singular "
              f"at the home pose (normalised sigma_min {sig:.3g} < {threshold:g}): its indicator "
-             "and forward kinematics are ill conditioned there" for sig, s in bad]
+             "and forward kinematics are ill conditioned there" for sig, s in sorted(bad)]
     if len(lines) > MAX_SUBSET_WARNINGS:
         rest = len(lines) - MAX_SUBSET_WARNINGS
         lines = lines[:MAX_SUBSET_WARNINGS] + [
@@ -425,16 +431,7 @@ def chain_subset_warnings(robot: RobotDescription, phi_z: np.ndarray,
         sv = np.linalg.svd(np.vstack([sel[list(s)], rows]), compute_uv=False)
         if sv[-1] < threshold * sv[0]:
             bad.append((float(sv[-1] / sv[0]), s))
-    names = robot.actuator_names
-    lines = [f"legs: the {robot.dof}-subset {'+'.join(names[i] for i in s)} is nearly singular "
-             f"at the home pose (normalised sigma_min {sig:.3g} < {threshold:g}): its indicator "
-             "and forward kinematics are ill conditioned there" for sig, s in sorted(bad)]
-    if len(lines) > MAX_SUBSET_WARNINGS:
-        rest = len(lines) - MAX_SUBSET_WARNINGS
-        lines = lines[:MAX_SUBSET_WARNINGS] + [
-            f"legs: {rest} more nearly singular {robot.dof}-subsets at the home pose "
-            f"(normalised sigma_min < {threshold:g}; `mrpgen schemes` lists the subsets)"]
-    return tuple(lines)
+    return _subset_lines(robot, bad, threshold)
 
 
 # ----------------------------------------------------------------------------- loading
@@ -703,11 +700,7 @@ class _Loader:
                                "whose passive joints reduce to one distance equation; write "
                                "any other chain of R and P joints as a chain leg, `chain:`)")
             extra = self.kind_fields(spec, place, space, kind, env)
-            actuator = self.ident(spec["actuator"], f"{place}.actuator", "actuator name")
-            self.unique([actuator], [f"{place}.actuator"], "an actuator", taken)
-            offset = self.expression(spec["offset"], f"{place}.offset", frozenset(env))
-            self.value(offset, env, f"{place}.offset", spec["offset"])
-            stroke = self.stroke(spec.get("stroke"), f"{place}.stroke")
+            actuator, offset, stroke = self.leg_actuator(spec, place, env, taken)
             out.append(Leg(name, b, p, chain, act - 1, actuator, offset, stroke, kind, **extra))
             if chain in PLANE_CHAINS:
                 self.constraints.append(Constraint(name, "plane", b, p, axis=extra["axis"]))
@@ -729,11 +722,7 @@ class _Loader:
             chains.append(chain)
             if chain.actuated is None:
                 continue
-            actuator = self.ident(spec["actuator"], f"{place}.actuator", "actuator name")
-            self.unique([actuator], [f"{place}.actuator"], "an actuator", taken)
-            offset = self.expression(spec["offset"], f"{place}.offset", frozenset(env))
-            self.value(offset, env, f"{place}.offset", spec["offset"])
-            stroke = self.stroke(spec.get("stroke"), f"{place}.stroke")
+            actuator, offset, stroke = self.leg_actuator(spec, place, env, taken)
             joints = tuple(j.type for j in chain.joints)
             out.append(Leg(name, b, p, joints, chain.actuated, actuator, offset, stroke,
                            "chain"))
@@ -742,6 +731,14 @@ class _Loader:
                            "with `actuated: true`)")
         self.chains = tuple(chains)
         return tuple(out)
+
+    def leg_actuator(self, spec, place, env, taken) -> tuple[str, ex.Expr, tuple | None]:
+        """A leg's actuator name (unique), offset expression and stroke."""
+        actuator = self.ident(spec["actuator"], f"{place}.actuator", "actuator name")
+        self.unique([actuator], [f"{place}.actuator"], "an actuator", taken)
+        offset = self.expression(spec["offset"], f"{place}.offset", frozenset(env))
+        self.value(offset, env, f"{place}.offset", spec["offset"])
+        return actuator, offset, self.stroke(spec.get("stroke"), f"{place}.stroke")
 
     def leg_ends(self, spec, place, keys, base, platform, taken) -> tuple[dict, str, str, str]:
         """A leg's mapping, its (unique) name and its base and platform point names."""
@@ -880,14 +877,7 @@ class _Loader:
         """Every leg closes at the home pose; fixes each leg's branch sign and the home
         readings (prismatic legs: implied by the pose; crank and slider legs: given, since
         their inverse kinematics has two solutions)."""
-        readings = home.get("theta")
-        if readings is not None:
-            if not isinstance(readings, dict):
-                raise self.err("home.theta", "expected a mapping actuator -> reading")
-            for key in readings:
-                if key not in robot.actuator_names:
-                    raise self.err(f"home.theta.{key}", f"no actuator named {key!r}")
-        readings = readings or {}
+        readings = self.home_readings(robot, home)
         with np.errstate(over="ignore", invalid="ignore"):
             ends = leg_ends(robot, robot.home_pose)
         legs, thetas = [], []
@@ -921,6 +911,18 @@ class _Loader:
                                + ("leg must lie in the plane normal to its revolute axis)"
                                   if c.kind == "plane" else "rod has a fixed length)"))
         return replace(robot, legs=tuple(legs), home_theta=tuple(thetas))
+
+    def home_readings(self, robot: RobotDescription, home: dict) -> dict:
+        """``home.theta``: a mapping actuator -> reading ({} when not given)."""
+        readings = home.get("theta")
+        if readings is None:
+            return {}
+        if not isinstance(readings, dict):
+            raise self.err("home.theta", "expected a mapping actuator -> reading")
+        for key in readings:
+            if key not in robot.actuator_names:
+                raise self.err(f"home.theta.{key}", f"no actuator named {key!r}")
+        return readings
 
     def home_prismatic(self, robot, leg, end, given, place) -> tuple[float, int]:
         length = float(np.linalg.norm(end - robot.base_point(leg.base)))
@@ -985,12 +987,7 @@ class _Loader:
         """Close every chain at the home platform pose (Gauss-Newton from the joints' ``home``
         values; an actuated joint starts at offset + the middle of its stroke, or is held at
         offset + home.theta when given); home_pose becomes the configuration z at home."""
-        readings = home.get("theta") or {}
-        if not isinstance(readings, dict):
-            raise self.err("home.theta", "expected a mapping actuator -> reading")
-        for key in readings:
-            if key not in robot.actuator_names:
-                raise self.err(f"home.theta.{key}", f"no actuator named {key!r}")
+        readings = self.home_readings(robot, home)
         legs = {leg.name: leg for leg in robot.legs}
         z = list(robot.home_pose)
         for chain in robot.chains:

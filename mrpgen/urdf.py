@@ -346,26 +346,40 @@ class _Sidecar(desc._Loader):
                                     specs, plat_f, taken)
         base_pts, plat_pts, out = {}, {}, []
         for k, (j_act, (joints, cut, kind3, place)) in enumerate(actuated):
-            spec, aplace = specs[k]
-            leg_name = spec["leg"]
-            self.leg_places[f"legs[{k + 1}]"] = aplace
-            self.ident(leg_name, f"{aplace}.leg", "leg name")
-            self.unique([leg_name], [f"{aplace}.leg"], "a leg", taken)
-            actuator = self.ident(spec["name"], f"{aplace}.name", "actuator name")
-            self.unique([actuator], [f"{aplace}.name"], "an actuator", taken)
-            offset = self.expression(spec.get("offset", 0), f"{aplace}.offset", frozenset(env))
-            self.value(offset, env, f"{aplace}.offset", spec.get("offset", 0))
-            stroke = self.stroke(spec.get("stroke"), f"{aplace}.stroke")
+            leg_name, actuator, offset, stroke, aplace = self.actuator(specs[k], k, taken)
             leg = self.leg(space, ptype, joints, cut, kind3, j_act, place, plat_f,
                            ex.to_sympy(offset, self.symbols))
             a_name, b_name = f"{leg_name}_A", f"{leg_name}_B"
-            self.unique([a_name, b_name], [aplace, aplace], "a point", taken)
             base_pts[a_name] = leg.pop("A")
             plat_pts[b_name] = leg.pop("b")
             out.append(desc.Leg(leg_name, a_name, b_name, leg.pop("joints"), leg.pop("act"),
                                 actuator, leg.pop("offset"), stroke, **leg))
         legs_t = tuple(out)
         self.check_size(space, dof, legs_t, params)
+        home, pose_v, digest = self.home_pose(doc, space, ptype)
+        robot = desc.RobotDescription(self.src.path, name, title, space, dof, params,
+                                      base_pts, plat_pts, legs_t, pose_v, digest, ptype)
+        robot = self.check_home(robot, home)
+        return self.check_mobility(robot)
+
+    def actuator(self, entry, k: int, taken: dict):
+        """(leg name, actuator name, offset, stroke, place) of actuated joint k's sidecar
+        entry; registers the leg and its A / B point names."""
+        spec, aplace = entry
+        leg_name = spec["leg"]
+        self.leg_places[f"legs[{k + 1}]"] = aplace
+        self.ident(leg_name, f"{aplace}.leg", "leg name")
+        self.unique([leg_name], [f"{aplace}.leg"], "a leg", taken)
+        actuator = self.ident(spec["name"], f"{aplace}.name", "actuator name")
+        self.unique([actuator], [f"{aplace}.name"], "an actuator", taken)
+        offset = self.expression(spec.get("offset", 0), f"{aplace}.offset", frozenset(self.env))
+        self.value(offset, self.env, f"{aplace}.offset", spec.get("offset", 0))
+        stroke = self.stroke(spec.get("stroke"), f"{aplace}.stroke")
+        self.unique([f"{leg_name}_A", f"{leg_name}_B"], [aplace, aplace], "a point", taken)
+        return leg_name, actuator, offset, stroke, aplace
+
+    def home_pose(self, doc, space, ptype):
+        """(home mapping, home pose, description digest: sidecar and URDF bytes)."""
         home = self.mapping(doc["home"], "home", desc.HOME_KEYS)
         pose_names = desc.POSE_NAMES[space, ptype]
         pose = home["pose"]
@@ -375,11 +389,8 @@ class _Sidecar(desc._Loader):
                            f"({', '.join(pose_names)}), got {got}")
         pose_v = tuple(self.number(v, f"home.pose[{i + 1}]") for i, v in enumerate(pose))
         digest = hashlib.sha256(bytes.fromhex(self.src.digest)
-                                + hashlib.sha256(raw).digest()).hexdigest()[:16]
-        robot = desc.RobotDescription(self.src.path, name, title, space, dof, params,
-                                      base_pts, plat_pts, legs_t, pose_v, digest, ptype)
-        robot = self.check_home(robot, home)
-        return self.check_mobility(robot)
+                                + hashlib.sha256(self.raw).digest()).hexdigest()[:16]
+        return home, pose_v, digest
 
     # chain legs (chains: true) ----------------------------------------------------------
     def chain_robot(self, doc, name, title, space, ptype, dof, params, actuated, specs,
@@ -387,21 +398,10 @@ class _Sidecar(desc._Loader):
         """Every leg as a chain leg (docs/robot-format.md §5.2, §14.5): its URDF joints with
         their origins (sidecar-bound ones as parameter expressions), axes and the cut, nothing
         eliminated; the checks are the YAML loader's (assembly at home, mobility)."""
-        env = self.env
         base_pts, plat_pts, legs, chains = {}, {}, [], []
         for k, (j_act, (joints, cut, kind3, place)) in enumerate(actuated):
-            spec, aplace = specs[k]
-            leg_name = spec["leg"]
-            self.leg_places[f"legs[{k + 1}]"] = aplace
-            self.ident(leg_name, f"{aplace}.leg", "leg name")
-            self.unique([leg_name], [f"{aplace}.leg"], "a leg", taken)
-            actuator = self.ident(spec["name"], f"{aplace}.name", "actuator name")
-            self.unique([actuator], [f"{aplace}.name"], "an actuator", taken)
-            offset = self.expression(spec.get("offset", 0), f"{aplace}.offset", frozenset(env))
-            self.value(offset, env, f"{aplace}.offset", spec.get("offset", 0))
-            stroke = self.stroke(spec.get("stroke"), f"{aplace}.stroke")
+            leg_name, actuator, offset, stroke, aplace = self.actuator(specs[k], k, taken)
             a_name, b_name = f"{leg_name}_A", f"{leg_name}_B"
-            self.unique([a_name, b_name], [aplace, aplace], "a point", taken)
             chain, b = self.urdf_chain(space, ptype, leg_name, joints, cut, kind3, j_act,
                                        place, plat_f)
             dim = desc.SPACES[space]
@@ -413,16 +413,7 @@ class _Sidecar(desc._Loader):
                                  chains[-1].actuated, actuator, offset, stroke, "chain"))
         legs_t = tuple(legs)
         self.check_size(space, dof, legs_t, params)
-        home = self.mapping(doc["home"], "home", desc.HOME_KEYS)
-        pose_names = desc.POSE_NAMES[space, ptype]
-        pose = home["pose"]
-        if not isinstance(pose, list) or len(pose) != len(pose_names):
-            got = f"{len(pose)} values" if isinstance(pose, list) else desc._kind(pose)
-            raise self.err("home.pose", f"expected a list of {len(pose_names)} numbers "
-                           f"({', '.join(pose_names)}), got {got}")
-        pose_v = tuple(self.number(v, f"home.pose[{i + 1}]") for i, v in enumerate(pose))
-        digest = hashlib.sha256(bytes.fromhex(self.src.digest)
-                                + hashlib.sha256(self.raw).digest()).hexdigest()[:16]
+        home, pose_v, digest = self.home_pose(doc, space, ptype)
         robot = desc.RobotDescription(self.src.path, name, title, space, dof, params,
                                       base_pts, plat_pts, legs_t, pose_v, digest, ptype,
                                       chains=tuple(chains))

@@ -60,13 +60,10 @@ def derive_chain(robot: RobotDescription, check_samples: int = 20):
         c, s = prog.assign(sp.cos(z[2]), "cos_phi"), prog.assign(sp.sin(z[2]), "sin_phi")
         rot = sp.Matrix([[c, -s], [s, c]])
         prot = z[2]
-    else:
-        trig = [(prog.assign(sp.cos(a), f"cos_{a}"), prog.assign(sp.sin(a), f"sin_{a}"))
-                for a in z[3:6]]
-        (cr, sr), (cp, spi), (cy, sy) = trig
-        rot = sp.Matrix([[cy * cp, cy * spi * sr - sy * cr, cy * spi * cr + sy * sr],
-                         [sy * cp, sy * spi * sr + cy * cr, sy * spi * cr - cy * sr],
-                         [-spi, cp * sr, cp * cr]])
+    else:  # R = Rz(yaw) Ry(pitch) Rx(roll), the chains' own formula, on trig statements
+        trig = ch.Ops(lambda a: prog.assign(sp.cos(a), f"cos_{a}"),
+                      lambda a: prog.assign(sp.sin(a), f"sin_{a}"), sp.sqrt, ops.value)
+        rot = sp.Matrix(ch.rpy_matrix(trig, *z[3:6]))
         rot = rot.applyfunc(lambda e: prog.assign(e, None) if not e.is_Atom else e)
         prot = rot.tolist()
 
