@@ -283,7 +283,8 @@ def cmd_plan(args) -> int:
     names = args.parameters.split(",") if args.parameters else None
     log = None if args.json else (lambda text: print(f"  {text}", file=sys.stderr))
     out = plan.plan(robot, pkg, args.mrps, names, args.dx, args.criterion, args.seed,
-                    do_refine=not args.no_refine, grid=args.grid, log=log)
+                    do_refine=not args.no_refine, grid=args.grid, log=log,
+                    processes=args.processes)
     plan.write(out, args.output)
     if args.map:
         from .experiments import report
@@ -526,8 +527,10 @@ def parser() -> argparse.ArgumentParser:
                     "(noise dx/sqrt(12) on every reading; the sweeps must fit at this dx)")
     pl.add_argument("--criterion", choices=("D", "A", "E"), default="A",
                     help="D: log det, A: trace, E: largest eigenvalue of the covariance")
-    pl.add_argument("--grid", type=_int_in(2, 50), default=9, help="candidate points per "
-                    "axis of the passive platform point (default 9)")
+    pl.add_argument("--grid", type=_int_in(2, 50), help="candidate points per axis of the "
+                    "passive platform point, planar robots (default 21)")
+    pl.add_argument("--processes", type=_int_in(1, 1024), help="worker processes for the "
+                    "planar candidates (default: every core; the plan does not depend on it)")
     pl.add_argument("--no-refine", action="store_true", help="skip the casadi/IPOPT "
                     "refinement of the chosen points")
     pl.add_argument("--seed", type=_int_in(0, 2**32 - 1), default=0,

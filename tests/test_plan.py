@@ -93,6 +93,17 @@ def test_selection_criteria_and_exchange(robot):
             assert best <= float(PL.criterion(A[r].T @ A[r], kind, scale)) + 1e-12
 
 
+def test_candidates_do_not_depend_on_the_process_pool(robot):
+    """The planar grid shared out over two workers gives the serial candidates, in order."""
+    one = PL.candidates(robot, pkg, dx=DX, grid=4, processes=1)
+    two = PL.candidates(robot, pkg, dx=DX, grid=4, processes=2)
+    assert len(one.J) > 20
+    assert [(p.scheme, p.passive, tuple(p.P)) for p in one.points] == \
+        [(p.scheme, p.passive, tuple(p.P)) for p in two.points]
+    assert np.array_equal(one.J, two.J) and np.array_equal(one.v, two.v)
+    assert [p.clearance for p in one.points] == [p.clearance for p in two.points]
+
+
 def test_simulate_design_runs_the_plan(planned, tmp_path, capsys):
     _, path = planned
     csv = tmp_path / "mrp.csv"

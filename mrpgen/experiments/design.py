@@ -551,28 +551,34 @@ def _clearance(pkg: ModuleType, sc, passive: int, subset: int, x0: np.ndarray, p
     names = pkg.ACTUATORS
     locked, j, drv = list(sc.locked), sc.driver, sc.driver_subset
     theta0 = pkg.ik(x0, p)
+    sel = with_passive(pkg, locked)
 
     def rows(x):
-        return np.asarray(pkg.jacobian_pose(x, theta0, p)).reshape(-1, pkg.NPOSE)[
-            with_passive(pkg, locked)]
+        """Residual and scaled Jacobian of the locked rows at x (one kernel call)."""
+        g, jac = pkg.closure_and_jacobian(x, theta0, p)
+        return np.asarray(g)[sel], np.asarray(jac).reshape(-1, pkg.NPOSE)[sel] / scale
 
     def project(x):
+        """(x on the curve, its scaled locked rows) by minimum-norm Newton, or (None, None)."""
         for _ in range(30):
-            g = np.asarray(pkg.closure(x, theta0, p))[with_passive(pkg, locked)]
-            step = -np.linalg.lstsq(rows(x) / scale, g, rcond=None)[0] / scale
+            g, a = rows(x)
+            try:  # minimum-norm step a^T (a a^T)^-1 g: the rows have full rank off a lock
+                step = -(a.T @ np.linalg.solve(a @ a.T, g)) / scale
+            except np.linalg.LinAlgError:
+                step = -np.linalg.lstsq(a, g, rcond=None)[0] / scale
             x = x + step
             if np.max(np.abs(step)) <= 1e-14 * max(1.0, np.max(np.abs(x))):
-                return x
-        return None
+                return x, a
+        return None, None
 
-    def tangent(x):
-        return np.linalg.svd(rows(x) / scale)[2][-1]
+    def tangent(a):
+        return np.linalg.svd(a)[2][-1]
 
     def bisect(xa, xb, which):
         """Point between two curve samples where indicator ``which`` changes sign."""
         fa = pkg.indicators(xa, p)[which]
         for _ in range(50):
-            xm = project(0.5 * (xa + xb))
+            xm = project(0.5 * (xa + xb))[0]
             if xm is None:
                 break
             fm = pkg.indicators(xm, p)[which]
@@ -580,15 +586,16 @@ def _clearance(pkg: ModuleType, sc, passive: int, subset: int, x0: np.ndarray, p
         return 0.5 * (xa + xb)
 
     best = (math.inf, "")
-    t0 = tangent(x0)
+    a0 = rows(x0)[1]
+    t0 = tangent(a0)
     for direction in (1.0, -1.0):
-        x, t_prev, travel, limit = x0, direction * t0, 0.0, ""
+        x, a, t_prev, travel, limit = x0, a0, direction * t0, 0.0, ""
         f_drv = pkg.indicators(x0, p)[drv]
         f_pas = None
         for _ in range(int(max_length / h)):
-            t = tangent(x)
+            t = tangent(a)
             t = t if t @ t_prev >= 0 else -t
-            xn = project(x + h * t / scale)
+            xn, an = project(x + h * t / scale)
             if xn is None:
                 limit = "a failure of the curve continuation"
                 break
@@ -606,7 +613,7 @@ def _clearance(pkg: ModuleType, sc, passive: int, subset: int, x0: np.ndarray, p
                 limit = f"another reversal of {names[passive]}"
                 break
             f_pas = F[subset]
-            x, t_prev = xn, t
+            x, a, t_prev = xn, an, t
             travel = max(travel, abs(th[j] - theta0[j]))
         else:
             limit = f"the end of the trace ({max_length:g} m of platform motion)"
@@ -629,7 +636,8 @@ class _FastPackage:
     functions; 10-50x faster from numpy), the Python module's behaviour kept: a C status
     (e.g. a crank leg that cannot reach) gives NaN outputs where Python gives NaN."""
 
-    _NAN_ON_ERROR = ("ik", "indicators", "closure", "jacobian_pose", "indicators_gradient")
+    _NAN_ON_ERROR = ("ik", "indicators", "closure", "jacobian_pose", "closure_and_jacobian",
+                     "indicators_gradient")
 
     def __init__(self, pkg: ModuleType, lib):
         self._pkg, self._lib = pkg, lib
@@ -650,6 +658,8 @@ class _FastPackage:
                               pkg.M if name == "ik" else rows, np.nan)
                 if name == "jacobian_pose":
                     return np.full(rows * pkg.NPOSE, np.nan)
+                if name == "closure_and_jacobian":
+                    return nan, np.full(rows * pkg.NPOSE, np.nan)
                 if name == "indicators_gradient":
                     return nan, np.full(pkg.NPOSE, np.nan), np.full(pkg.NPARAMS, np.nan)
                 return nan

@@ -3,11 +3,12 @@
 1. Candidates: the design points of :mod:`mrpgen.experiments.design` (every acceptance test:
    strokes, driver away from its own reversal and from singular poses, branch, clearance for a
    sweep at the encoder's dx) of every scheme and passive actuator; planar robots: the passive
-   platform point on a grid over the inner 80 % of the base's bounding box; spatial robots:
-   seeded poses near home (``design.designs_near_home``). Parameters that no candidate
-   identifies are held (``base_set``: identify's pivoted QR). Their identification rows and noise
-   come from :mod:`mrpgen.identify` (``_from_points``: the generated ``mrp`` sensitivities;
-   ``locked_sensitivity``: the locked readings' noise moving the model MRP).
+   platform point on a grid over the inner 96 % of the base's bounding box (the (scheme,
+   passive) pairs shared out over a process pool; the result does not depend on its size);
+   spatial robots: seeded poses near home (``design.designs_near_home``). Parameters that no
+   candidate identifies are held (``base_set``: identify's pivoted QR). Their identification
+   rows and noise come from :mod:`mrpgen.identify` (``_from_points``: the generated ``mrp``
+   sensitivities; ``locked_sensitivity``: the locked readings' noise moving the model MRP).
 2. Noise model: every reading (passive and locked) has standard deviation s = dx / sqrt(12); the
    residual of record r has variance s^2 v_r, v_r = 1 + sum_l (d theta0_i / d theta_l)^2
    (docs/identify.md). The plan weights record r by 1 / v_r (relative), so the calibration is
@@ -31,6 +32,8 @@ from __future__ import annotations
 
 import json
 import math
+import multiprocessing
+import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -43,7 +46,8 @@ from . import design as D
 
 CRITERIA = ("D", "A", "E")
 FORMAT = "mrpgen-plan-1"
-GRID = 9  # candidate grid of the passive platform point, per axis
+GRID = 21  # candidate grid of the passive platform point, per axis
+GRID_TRIM = 0.02  # the grid spans the base's bounding box less this fraction on every side
 PER_PAIR = 6  # spatial candidates per (scheme, passive actuator)
 SPATIAL_TRIES = 10  # poses near home tried per spatial candidate
 REDESIGN_TOL = 1e-4  # a refined point's exact MRP within this of IPOPT's pose (m, rad)
@@ -60,28 +64,48 @@ class Candidates:
 
 def candidates(robot, pkg, names=None, dx: float = 1e-4, grid: int = GRID,
                min_driver_indicator: float | None = None, seed: int = 0,
-               per_pair: int = PER_PAIR) -> Candidates:
+               per_pair: int = PER_PAIR, processes: int | None = None) -> Candidates:
     """Accepted design points of every scheme and passive actuator (module docstring, 1):
     planar robots on a grid of the passive platform point, spatial ones (and robots with chain
-    legs, whose configurations are not any pose) near home."""
+    legs, whose configurations are not any pose) near home. ``processes`` (default: every
+    core) share out the planar pairs; the candidates are the same for any number."""
     if robot.space != "planar" or robot.chains:
         return spatial_candidates(robot, pkg, names, dx, seed, per_pair, min_driver_indicator)
     if min_driver_indicator is None:
         min_driver_indicator = D.MIN_DRIVER_INDICATOR
     base = np.array([robot.base_point(n) for n in robot.base_points])
     lo, hi = base.min(axis=0), base.max(axis=0)
-    lo, hi = lo + 0.1 * (hi - lo), hi - 0.1 * (hi - lo)
+    lo, hi = lo + GRID_TRIM * (hi - lo), hi - GRID_TRIM * (hi - lo)
     axes = [np.linspace(a, b, grid) for a, b in zip(lo, hi)]
     cand = np.array(np.meshgrid(*axes, indexing="ij")).reshape(len(axes), -1).T
-    dps = []
-    for s, sc in enumerate(pkg.SCHEMES):
-        for k in range(len(sc.passive)):
-            for P in cand:
-                dp = D.design_point(pkg, robot, s, P, k=k, dx=dx,
-                                    min_driver_indicator=min_driver_indicator)
-                if dp.ok:
-                    dps.append((k, dp))
+    pairs = [(s, k) for s, sc in enumerate(pkg.SCHEMES) for k in range(len(sc.passive))]
+    _PAIR_JOB.update(pkg=pkg, robot=robot, points=cand, dx=dx, eta=min_driver_indicator)
+    try:
+        n = min(processes or os.cpu_count() or 1, len(pairs))
+        if n > 1 and "fork" in multiprocessing.get_all_start_methods():
+            with multiprocessing.get_context("fork").Pool(n) as pool:
+                found = pool.map(_pair_candidates, pairs, chunksize=1)  # in pair order
+        else:
+            found = [_pair_candidates(pair) for pair in pairs]
+    finally:
+        _PAIR_JOB.clear()
+    dps = [(k, dp) for (_, k), points in zip(pairs, found) for dp in points]
     return from_design_points(pkg, [dp for _, dp in dps], names, [k for k, _ in dps])
+
+
+_PAIR_JOB: dict = {}  # what the workers of ``candidates`` share (inherited by fork)
+
+
+def _pair_candidates(pair: tuple[int, int]) -> list:
+    """The accepted design points of one (scheme, passive) pair over the grid."""
+    job, (s, k) = _PAIR_JOB, pair
+    out = []
+    for P in job["points"]:
+        dp = D.design_point(job["pkg"], job["robot"], s, P, k=k, dx=job["dx"],
+                            min_driver_indicator=job["eta"])
+        if dp.ok:
+            out.append(dp)
+    return out
 
 
 def spatial_candidates(robot, pkg, names=None, dx: float = 1e-4, seed: int = 0,
@@ -350,14 +374,16 @@ def refine(robot, pkg, c: Candidates, idx, kind: str = "D", dx: float = 1e-4,
 
 
 def plan(robot, pkg, n_mrps: int, names=None, dx: float = 1e-4, kind: str = "A",
-         seed: int = 0, do_refine: bool = True, grid: int = GRID, log=None) -> dict:
+         seed: int = 0, do_refine: bool = True, grid: int | None = GRID, log=None,
+         processes: int | None = None) -> dict:
     """The plan (a JSON-ready dict, docs/plan.md)."""
     if kind not in CRITERIA:
         raise MrpgenError(f"--criterion: one of {', '.join(CRITERIA)}, got {kind!r}")
     if not dx > 0:
         raise MrpgenError("--dx: the encoder resolution must be > 0")
     t0 = time.perf_counter()
-    c = candidates(robot, pkg, names, dx, grid, seed=seed)
+    c = candidates(robot, pkg, names, dx, GRID if grid is None else grid, seed=seed,
+                   processes=processes)
     t_cand = time.perf_counter() - t0
     if log:
         log(f"{len(c.J)} feasible candidate MRPs ({t_cand:.1f} s)")
