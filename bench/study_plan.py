@@ -182,7 +182,7 @@ def predict(args) -> int:
     print("| grid | candidates | seconds | MRPs | criterion | plan p95 | random p95 | "
           "random / plan | info per point, plan / mean |")
     print("|---|---|---|---|---|---|---|---|---|")
-    for grid in (9, 13, 17):
+    for grid in (9, 15, 21):
         t = time.perf_counter()
         c = PL.candidates(robot, pkg, dx=dx, grid=grid)
         sec = time.perf_counter() - t

@@ -43,6 +43,7 @@ import numpy as np
 from .. import identify as ident
 from ..errors import MrpgenError
 from . import design as D
+from .progress import progress
 
 CRITERIA = ("D", "A", "E")
 FORMAT = "mrpgen-plan-1"
@@ -83,10 +84,12 @@ def candidates(robot, pkg, names=None, dx: float = 1e-4, grid: int = GRID,
     try:
         n = min(processes or os.cpu_count() or 1, len(pairs))
         if n > 1 and "fork" in multiprocessing.get_all_start_methods():
-            with multiprocessing.get_context("fork").Pool(n) as pool:
-                found = pool.map(_pair_candidates, pairs, chunksize=1)  # in pair order
+            with multiprocessing.get_context("fork").Pool(n) as pool:  # imap: in pair order
+                found = list(progress(pool.imap(_pair_candidates, pairs), len(pairs),
+                                      "candidates (scheme, passive)"))
         else:
-            found = [_pair_candidates(pair) for pair in pairs]
+            found = list(progress(map(_pair_candidates, pairs), len(pairs),
+                                  "candidates (scheme, passive)"))
     finally:
         _PAIR_JOB.clear()
     dps = [(k, dp) for (_, k), points in zip(pairs, found) for dp in points]
