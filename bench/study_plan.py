@@ -76,12 +76,15 @@ def _memo_fk():
 
 def _error(case, dps, weights, enc):
     robot, pkg, names, true = (case[k] for k in ("robot", "pkg", "names", "true"))
-    recs, rej = D.measure_designs(robot, pkg, true, dps, enc, method="events")
+    recs, rej, kept = [], [], []
+    for dp, wt in zip(dps, weights if weights is not None else [1.0] * len(dps)):
+        r, j = D.measure_designs(robot, pkg, true, [dp], enc, method="events")
+        recs, rej, kept = recs + r, rej + j, kept + [wt] * len(r)  # a rejection: weights aligned
     if not recs:
         return float("nan"), len(rej), "no records"
     sch = [scheme_of(robot, r.locked, r.driver, r.passive) for r in recs]
     T = np.array([[r.readings[n] for n in pkg.ACTUATORS] for r in recs])
-    w = np.array(weights) if weights is not None and not rej else None  # rare: unweighted
+    w = np.array(kept) if weights is not None else None
     cal = __import__(pkg.__name__ + ".calibration", fromlist=["calibrate"])
     res = cal.calibrate([s for s, _ in sch], T, passive=[k for _, k in sch], weights=w,
                         calibrate=names, max_iter=8)

@@ -46,7 +46,7 @@ def test_plan_is_feasible(robot, planned):
         res = pkg.mrp(s, theta, pt["guess"], pkg.NOMINAL, 0)
         assert res.status == pkg.OK
         assert np.abs(res.theta - theta).max() < 1e-9  # the generated code finds it again
-        assert np.all((res.theta >= lo) & (res.theta <= hi))
+        assert np.all((res.theta >= lo + PL.STROKE_MARGIN) & (res.theta <= hi - PL.STROKE_MARGIN))
         assert pt["driver_indicator"] >= 0.1 and pt["driver"] == pkg.ACTUATORS[sc.driver]
         assert pt["driver_from"] < theta[sc.driver] < pt["driver_to"]
         assert 0 < pt["weight"] <= 1

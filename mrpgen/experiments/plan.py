@@ -2,9 +2,10 @@
 
 1. Candidates: the design points of :mod:`mrpgen.experiments.design` (every acceptance test:
    strokes, driver away from its own reversal and from singular poses, branch, clearance for a
-   sweep at the encoder's dx) of every scheme and passive actuator; planar robots: the passive
-   platform point on a grid over the inner 96 % of the base's bounding box (the (scheme,
-   passive) pairs shared out over a process pool; the result does not depend on its size);
+   sweep at the encoder's dx; readings STROKE_MARGIN inside the strokes) of every scheme and
+   passive actuator; planar robots: the passive platform point on a grid over the inner 96 %
+   of the base's bounding box (the (scheme, passive) pairs shared out over a process pool; the
+   result does not depend on its size);
    spatial robots: seeded poses near home (``design.designs_near_home``). Parameters that no
    candidate identifies are held (``base_set``: identify's pivoted QR). Their identification
    rows and noise come from :mod:`mrpgen.identify` (``_from_points``: the generated ``mrp``
@@ -21,11 +22,12 @@
    improves the criterion most), then Fedorov exchange (best improving swap, until none).
 5. Continuous refinement (``refine``, casadi + IPOPT): the poses of the selected MRPs move,
    each on its own indicator's zero F_S(x) = 0 (the locked readings follow as ik_l(x)), inside
-   the strokes, with the driver's normalised indicator >= its threshold and within a box
-   around the candidate; objective the same criterion, built from the exported casadi model
-   (:mod:`mrpgen.codegen.casadi_export`: exact derivatives of the MRP sensitivities). Every
-   refined point is designed again by ``design.design_point`` (all acceptance tests); a point
-   that fails keeps its candidate, and the refinement is kept only if the criterion improves.
+   the strokes less STROKE_MARGIN (as the candidates), with the driver's normalised indicator
+   >= its threshold and within a box around the candidate; objective the same criterion,
+   built from the exported casadi model (:mod:`mrpgen.codegen.casadi_export`: exact
+   derivatives of the MRP sensitivities). Every refined point is designed again by
+   ``design.design_point`` (all acceptance tests); a point that fails keeps its candidate, and
+   the refinement is kept only if the criterion improves.
 """
 
 from __future__ import annotations
@@ -52,6 +54,9 @@ GRID_TRIM = 0.02  # the grid spans the base's bounding box less this fraction on
 PER_PAIR = 6  # spatial candidates per (scheme, passive actuator)
 SPATIAL_TRIES = 10  # poses near home tried per spatial candidate
 REDESIGN_TOL = 1e-4  # a refined point's exact MRP within this of IPOPT's pose (m, rad)
+#: every planned reading keeps this from its stroke's ends (m; a crank leg: the same travel of
+#: its elbow), so that a plant that differs from the nominal model still reaches the MRP
+STROKE_MARGIN = D.MARGIN
 
 
 @dataclass
@@ -80,7 +85,8 @@ def candidates(robot, pkg, names=None, dx: float = 1e-4, grid: int = GRID,
     axes = [np.linspace(a, b, grid) for a, b in zip(lo, hi)]
     cand = np.array(np.meshgrid(*axes, indexing="ij")).reshape(len(axes), -1).T
     pairs = [(s, k) for s, sc in enumerate(pkg.SCHEMES) for k in range(len(sc.passive))]
-    _PAIR_JOB.update(pkg=pkg, robot=robot, points=cand, dx=dx, eta=min_driver_indicator)
+    _PAIR_JOB.update(pkg=pkg, robot=robot, points=cand, dx=dx, eta=min_driver_indicator,
+                     strokes=inner_strokes(robot, pkg))
     try:
         n = min(processes or os.cpu_count() or 1, len(pairs))
         if n > 1 and "fork" in multiprocessing.get_all_start_methods():
@@ -106,9 +112,22 @@ def _pair_candidates(pair: tuple[int, int]) -> list:
     for P in job["points"]:
         dp = D.design_point(job["pkg"], job["robot"], s, P, k=k, dx=job["dx"],
                             min_driver_indicator=job["eta"])
-        if dp.ok:
+        if dp.ok and _inside(dp.theta, job["strokes"]):
             out.append(dp)
     return out
+
+
+def inner_strokes(robot, pkg) -> tuple[np.ndarray, np.ndarray]:
+    """(lo, hi): the strokes less STROKE_MARGIN at both ends, where planned readings lie."""
+    p = np.asarray(pkg.NOMINAL, dtype=float)
+    lo, hi = np.asarray(pkg.STROKES, dtype=float).T
+    margin = np.array([STROKE_MARGIN * D._driver_scale(robot, q, p)[0] for q in range(len(lo))])
+    return lo + margin, hi - margin
+
+
+def _inside(theta, strokes) -> bool:
+    lo, hi = strokes
+    return bool(np.all((lo <= theta) & (theta <= hi)))
 
 
 def spatial_candidates(robot, pkg, names=None, dx: float = 1e-4, seed: int = 0,
@@ -121,6 +140,8 @@ def spatial_candidates(robot, pkg, names=None, dx: float = 1e-4, seed: int = 0,
     dps, _ = D.designs_near_home(pkg, robot, pairs, per_pair * len(pairs), seed, dx=dx,
                                  min_driver_indicator=min_driver_indicator,
                                  tries=SPATIAL_TRIES)
+    inner = inner_strokes(robot, pkg)
+    dps = [dp for dp in dps if _inside(dp.theta, inner)]
     ks = [pkg.SCHEMES[dp.scheme].passive.index(dp.passive) for dp in dps]
     return from_design_points(pkg, dps, names, ks)
 
@@ -285,7 +306,8 @@ def redesign(robot, pkg, dp, k: int, x, dx: float):
     kw = {"max_length": D.HOME_MAX_LENGTH} if spatial else {}
     dq = D.design_point(fast, robot, dp.scheme, P, k=k, dx=dx, guess=x,
                         min_driver_indicator=_min_driver_indicator(robot), **kw)
-    if not dq.ok or np.abs(dq.pose - x).max() >= REDESIGN_TOL:
+    if not dq.ok or np.abs(dq.pose - x).max() >= REDESIGN_TOL \
+            or not _inside(dq.theta, inner_strokes(robot, pkg)):
         return None
     if spatial and not D._found_again(fast, pkg, dq, k):
         return None
@@ -309,7 +331,7 @@ def refine(robot, pkg, c: Candidates, idx, kind: str = "D", dx: float = 1e-4,
     cols = [list(pkg.PARAMETERS).index(q) for q in c.names]
     dim = robot.dim
     geo = D._Geometry(robot, p_nom)
-    lo, hi = np.asarray(pkg.STROKES, dtype=float).T
+    lo, hi = inner_strokes(robot, pkg)
     X, g, lbg, ubg, x0, lbx, ubx = [], [], [], [], [], [], []
     M = 0
     P = ca.DM(p_nom)
