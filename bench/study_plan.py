@@ -76,15 +76,13 @@ def _memo_fk():
 
 def _error(case, dps, weights, enc):
     robot, pkg, names, true = (case[k] for k in ("robot", "pkg", "names", "true"))
-    recs, rej, kept = [], [], []
-    for dp, wt in zip(dps, weights if weights is not None else [1.0] * len(dps)):
-        r, j = D.measure_designs(robot, pkg, true, [dp], enc, method="events")
-        recs, rej, kept = recs + r, rej + j, kept + [wt] * len(r)  # a rejection: weights aligned
+    recs, rej = D.measure_designs(robot, pkg, true, dps, enc, method="events")
+    kept = _weights_of(pkg, recs, dps, weights)
     if not recs:
         return float("nan"), len(rej), "no records"
     sch = [scheme_of(robot, r.locked, r.driver, r.passive) for r in recs]
     T = np.array([[r.readings[n] for n in pkg.ACTUATORS] for r in recs])
-    w = np.array(kept) if weights is not None else None
+    w = np.array(kept) if kept is not None else None
     cal = __import__(pkg.__name__ + ".calibration", fromlist=["calibrate"])
     res = cal.calibrate([s for s, _ in sch], T, passive=[k for _, k in sch], weights=w,
                         calibrate=names, max_iter=8)
@@ -93,6 +91,22 @@ def _error(case, dps, weights, enc):
     cols = [list(pkg.PARAMETERS).index(q) for q in names]
     est = np.array([res.parameters[q] for q in names])
     return float(np.mean(np.abs(est - true[cols]))), len(rej), "converged"
+
+
+def _weights_of(pkg, recs, dps, weights):
+    """The weights of the designs the records come from: the records are in design order,
+    a rejected design has none, and a record's true locked values are its design's."""
+    if weights is None:
+        return None
+    names, out, j = pkg.ACTUATORS, [], 0
+    for r in recs:
+        while not (r.driver == names[dps[j].driver] and r.passive == names[dps[j].passive]
+                   and all(abs(r.theta_true[names[q]] - v) <= 1e-9
+                           for q, v in dps[j].locked.items())):
+            j += 1  # design j was rejected (IndexError: a record of no design, a bug)
+        out.append(weights[j])
+        j += 1
+    return out
 
 
 def _trial(t):
