@@ -1,12 +1,28 @@
 """Study: self-calibration of a spatial robot (default hexapod7) on the Pinocchio plant.
 
     python bench/study_spatial_calibration.py [--robot hexapod7] [--trials 30] [--mrps 120]
+    python bench/study_spatial_calibration.py --plan 120 [--save plan.json] [--held 40]
+    python bench/study_spatial_calibration.py --design plan.json [--held 40]
 
-MRPs designed once near home (`mrpgen simulate`'s default points, seed 0), then per trial t a
-plant nominal + 1 mm / 1 mrad of seeded signs (seed t) on every calibrated parameter, encoders
-of dx = 1e-5 with random phases (seed t), measured with `--method events`; the first 3/4 of the
-records calibrated (`mrpgen calibrate --engine c --dx`, gauge fixed automatically), the last
-quarter predicted from its readings (`--validate`). Printed:
+Per trial t a plant nominal + 1 mm / 1 mrad of seeded signs (seed t) on every calibrated
+parameter, encoders of dx = 1e-5 with random phases (seed t, one phase per actuator for the
+whole trial), every record measured with `--method events`, calibrated by `mrpgen calibrate
+--engine c --dx` (gauge fixed automatically) and a held-out set predicted from its readings
+(`--validate`). Two training sets:
+
+* default: MRPs designed once near home (`mrpgen simulate`'s default points, seed 0); the
+  first 3/4 of the records calibrated, the last quarter held out;
+* `--plan N` / `--design plan.json`: the training records are the planned MRPs (`mrpgen plan
+  --mrps N --dx`, A-optimal, run in-process, or a plan file), measured as `mrpgen simulate
+  --design` does and calibrated with the plan's record weights (the CSV's weight column,
+  1 / v_r). The held-out records are `--held` MRPs designed near home with another seed
+  (`--held-seed`, default 1; seed 0 is the planner's own candidate stream), so they are
+  neither chosen by the planner nor favoured by it: predicting a reading is gauge invariant,
+  and these are the points a user would check with. The study also prints the plan's
+  predicted sigma (identify's covariance, plan.covariance) against random feasible designs of
+  the same size drawn from the planner's candidates (median of `--random` draws).
+
+Printed:
 
 * one exact-data run (dx = 0): the largest held-out prediction error after calibration;
 * over the trials: the held-out rms (dx), and per parameter the rms over trials of the error
@@ -14,16 +30,18 @@ quarter predicted from its readings (`--validate`). Printed:
   that put its held coordinates on the estimate's (the gauge of the estimate) -- divided by
   the median predicted sigma of that parameter (calibrate's noise-model sigma: the design's
   prediction at the estimate); the median and largest of these ratios;
-* the same study's fit of all records of trial 0 (rms residual in dx).
+* default mode: the same study's fit of all records of trial 0 (rms residual in dx).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import statistics
 import sys
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -33,24 +51,48 @@ sys.path.insert(0, str(ROOT))
 
 from mrpgen import calibrate, description  # noqa: E402
 from mrpgen.experiments import design, simulate  # noqa: E402
+from mrpgen.experiments import plan as PL  # noqa: E402
 from mrpgen.experiments.plant import Encoder, in_gauge, perturbed_params, write_csv  # noqa: E402
 from mrpgen.package import load_package  # noqa: E402
 
 FOLDERS = {"hexapod7": "hexapod7", "octapod8": "octapod8"}
 
 
-def trial(robot, pkg, designs, t: int, dx: float, folder: Path) -> dict:
-    """Measure the designs on plant t, calibrate 3/4, predict the rest."""
+@dataclass
+class Setup:
+    """What is measured: near-home ``designs`` (3/4 trained, 1/4 held out), or the plan file
+    ``plan`` (trained, with its weights) and the near-home ``held`` designs."""
+
+    designs: list | None = None
+    plan: Path | None = None
+    held: list | None = None
+
+
+def measure(robot, pkg, setup: Setup, true, enc) -> tuple[list, list | None, list]:
+    """(training records, their weights or None, held-out records) on the plant ``true``."""
+    if setup.plan is None:
+        recs, _ = design.measure_designs(robot, pkg, true, setup.designs, enc, method="events")
+        cut = 3 * len(recs) // 4
+        return recs[:cut], None, recs[cut:]
+    train, _, w = PL.simulate(robot, pkg, true, setup.plan, enc, method="events")
+    held, _ = design.measure_designs(robot, pkg, true, setup.held, enc, method="events")
+    return train, w, held
+
+
+def trial(robot, pkg, setup: Setup, t: int, dx: float, folder: Path) -> dict:
+    """Measure the set-up on plant t, calibrate the training records, predict the others."""
     true = perturbed_params(robot, simulate.PLANT_SCALE, t)
     rng = np.random.default_rng([t, 7])
     enc = Encoder(dx=dx, phase=rng.uniform(0.0, dx, robot.m) if dx else 0.0)
-    recs, _ = design.measure_designs(robot, pkg, true, designs, enc, method="events")
-    cut = 3 * len(recs) // 4
+    recs, weights, held_recs = measure(robot, pkg, setup, true, enc)
     train, held = folder / f"train{t}.csv", folder / f"held{t}.csv"
-    write_csv(recs[:cut], train, robot)
-    write_csv(recs[cut:], held, robot)
+    if weights is None:
+        write_csv(recs, train, robot)
+    else:
+        PL.write_csv(recs, weights, train, robot)
+    write_csv(held_recs, held, robot)
     out = calibrate.run(robot, pkg, str(train), engine="c", dx=dx or None, validate=str(held))
-    out["_true"], out["_all"] = true, recs
+    out["_true"], out["_all"] = true, recs + held_recs
     if dx and out["status"] == "converged":
         out["_held"] = held_quantisation(robot, pkg, held, true, dx)
     return out
@@ -88,81 +130,154 @@ def held_quantisation(robot, pkg, held: Path, true, dx: float) -> dict:
             "expected": float(np.sqrt(np.mean(v) / 12.0)), "records": len(err)}
 
 
+def planned(robot, pkg, a, folder: Path) -> tuple[Path, dict]:
+    """The plan file of ``--design``, or the plan of ``--plan N`` made in-process (A-optimal,
+    IPOPT refinement, as ``mrpgen plan --mrps N --dx``) and written to ``--save`` / folder."""
+    if a.design:
+        return Path(a.design), json.loads(Path(a.design).read_text(encoding="utf-8"))
+    doc = PL.plan(robot, pkg, a.plan, dx=a.dx, kind="A",
+                  log=lambda m: print("  " + m, file=sys.stderr))
+    path = Path(a.save) if a.save else folder / "plan.json"
+    PL.write(doc, path)
+    return path, doc
+
+
+def compare_designs(robot, pkg, path: Path, doc: dict, draws: int) -> None:
+    """Print the planned design's predicted sigma (identify's covariance, weights 1/v_r) and
+    that of ``draws`` random designs of the same size from the planner's candidates."""
+    dx, names = float(doc["dx"]), list(doc["parameters"])
+    dps, ks, _ = PL.read(robot, pkg, path)
+    c = PL.restrict(PL.candidates(robot, pkg, None, dx, seed=int(doc.get("seed", 0))), names)
+    chosen = PL.from_design_points(pkg, dps, names, ks)
+    cov = PL.covariance(chosen, range(len(dps)), dx)
+    sig = np.sqrt(np.diag(cov))
+    rng = np.random.default_rng([int(doc.get("seed", 0)), 11])
+    rs, rp, rsig = [], [], []
+    while len(rs) < draws:
+        idx = rng.choice(len(c.J), size=len(dps), replace=False)
+        if np.linalg.matrix_rank(c.J[idx] / np.linalg.norm(c.J, axis=0)) < len(names):
+            continue  # not feasible: a singular design identifies nothing
+        cr = PL.covariance(c, idx, dx)
+        rsig.append(np.sqrt(np.diag(cr)))
+        rs.append(math.sqrt(np.mean(np.diag(cr))))
+        rp.append(PL.predicted_mean_abs(cr)["p95"])
+    planned_rms = math.sqrt(np.mean(sig**2))
+    p95 = PL.predicted_mean_abs(cov)["p95"]
+    per = np.median(rsig, axis=0) / sig
+    print(f"predicted sigma ({len(names)} parameters, dx = {dx:g}): planned design rms "
+          f"{planned_rms / dx:.3g} dx, p95 of mean |error| {p95 / dx:.3g} dx; random designs "
+          f"of {len(dps)} from the {len(c.J)} candidates (median of {draws}): rms "
+          f"{np.median(rs) / dx:.3g} dx, p95 {np.median(rp) / dx:.3g} dx; random / planned: "
+          f"rms sigma {np.median(rs) / planned_rms:.2f}, p95 {np.median(rp) / p95:.2f}, per "
+          f"parameter median {np.median(per):.2f} (min {per.min():.2f})")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--robot", default="hexapod7", choices=sorted(FOLDERS))
     ap.add_argument("--trials", type=int, default=30)
-    ap.add_argument("--mrps", type=int, default=120)
+    ap.add_argument("--mrps", type=int, default=120, help="near-home MRPs (default mode)")
     ap.add_argument("--dx", type=float, default=1e-5)
+    ap.add_argument("--plan", type=int, help="train on a plan of N MRPs made in-process")
+    ap.add_argument("--design", help="train on this plan file (mrpgen plan -o)")
+    ap.add_argument("--save", help="--plan: write the plan here")
+    ap.add_argument("--held", type=int, default=40, help="near-home held-out MRPs (plan)")
+    ap.add_argument("--held-seed", type=int, default=1)
+    ap.add_argument("--random", type=int, default=20, help="random designs compared (plan)")
     a = ap.parse_args()
     robot = description.load(ROOT / "robots" / f"{a.robot}.yaml")
     pkg = load_package(ROOT / "generated" / FOLDERS[a.robot])
     todo = simulate.pairs(robot, pkg, None, None)
-    designs, _ = design.designs_near_home(pkg, robot, todo, a.mrps, 0, dx=a.dx)
     names = list(robot.parameter_names)
-    print(f"{a.robot}: {len(designs)} MRPs designed near home over {len(todo)} schemes")
-    with tempfile.TemporaryDirectory() as tmp:
-        ex0 = trial(robot, pkg, designs, 0, 0.0, Path(tmp))
-        v = ex0["validation"]
-        print(f"exact data: {ex0['status']}, {ex0['records_used']} MRPs, rank {ex0['rank']}; "
-              f"{len(v['records'])} held out predicted to max {v['max']:.2e} m")
-        rms, exp, errs, sig, status, used, quant = [], [], [], [], [], [], []
-        for t in range(a.trials):
-            out = trial(robot, pkg, designs, t, a.dx, Path(tmp))
-            status.append(out["status"])
-            if out["status"] != "converged":
-                continue
-            est = np.array([out["parameters"][n] for n in names])
-            held = (out["held"] or {}).get("parameters", [])
-            true = in_gauge(robot, out["_true"], est, held, ("base", "platform"))
-            cal = list(out["sigma"])
-            errs.append([est[names.index(n)] - true[names.index(n)] for n in cal])
-            sig.append([out["sigma"][n] for n in cal])
-            used.append((out["records_used"], out["records"], len(out["validation"]["records"]),
-                         out["validation"]["records_total"]))
-            rms.append(out["validation"]["rms"])
-            exp.append(out["validation"]["expected_rms"])
-            quant.append(out["_held"])
-        if errs:
-            ratios = np.sqrt(np.mean(np.square(errs), axis=0)) / np.median(sig, axis=0)
-        ok = status.count("converged")
-        print(f"{a.trials} trials (dx = {a.dx:g}, random phases): {ok} converged "
-              f"({', '.join(sorted(set(status)))})")
-        if not ok:
+    with tempfile.TemporaryDirectory() as name:
+        tmp = Path(name)
+        if a.plan or a.design:
+            path, doc = planned(robot, pkg, a, tmp)
+            held, _ = design.designs_near_home(pkg, robot, todo, a.held, a.held_seed, dx=a.dx)
+            setup = Setup(plan=path, held=held)
+            train = [np.asarray(p["guess"]) for p in doc["points"]]
+            same = sum(any(np.abs(h.pose - x).max() < 1e-6 for x in train) for h in held)
+            print(f"{a.robot}: {len(train)} planned MRPs ({doc['criterion']}-optimal from "
+                  f"{doc['candidates']} candidates, refinement "
+                  f"{'used' if (doc.get('refinement') or {}).get('used') else 'not used'}) "
+                  f"trained with the plan's weights; {len(held)} held-out MRPs designed near "
+                  f"home (seed {a.held_seed}, {same} of them at a planned pose)")
+            compare_designs(robot, pkg, path, doc, a.random)
+            study(robot, pkg, setup, a, names, tmp)
             return
-        u = np.array(used).sum(axis=0)
-        print(f"records: {u[0]} of {u[1]} calibrated, {u[2]} of {u[3]} held out predicted "
-              "(the others: no model MRP found from their readings)")
-        print(f"held-out rms: median {statistics.median(rms):.3f} dx, max {max(rms):.3f} dx "
-              f"(expected from the noise model: median {statistics.median(exp):.3f} dx)")
-        ratio = np.array(rms) / np.array(exp)
-        pooled = math.sqrt(np.mean(np.square(rms)) / np.mean(np.square(exp)))
-        print(f"held-out rms / expected (calibrate's noise model, per trial): median "
-              f"{np.median(ratio):.3f}, max {ratio.max():.3f}; pooled over trials {pooled:.3f}")
-        qr = np.array([q["rms"] for q in quant])
-        qe = np.array([q["expected"] for q in quant])
-        print(f"  quantisation alone (held-out predicted at the true parameters): rms median "
-              f"{np.median(qr):.3f} dx, expected (finite differences of mrp) median "
-              f"{np.median(qe):.3f} dx, pooled ratio "
-              f"{math.sqrt(np.mean(qr**2) / np.mean(qe**2)):.3f}; the estimate's share, "
-              f"sqrt(rms^2 - quantisation^2): achieved "
-              f"{math.sqrt(max(np.mean(np.square(rms)) - np.mean(qr**2), 0)):.3f} dx, "
-              f"expected {math.sqrt(max(np.mean(np.square(exp)) - np.mean(qe**2), 0)):.3f} dx")
-        worst = int(np.argmax(ratios))
-        print(f"error after rigid alignment / predicted sigma, rms over trials, "
-              f"{len(ratios)} parameters: median {np.median(ratios):.2f}, max "
-              f"{ratios[worst]:.2f} ({cal[worst]}); all errors / sigma rms "
-              f"{np.sqrt(np.mean(np.square(np.array(errs) / np.array(sig)))):.2f}")
-        allp = Path(tmp) / "all0.csv"
-        true0 = perturbed_params(robot, simulate.PLANT_SCALE, 0)
-        enc = Encoder(dx=a.dx, phase=np.random.default_rng([0, 7]).uniform(0.0, a.dx, robot.m))
-        recs, _ = design.measure_designs(robot, pkg, true0, designs, enc, method="events")
-        write_csv(recs, allp, robot)
-        full = calibrate.run(robot, pkg, str(allp), engine="c", dx=a.dx)
-        r = np.array([x["residual"] for x in full["record_residuals"]])
-        print(f"all {len(recs)} records of trial 0: {full['status']}, {full['records_used']} "
-              f"used, rms residual {np.sqrt(np.mean(r**2)):.3f} dx, max {np.abs(r).max():.2f} dx"
-              f", {len(full['outliers'])} outlier(s)")
+        designs, _ = design.designs_near_home(pkg, robot, todo, a.mrps, 0, dx=a.dx)
+        print(f"{a.robot}: {len(designs)} MRPs designed near home over {len(todo)} schemes")
+        study(robot, pkg, Setup(designs=designs), a, names, tmp)
+        all_records(robot, pkg, designs, a.dx, tmp)
+
+
+def study(robot, pkg, setup: Setup, a, names, tmp: Path) -> None:
+    """The exact-data run and the quantised trials (module docstring)."""
+    ex0 = trial(robot, pkg, setup, 0, 0.0, tmp)
+    v = ex0["validation"]
+    print(f"exact data: {ex0['status']}, {ex0['records_used']} MRPs, rank {ex0['rank']}; "
+          f"{len(v['records'])} held out predicted to max {v['max']:.2e} m")
+    rms, exp, errs, sig, status, used, quant = [], [], [], [], [], [], []
+    for t in range(a.trials):
+        out = trial(robot, pkg, setup, t, a.dx, tmp)
+        status.append(out["status"])
+        if out["status"] != "converged":
+            continue
+        est = np.array([out["parameters"][n] for n in names])
+        held = (out["held"] or {}).get("parameters", [])
+        true = in_gauge(robot, out["_true"], est, held, ("base", "platform"))
+        cal = list(out["sigma"])
+        errs.append([est[names.index(n)] - true[names.index(n)] for n in cal])
+        sig.append([out["sigma"][n] for n in cal])
+        used.append((out["records_used"], out["records"], len(out["validation"]["records"]),
+                     out["validation"]["records_total"]))
+        rms.append(out["validation"]["rms"])
+        exp.append(out["validation"]["expected_rms"])
+        quant.append(out["_held"])
+    if errs:
+        ratios = np.sqrt(np.mean(np.square(errs), axis=0)) / np.median(sig, axis=0)
+    ok = status.count("converged")
+    print(f"{a.trials} trials (dx = {a.dx:g}, random phases): {ok} converged "
+          f"({', '.join(sorted(set(status)))})")
+    if not ok:
+        return
+    u = np.array(used).sum(axis=0)
+    print(f"records: {u[0]} of {u[1]} calibrated, {u[2]} of {u[3]} held out predicted "
+          "(the others: no model MRP found from their readings)")
+    print(f"held-out rms: median {statistics.median(rms):.3f} dx, max {max(rms):.3f} dx "
+          f"(expected from the noise model: median {statistics.median(exp):.3f} dx)")
+    ratio = np.array(rms) / np.array(exp)
+    pooled = math.sqrt(np.mean(np.square(rms)) / np.mean(np.square(exp)))
+    print(f"held-out rms / expected (calibrate's noise model, per trial): median "
+          f"{np.median(ratio):.3f}, max {ratio.max():.3f}; pooled over trials {pooled:.3f}")
+    qr = np.array([q["rms"] for q in quant])
+    qe = np.array([q["expected"] for q in quant])
+    print(f"  quantisation alone (held-out predicted at the true parameters): rms median "
+          f"{np.median(qr):.3f} dx, expected (finite differences of mrp) median "
+          f"{np.median(qe):.3f} dx, pooled ratio "
+          f"{math.sqrt(np.mean(qr**2) / np.mean(qe**2)):.3f}; the estimate's share, "
+          f"sqrt(rms^2 - quantisation^2): achieved "
+          f"{math.sqrt(max(np.mean(np.square(rms)) - np.mean(qr**2), 0)):.3f} dx, "
+          f"expected {math.sqrt(max(np.mean(np.square(exp)) - np.mean(qe**2), 0)):.3f} dx")
+    worst = int(np.argmax(ratios))
+    print(f"error after rigid alignment / predicted sigma, rms over trials, "
+          f"{len(ratios)} parameters: median {np.median(ratios):.2f}, max "
+          f"{ratios[worst]:.2f} ({cal[worst]}); all errors / sigma rms "
+          f"{np.sqrt(np.mean(np.square(np.array(errs) / np.array(sig)))):.2f}")
+
+
+def all_records(robot, pkg, designs, dx: float, tmp: Path) -> None:
+    """Default mode: the fit of all records of trial 0."""
+    allp = tmp / "all0.csv"
+    true0 = perturbed_params(robot, simulate.PLANT_SCALE, 0)
+    enc = Encoder(dx=dx, phase=np.random.default_rng([0, 7]).uniform(0.0, dx, robot.m))
+    recs, _ = design.measure_designs(robot, pkg, true0, designs, enc, method="events")
+    write_csv(recs, allp, robot)
+    full = calibrate.run(robot, pkg, str(allp), engine="c", dx=dx)
+    r = np.array([x["residual"] for x in full["record_residuals"]])
+    print(f"all {len(recs)} records of trial 0: {full['status']}, {full['records_used']} "
+          f"used, rms residual {np.sqrt(np.mean(r**2)):.3f} dx, max {np.abs(r).max():.2f} dx"
+          f", {len(full['outliers'])} outlier(s)")
 
 
 if __name__ == "__main__":
