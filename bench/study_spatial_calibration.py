@@ -38,7 +38,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import statistics
 import sys
 import tempfile
 from dataclasses import dataclass
@@ -56,6 +55,7 @@ from mrpgen.experiments.plant import Encoder, in_gauge, perturbed_params, write_
 from mrpgen.package import load_package  # noqa: E402
 
 FOLDERS = {"hexapod7": "hexapod7", "octapod8": "octapod8"}
+SPURIOUS = 2.0  # a fit whose training records sit > 2x their rms at the true parameters
 
 
 @dataclass
@@ -93,9 +93,27 @@ def trial(robot, pkg, setup: Setup, t: int, dx: float, folder: Path) -> dict:
     write_csv(held_recs, held, robot)
     out = calibrate.run(robot, pkg, str(train), engine="c", dx=dx or None, validate=str(held))
     out["_true"], out["_all"] = true, recs + held_recs
+    if dx:
+        out["_fit"] = {"estimate": training_rms(robot, pkg, train, out, None, dx),
+                       "true": training_rms(robot, pkg, train, out, true, dx)}
     if dx and out["status"] == "converged":
         out["_held"] = held_quantisation(robot, pkg, held, true, dx)
     return out
+
+
+def training_rms(robot, pkg, path: Path, out: dict, params, dx: float) -> float:
+    """rms (dx) of every training record predicted at ``params`` (None: the estimate),
+    outliers included: a fit that dropped records to reach a spurious minimum shows here."""
+    from mrpgen.data import read_measurements
+
+    if params is None:
+        if not out.get("parameters"):
+            return math.nan
+        params = [out["parameters"][n] for n in robot.parameter_names]
+    recs = calibrate.predict(robot, pkg, read_measurements(str(path), robot),
+                             np.asarray(params, dtype=float))["records"]
+    e = np.array([r["error"] for r in recs])
+    return float(np.sqrt(np.mean(e**2))) / dx if len(e) else math.nan
 
 
 def held_quantisation(robot, pkg, held: Path, true, dx: float) -> dict:
@@ -217,53 +235,76 @@ def study(robot, pkg, setup: Setup, a, names, tmp: Path) -> None:
     v = ex0["validation"]
     print(f"exact data: {ex0['status']}, {ex0['records_used']} MRPs, rank {ex0['rank']}; "
           f"{len(v['records'])} held out predicted to max {v['max']:.2e} m")
-    rms, exp, errs, sig, status, used, quant = [], [], [], [], [], [], []
+    rows, status = [], []
     for t in range(a.trials):
         out = trial(robot, pkg, setup, t, a.dx, tmp)
         status.append(out["status"])
+        fit = out.get("_fit", {})
+        print(f"  trial {t}: {out['status']}, {out.get('records_used')} of {out.get('records')}"
+              f" used, {len(out.get('outliers') or [])} outlier(s); training records at the "
+              f"estimate {fit.get('estimate', math.nan):.3f} dx, at the true parameters "
+              f"{fit.get('true', math.nan):.3f} dx; held-out rms "
+              f"{(out.get('validation') or {}).get('rms', math.nan):.3f} dx",
+              file=sys.stderr, flush=True)
         if out["status"] != "converged":
             continue
         est = np.array([out["parameters"][n] for n in names])
         held = (out["held"] or {}).get("parameters", [])
         true = in_gauge(robot, out["_true"], est, held, ("base", "platform"))
         cal = list(out["sigma"])
-        errs.append([est[names.index(n)] - true[names.index(n)] for n in cal])
-        sig.append([out["sigma"][n] for n in cal])
-        used.append((out["records_used"], out["records"], len(out["validation"]["records"]),
-                     out["validation"]["records_total"]))
-        rms.append(out["validation"]["rms"])
-        exp.append(out["validation"]["expected_rms"])
-        quant.append(out["_held"])
-    if errs:
-        ratios = np.sqrt(np.mean(np.square(errs), axis=0)) / np.median(sig, axis=0)
+        rows.append({"t": t, "cal": cal, "quant": out["_held"], "fit": fit,
+                     "err": [est[names.index(n)] - true[names.index(n)] for n in cal],
+                     "sig": [out["sigma"][n] for n in cal],
+                     "used": (out["records_used"], out["records"],
+                              len(out["validation"]["records"]),
+                              out["validation"]["records_total"]),
+                     "rms": out["validation"]["rms"], "exp": out["validation"]["expected_rms"]})
     ok = status.count("converged")
     print(f"{a.trials} trials (dx = {a.dx:g}, random phases): {ok} converged "
           f"({', '.join(sorted(set(status)))})")
     if not ok:
         return
-    u = np.array(used).sum(axis=0)
+    summarise(rows)
+    bad = [r for r in rows if r["fit"]["estimate"] > SPURIOUS * r["fit"]["true"]]
+    if bad:
+        print(f"{len(bad)} converged trial(s) ({', '.join(str(r['t']) for r in bad)}) in a "
+              f"spurious minimum: all training records predicted at the estimate > {SPURIOUS:g}x "
+              "their rms at the true parameters (the driver's minimum, not the model's); "
+              f"the {len(rows) - len(bad)} other trials:")
+        summarise([r for r in rows if r not in bad])
+
+
+def summarise(rows: list[dict]) -> None:
+    """Held-out rms, its decomposition and the parameter errors over the trials ``rows``."""
+    if not rows:
+        return
+    rms, exp = np.array([r["rms"] for r in rows]), np.array([r["exp"] for r in rows])
+    u = np.array([r["used"] for r in rows]).sum(axis=0)
     print(f"records: {u[0]} of {u[1]} calibrated, {u[2]} of {u[3]} held out predicted "
           "(the others: no model MRP found from their readings)")
-    print(f"held-out rms: median {statistics.median(rms):.3f} dx, max {max(rms):.3f} dx "
-          f"(expected from the noise model: median {statistics.median(exp):.3f} dx)")
-    ratio = np.array(rms) / np.array(exp)
-    pooled = math.sqrt(np.mean(np.square(rms)) / np.mean(np.square(exp)))
+    print(f"held-out rms: median {np.median(rms):.3f} dx, max {rms.max():.3f} dx "
+          f"(expected from the noise model: median {np.median(exp):.3f} dx)")
+    ratio = rms / exp
+    pooled = math.sqrt(np.mean(rms**2) / np.mean(exp**2))
     print(f"held-out rms / expected (calibrate's noise model, per trial): median "
           f"{np.median(ratio):.3f}, max {ratio.max():.3f}; pooled over trials {pooled:.3f}")
-    qr = np.array([q["rms"] for q in quant])
-    qe = np.array([q["expected"] for q in quant])
+    qr = np.array([r["quant"]["rms"] for r in rows])
+    qe = np.array([r["quant"]["expected"] for r in rows])
     print(f"  quantisation alone (held-out predicted at the true parameters): rms median "
           f"{np.median(qr):.3f} dx, expected (finite differences of mrp) median "
           f"{np.median(qe):.3f} dx, pooled ratio "
           f"{math.sqrt(np.mean(qr**2) / np.mean(qe**2)):.3f}; the estimate's share, "
           f"sqrt(rms^2 - quantisation^2): achieved "
-          f"{math.sqrt(max(np.mean(np.square(rms)) - np.mean(qr**2), 0)):.3f} dx, "
-          f"expected {math.sqrt(max(np.mean(np.square(exp)) - np.mean(qe**2), 0)):.3f} dx")
+          f"{math.sqrt(max(np.mean(rms**2) - np.mean(qr**2), 0)):.3f} dx, "
+          f"expected {math.sqrt(max(np.mean(exp**2) - np.mean(qe**2), 0)):.3f} dx")
+    errs, sig, cal = np.array([r["err"] for r in rows]), np.array([r["sig"] for r in rows]), \
+        rows[0]["cal"]
+    ratios = np.sqrt(np.mean(errs**2, axis=0)) / np.median(sig, axis=0)
     worst = int(np.argmax(ratios))
     print(f"error after rigid alignment / predicted sigma, rms over trials, "
           f"{len(ratios)} parameters: median {np.median(ratios):.2f}, max "
           f"{ratios[worst]:.2f} ({cal[worst]}); all errors / sigma rms "
-          f"{np.sqrt(np.mean(np.square(np.array(errs) / np.array(sig)))):.2f}")
+          f"{np.sqrt(np.mean(np.square(errs / sig))):.2f}")
 
 
 def all_records(robot, pkg, designs, dx: float, tmp: Path) -> None:
