@@ -21,6 +21,8 @@ whole trial), every record measured with `--method events`, calibrated by `mrpge
   and these are the points a user would check with. The study also prints the plan's
   predicted sigma (identify's covariance, plan.covariance) against random feasible designs of
   the same size drawn from the planner's candidates (median of `--random` draws).
+  `--baseline` repeats the trials with as many near-home MRPs (seed 0, unit weights) as the
+  training set, against the same held-out MRPs, plants and phases.
 
 Printed:
 
@@ -55,13 +57,14 @@ from mrpgen.experiments.plant import Encoder, in_gauge, perturbed_params, write_
 from mrpgen.package import load_package  # noqa: E402
 
 FOLDERS = {"hexapod7": "hexapod7", "octapod8": "octapod8"}
-SPURIOUS = 2.0  # a fit whose training records sit > 2x their rms at the true parameters
+SPURIOUS = 1.0  # a fit above the true parameters' weighted rms on its own records
 
 
 @dataclass
 class Setup:
-    """What is measured: near-home ``designs`` (3/4 trained, 1/4 held out), or the plan file
-    ``plan`` (trained, with its weights) and the near-home ``held`` designs."""
+    """What is measured: near-home ``designs`` (3/4 trained, 1/4 held out; all trained when
+    ``held`` is given), or the plan file ``plan`` (trained, with its weights); ``held``: the
+    near-home held-out designs."""
 
     designs: list | None = None
     plan: Path | None = None
@@ -72,8 +75,11 @@ def measure(robot, pkg, setup: Setup, true, enc) -> tuple[list, list | None, lis
     """(training records, their weights or None, held-out records) on the plant ``true``."""
     if setup.plan is None:
         recs, _ = design.measure_designs(robot, pkg, true, setup.designs, enc, method="events")
-        cut = 3 * len(recs) // 4
-        return recs[:cut], None, recs[cut:]
+        if setup.held is None:
+            cut = 3 * len(recs) // 4
+            return recs[:cut], None, recs[cut:]
+        held, _ = design.measure_designs(robot, pkg, true, setup.held, enc, method="events")
+        return recs, None, held
     train, _, w = PL.simulate(robot, pkg, true, setup.plan, enc, method="events")
     held, _ = design.measure_designs(robot, pkg, true, setup.held, enc, method="events")
     return train, w, held
@@ -94,26 +100,31 @@ def trial(robot, pkg, setup: Setup, t: int, dx: float, folder: Path) -> dict:
     out = calibrate.run(robot, pkg, str(train), engine="c", dx=dx or None, validate=str(held))
     out["_true"], out["_all"] = true, recs + held_recs
     if dx:
-        out["_fit"] = {"estimate": training_rms(robot, pkg, train, out, None, dx),
-                       "true": training_rms(robot, pkg, train, out, true, dx)}
+        out["_fit"] = training_fit(robot, pkg, train, out, true, dx)
     if dx and out["status"] == "converged":
         out["_held"] = held_quantisation(robot, pkg, held, true, dx)
     return out
 
 
-def training_rms(robot, pkg, path: Path, out: dict, params, dx: float) -> float:
-    """rms (dx) of every training record predicted at ``params`` (None: the estimate),
-    outliers included: a fit that dropped records to reach a spurious minimum shows here."""
+def training_fit(robot, pkg, path: Path, out: dict, true, dx: float) -> dict:
+    """Weighted rms (dx) of the records the fit used, at the estimate (the driver's residuals)
+    and predicted at the true parameters: a least-squares minimum above the true parameters'
+    value on its own records is not the global one (a spurious minimum)."""
     from mrpgen.data import read_measurements
 
-    if params is None:
-        if not out.get("parameters"):
-            return math.nan
-        params = [out["parameters"][n] for n in robot.parameter_names]
-    recs = calibrate.predict(robot, pkg, read_measurements(str(path), robot),
-                             np.asarray(params, dtype=float))["records"]
-    e = np.array([r["error"] for r in recs])
-    return float(np.sqrt(np.mean(e**2))) / dx if len(e) else math.nan
+    used = {r["line"]: r["residual"] for r in out.get("record_residuals") or []}
+    meas = read_measurements(str(path), robot)
+    w = dict(zip(meas.rows, meas.weights))
+    at = {r["line"]: r["error"] / dx for r in
+          calibrate.predict(robot, pkg, meas, np.asarray(true, dtype=float))["records"]}
+    lines = [ln for ln in used if ln in at]
+    if not lines or out["status"] != "converged":
+        return {"estimate": math.nan, "true": math.nan}
+
+    def rms(e):
+        ww = np.array([w[ln] for ln in lines])
+        return float(np.sqrt(np.sum(ww * np.square([e[ln] for ln in lines])) / ww.sum()))
+    return {"estimate": rms(used), "true": rms(at)}
 
 
 def held_quantisation(robot, pkg, held: Path, true, dx: float) -> dict:
@@ -202,6 +213,8 @@ def main() -> None:
     ap.add_argument("--held", type=int, default=40, help="near-home held-out MRPs (plan)")
     ap.add_argument("--held-seed", type=int, default=1)
     ap.add_argument("--random", type=int, default=20, help="random designs compared (plan)")
+    ap.add_argument("--baseline", action="store_true",
+                    help="plan: also train on as many near-home MRPs, same held-out set")
     a = ap.parse_args()
     robot = description.load(ROOT / "robots" / f"{a.robot}.yaml")
     pkg = load_package(ROOT / "generated" / FOLDERS[a.robot])
@@ -222,6 +235,12 @@ def main() -> None:
                   f"home (seed {a.held_seed}, {same} of them at a planned pose)")
             compare_designs(robot, pkg, path, doc, a.random)
             study(robot, pkg, setup, a, names, tmp)
+            if a.baseline:
+                base, _ = design.designs_near_home(pkg, robot, todo, len(train), 0, dx=a.dx)
+                print(f"baseline: {len(base)} MRPs designed near home (seed 0, the planner's "
+                      "candidate stream), unit weights, the same plants, phases and held-out "
+                      "MRPs")
+                study(robot, pkg, Setup(designs=base, held=held), a, names, tmp)
             return
         designs, _ = design.designs_near_home(pkg, robot, todo, a.mrps, 0, dx=a.dx)
         print(f"{a.robot}: {len(designs)} MRPs designed near home over {len(todo)} schemes")
@@ -241,7 +260,7 @@ def study(robot, pkg, setup: Setup, a, names, tmp: Path) -> None:
         status.append(out["status"])
         fit = out.get("_fit", {})
         print(f"  trial {t}: {out['status']}, {out.get('records_used')} of {out.get('records')}"
-              f" used, {len(out.get('outliers') or [])} outlier(s); training records at the "
+              f" used, {len(out.get('outliers') or [])} outlier(s); the used records at the "
               f"estimate {fit.get('estimate', math.nan):.3f} dx, at the true parameters "
               f"{fit.get('true', math.nan):.3f} dx; held-out rms "
               f"{(out.get('validation') or {}).get('rms', math.nan):.3f} dx",
@@ -268,8 +287,8 @@ def study(robot, pkg, setup: Setup, a, names, tmp: Path) -> None:
     bad = [r for r in rows if r["fit"]["estimate"] > SPURIOUS * r["fit"]["true"]]
     if bad:
         print(f"{len(bad)} converged trial(s) ({', '.join(str(r['t']) for r in bad)}) in a "
-              f"spurious minimum: all training records predicted at the estimate > {SPURIOUS:g}x "
-              "their rms at the true parameters (the driver's minimum, not the model's); "
+              "spurious minimum: the records the fit used sit higher at the estimate than at "
+              "the true parameters (weighted rms; the driver's minimum, not the model's); "
               f"the {len(rows) - len(bad)} other trials:")
         summarise([r for r in rows if r not in bad])
 
