@@ -33,6 +33,10 @@ Printed:
   the median predicted sigma of that parameter (calibrate's noise-model sigma: the design's
   prediction at the estimate); the median and largest of these ratios;
 * default mode: the same study's fit of all records of trial 0 (rms residual in dx).
+
+Per trial a line on stderr: records used, outliers, the weighted rms of the used records at the
+estimate and at the true parameters (a fit above the truth on its own records stopped in a
+spurious minimum; the summary is repeated without those trials), held-out rms.
 """
 
 from __future__ import annotations
