@@ -295,10 +295,9 @@ def design_point(pkg: ModuleType, robot: d.RobotDescription, scheme: int | str,
                       f"{np.array2string(x, precision=4)}, has the platform outside the base "
                       f"polygon ({len(roots)} MRP pose(s) in all)")
     theta = pkg.ik(x, p)
-    bad = [f"{robot.actuator_names[q]} = {theta[q]:.6g} outside [{lo:g}, {hi:g}]"
-           for q, (lo, hi) in enumerate(pkg.STROKES) if not lo <= theta[q] <= hi]
+    bad = _out_of_strokes(pkg, robot, theta)
     if bad:
-        return reject("stroke: " + "; ".join(bad))
+        return reject(bad)
     eta = geo.driver_indicator(pkg, sc, x)
     if eta < min_driver_indicator:
         return reject(f"driver {robot.actuator_names[driver]} near its own reversal or a "
@@ -315,7 +314,26 @@ def design_point(pkg: ModuleType, robot: d.RobotDescription, scheme: int | str,
     if not abs(kappa) > 1e-6:
         return reject(f"not a simple MRP: d2 {robot.actuator_names[passive]} / d "
                       f"{robot.actuator_names[driver]}^2 = {kappa:.3g}")
-    clearance, limit = _clearance(pkg, sc, passive, subset, x, p, geo.scale,
+    return _with_clearance(pkg, robot, idx, k, P, np.asarray(x), theta, p, geo.scale, kappa,
+                           eta, dx, margin, max_length, reject)
+
+
+def _out_of_strokes(pkg: ModuleType, robot: d.RobotDescription, theta) -> str:
+    """The stroke test's rejection text ('' when every reading is inside its stroke)."""
+    bad = [f"{robot.actuator_names[q]} = {theta[q]:.6g} outside [{lo:g}, {hi:g}]"
+           for q, (lo, hi) in enumerate(pkg.STROKES) if not lo <= theta[q] <= hi]
+    return "stroke: " + "; ".join(bad) if bad else ""
+
+
+def _with_clearance(pkg, robot, scheme: int, k: int, P, x, theta, p, scale_cols, kappa: float,
+                    eta: float, dx: float, margin: float, max_length: float, reject
+                    ) -> DesignPoint | Rejected:
+    """The last acceptance test of every design point, room for the sweep (the driver's
+    clearance along the locked curve against the plateau at dx plus two margins), and the
+    accepted point."""
+    sc = pkg.SCHEMES[scheme]
+    passive, driver = sc.passive[k], sc.driver
+    clearance, limit = _clearance(pkg, sc, passive, sc.indicators[k], x, p, scale_cols,
                                   max_length=max_length)
     scale, unit = _driver_scale(robot, driver, p)
     need = math.sqrt(2.0 * dx / abs(kappa)) + 2.0 * margin * scale
@@ -323,9 +341,8 @@ def design_point(pkg: ModuleType, robot: d.RobotDescription, scheme: int | str,
         return reject(f"driver {robot.actuator_names[driver]} too close to a limit: "
                       f"{clearance * 1e3:.3g} {unit} of travel to {limit}, a sweep at dx = "
                       f"{dx:g} needs {need * 1e3:.3g} {unit} (plateau + 2 x margin)")
-    return DesignPoint(P=P, scheme=idx, label=sc.label, driver=driver, passive=passive,
-                       pose=np.asarray(x), theta=theta,
-                       locked={q: float(theta[q]) for q in sc.locked},
+    return DesignPoint(P=P, scheme=scheme, label=sc.label, driver=driver, passive=passive,
+                       pose=x, theta=theta, locked={q: float(theta[q]) for q in sc.locked},
                        kind="min" if kappa > 0 else "max", curvature=kappa,
                        driver_indicator=eta, clearance=clearance, clearance_limit=limit,
                        margin_scale=scale)
@@ -899,7 +916,7 @@ def chain_design_point(fast, pkg: ModuleType, robot: d.RobotDescription, scheme:
     with the acceptance tests of :func:`design_point` (strokes, driver indicator, simple MRP,
     curvature, clearance)."""
     sc = pkg.SCHEMES[scheme]
-    passive, subset, driver = sc.passive[k], sc.indicators[k], sc.driver
+    passive, driver = sc.passive[k], sc.driver
     p = np.asarray(pkg.NOMINAL, dtype=float)
     P = _platform_point(robot, passive, z)
     here = f"{robot.actuator_names[passive]} near P = {_point_text(P)}"
@@ -916,10 +933,9 @@ def chain_design_point(fast, pkg: ModuleType, robot: d.RobotDescription, scheme:
     geo = _Geometry(robot, p)
     if geo.lock_regular(fast, sc, x) <= 1e-8:
         return reject("F = 0 only where the locked legs are singular")
-    bad = [f"{robot.actuator_names[q]} = {th[q]:.6g} outside [{lo:g}, {hi:g}]"
-           for q, (lo, hi) in enumerate(pkg.STROKES) if not lo <= th[q] <= hi]
+    bad = _out_of_strokes(pkg, robot, th)
     if bad:
-        return reject("stroke: " + "; ".join(bad))
+        return reject(bad)
     eta = chain_driver_indicator(fast, robot, sc, x, p, geo.scale)
     if eta < min_driver_indicator:
         return reject(f"driver {robot.actuator_names[driver]} near its own reversal or a "
@@ -928,19 +944,8 @@ def chain_design_point(fast, pkg: ModuleType, robot: d.RobotDescription, scheme:
     if not (math.isfinite(kappa) and abs(kappa) > 1e-6):
         return reject(f"not a simple MRP: d2 {robot.actuator_names[passive]} / d "
                       f"{robot.actuator_names[driver]}^2 = {kappa:.3g}")
-    clearance, limit = _clearance(fast, sc, passive, subset, x, p, geo.scale,
-                                  max_length=max_length)
-    scale, unit = _driver_scale(robot, driver, p)
-    need = math.sqrt(2.0 * dx / abs(kappa)) + 2.0 * margin * scale
-    if clearance < need:
-        return reject(f"driver {robot.actuator_names[driver]} too close to a limit: "
-                      f"{clearance * 1e3:.3g} {unit} of travel to {limit}, a sweep at dx = "
-                      f"{dx:g} needs {need * 1e3:.3g} {unit} (plateau + 2 x margin)")
-    return DesignPoint(P=P, scheme=scheme, label=sc.label, driver=driver, passive=passive,
-                       pose=x, theta=th, locked={q: float(th[q]) for q in sc.locked},
-                       kind="min" if kappa > 0 else "max", curvature=kappa,
-                       driver_indicator=eta, clearance=clearance, clearance_limit=limit,
-                       margin_scale=scale)
+    return _with_clearance(fast, robot, scheme, k, P, x, th, p, geo.scale, kappa, eta, dx,
+                           margin, max_length, reject)
 
 
 def chain_driver_indicator(pkg: ModuleType, robot: d.RobotDescription, sc, z: np.ndarray,
