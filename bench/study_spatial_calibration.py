@@ -219,13 +219,16 @@ def main() -> None:
     ap.add_argument("--random", type=int, default=20, help="random designs compared (plan)")
     ap.add_argument("--baseline", action="store_true",
                     help="plan: also train on as many near-home MRPs, same held-out set")
+    ap.add_argument("--keep", help="write the trials' CSVs (train<t>.csv, held<t>.csv) and "
+                                   "the plan here instead of a temporary folder")
     a = ap.parse_args()
     robot = description.load(ROOT / "robots" / f"{a.robot}.yaml")
     pkg = load_package(ROOT / "generated" / FOLDERS[a.robot])
     todo = simulate.pairs(robot, pkg, None, None)
     names = list(robot.parameter_names)
     with tempfile.TemporaryDirectory() as name:
-        tmp = Path(name)
+        tmp = Path(a.keep or name)
+        tmp.mkdir(parents=True, exist_ok=True)
         if a.plan or a.design:
             path, doc = planned(robot, pkg, a, tmp)
             held, _ = design.designs_near_home(pkg, robot, todo, a.held, a.held_seed, dx=a.dx)

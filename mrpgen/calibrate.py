@@ -15,6 +15,8 @@ KINDS = ("locked", "driver", "passive")
 OUTLIER_THRESHOLD = 4.0  # |normalised residual| above which a record is an outlier
 OUTLIER_SHARE = 0.25  # at most this share of the records is excluded as outliers
 MAD_SCALE = 1.4826  # median |t| of a standard normal times this is 1
+RELOCATE_ROUNDS = 3  # at most this many re-runs of the driver from its own estimate
+RELOCATE_TOL = 1e-9  # an estimate moved by less (relative, max over parameters) is unchanged
 
 
 def parse_noise(text: str) -> dict:
@@ -245,7 +247,7 @@ def run(robot, pkg, csv_path: str, use_driver: bool = False, names: list[str] | 
 def _fit(robot, pkg, meas, keep, use_driver, names, engine, max_iter, gauge_fix) -> dict:
     """The driver on the records ``keep`` of ``meas``, with the gauge fixing of ``run``."""
     meas = _subset(meas, keep)
-    out = _drive(pkg, meas, use_driver, names, engine, max_iter)
+    out = _relocated(pkg, meas, use_driver, names, engine, max_iter)
     out["held"] = None
     if gauge_fix and out["status"] == "rank_deficient":
         from . import identify
@@ -260,7 +262,7 @@ def _fit(robot, pkg, meas, keep, use_driver, names, engine, max_iter, gauge_fix)
                               f"base set leave no redundancy")
         elif ana["held"] and ana["base"]:
             first = out
-            out = _drive(pkg, meas, use_driver, ana["base"], engine, max_iter)
+            out = _relocated(pkg, meas, use_driver, ana["base"], engine, max_iter)
             gauges = [g["name"] for g in ana["gauges"] if g["status"] == "gauge"]
             why = (f"rank {ana['rank']} < {len(calibrated)}: these records cannot identify "
                    f"them; held at their start values, the base set of `mrpgen identify` "
@@ -441,12 +443,47 @@ def _held_out(robot, pkg, meas, flagged, out, stats, model, use_driver) -> list:
     return [got.get(f["line"], float("nan")) for f in flagged]
 
 
-def _drive(pkg, meas, use_driver, names, engine, max_iter) -> dict:
-    """One run of the generated driver (``engine``) on the measurements."""
+def _relocated(pkg, meas, use_driver, names, engine, max_iter) -> dict:
+    """The driver from the nominal parameters, then again from its own estimate until the
+    estimate and the records it uses stop changing (at most RELOCATE_ROUNDS re-runs).
+
+    The driver locates each record's model MRP once, at its start values, and then follows it
+    as the parameters move. Far from home, at nominal parameters that miss the readings by
+    centimetres, that first location can land on another motion reversal of the same 1-DOF
+    curve, or find none: the record is then fitted to the wrong reversal (the fit stops in a
+    spurious minimum) or left out. A re-run from the estimate locates every record afresh
+    where the model is close (docs/calibration.md, "Re-location at the estimate"). A re-run
+    that changes nothing is dropped, so the estimate is the first run's bit for bit then."""
+    out = _drive(pkg, meas, use_driver, names, engine, max_iter)
+    first_used, rounds, moved = out["records_used"], 0, 0.0
+    while out["status"] == "converged" and rounds < RELOCATE_ROUNDS:
+        p = np.array([out["parameters"][q] for q in pkg.PARAMETERS])
+        again = _drive(pkg, meas, use_driver, names, engine, max_iter, params0=p)
+        if again["status"] != "converged":
+            break  # keep the converged estimate (the re-run is reported nowhere else)
+        q = np.array([again["parameters"][n] for n in pkg.PARAMETERS])
+        step = float(np.max(np.abs(q - p) / np.maximum(1.0, np.abs(p))))
+        if step <= RELOCATE_TOL and again["records_used"] == out["records_used"]:
+            break
+        rounds += 1
+        moved = max(moved, float(np.max(np.abs(q - p))))
+        n0 = len(out["iterations"])
+        again["iterations"] = out["iterations"] + [
+            dict(h, iteration=n0 + i) for i, h in enumerate(again["iterations"][1:])]
+        out = again
+    out["relocation"] = {"rounds": rounds, "records_used_first": first_used,
+                         "records_used": out["records_used"], "largest_change": moved}
+    return out
+
+
+def _drive(pkg, meas, use_driver, names, engine, max_iter, params0=None) -> dict:
+    """One run of the generated driver (``engine``) on the measurements, from ``params0``
+    (default the nominal parameters)."""
     cal = __import__(pkg.__name__ + ".calibration", fromlist=["calibrate"])
     if engine == "c":
         c = c_library(pkg).calibrate(meas.schemes, meas.readings, meas.passive, meas.weights,
-                                      calibrate=names, use_driver=use_driver, max_iter=max_iter)
+                                      params0=params0, calibrate=names,
+                                      use_driver=use_driver, max_iter=max_iter)
         calibrated = names or [q for q, f in zip(pkg.PARAMETERS, pkg.CALIBRATE) if f]
         excluded = c["records_excluded"]  # the reasons of the Python driver (record_reason)
         lost = c["record_lost"]
@@ -472,7 +509,8 @@ def _drive(pkg, meas, use_driver, names, engine, max_iter) -> dict:
         resid = np.asarray(c["residuals"])[used]
     else:
         res = cal.calibrate(meas.schemes, meas.readings, meas.passive, meas.weights,
-                            calibrate=names, use_driver=use_driver, max_iter=max_iter)
+                            params0=params0, calibrate=names, use_driver=use_driver,
+                            max_iter=max_iter)
         excluded, lost = res.records_excluded, res.record_lost
         out = {"status": res.status, "parameters": res.parameters, "sigma": res.sigma,
                "iterations": res.iterations, "rank": res.rank, "condition": res.condition,
@@ -536,6 +574,11 @@ def print_report(out: dict) -> None:
         print(f"  {out['status']}: {out.get('message') or out['unidentifiable']}")
     if out.get("held"):
         print(f"  held: {', '.join(out['held']['parameters'])}: {out['held']['reason']}")
+    rel = out.get("relocation") or {}
+    if rel.get("rounds"):
+        print(f"  model MRPs re-located at the estimate ({rel['rounds']} re-run(s) of the "
+              f"driver): {rel['records_used']} records used ({rel['records_used_first']} at "
+              f"the nominal start), parameters moved by up to {rel['largest_change']:.3g}")
     _print_residuals(out)
     _print_outliers(out)
     _print_validation(out)
