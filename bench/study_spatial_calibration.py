@@ -60,7 +60,7 @@ from mrpgen.experiments import plan as PL  # noqa: E402
 from mrpgen.experiments.plant import Encoder, in_gauge, perturbed_params, write_csv  # noqa: E402
 from mrpgen.package import load_package  # noqa: E402
 
-FOLDERS = {"hexapod7": "hexapod7", "octapod8": "octapod8"}
+FOLDERS = {"hexapod7": "hexapod7", "octapod8": "octapod8", "3rps4": "threerps4"}
 SPURIOUS = 1.0  # a fit above the true parameters' weighted rms on its own records
 
 
@@ -107,7 +107,16 @@ def trial(robot, pkg, setup: Setup, t: int, dx: float, folder: Path) -> dict:
         out["_fit"] = training_fit(robot, pkg, train, out, true, dx)
     if dx and out["status"] == "converged":
         out["_held"] = held_quantisation(robot, pkg, held, true, dx)
+        out["_held"]["model"] = model_error(out["validation"], out["_held"]["errors"])
     return out
+
+
+def model_error(validation: dict, at_true: dict) -> float:
+    """rms (dx) over the held-out records of the calibrated model's prediction minus the true
+    geometry's, from the same (quantised) readings: the calibration's own error in predicting
+    a reading, without the held-out record's quantisation (which no calibration removes)."""
+    d = [r["error"] - at_true[r["line"]] for r in validation["records"] if r["line"] in at_true]
+    return float(np.sqrt(np.mean(np.square(d)))) if d else math.nan
 
 
 def training_fit(robot, pkg, path: Path, out: dict, true, dx: float) -> dict:
@@ -144,7 +153,8 @@ def held_quantisation(robot, pkg, held: Path, true, dx: float) -> dict:
 
     meas = read_measurements(str(held), robot)
     p = np.asarray(true, dtype=float)
-    err = np.array([r["error"] for r in calibrate.predict(robot, pkg, meas, p)["records"]])
+    pred = calibrate.predict(robot, pkg, meas, p)["records"]
+    err = np.array([r["error"] for r in pred])
     rec = records_from_measurements(robot, pkg, meas, params=p)
     v, h = [], 1e-6
     for s, k, t, x in zip(rec.schemes, rec.passive, rec.readings, rec.poses):
@@ -160,7 +170,8 @@ def held_quantisation(robot, pkg, held: Path, true, dx: float) -> dict:
             grad.append((ends[0] - ends[1]) / (2 * h))
         v.append(1.0 + float(np.sum(np.square(grad))))
     return {"rms": float(np.sqrt(np.mean(err**2))) / dx,
-            "expected": float(np.sqrt(np.mean(v) / 12.0)), "records": len(err)}
+            "expected": float(np.sqrt(np.mean(v) / 12.0)), "records": len(err),
+            "errors": {r["line"]: r["error"] / dx for r in pred}}
 
 
 def planned(robot, pkg, a, folder: Path) -> tuple[Path, dict]:
@@ -323,6 +334,10 @@ def summarise(rows: list[dict]) -> None:
           f"sqrt(rms^2 - quantisation^2): achieved "
           f"{math.sqrt(max(np.mean(rms**2) - np.mean(qr**2), 0)):.3f} dx, "
           f"expected {math.sqrt(max(np.mean(exp**2) - np.mean(qe**2), 0)):.3f} dx")
+    mod = np.array([r["quant"]["model"] for r in rows])
+    print(f"  the calibrated model against the true geometry (the same held-out readings "
+          f"predicted at both): rms median {np.median(mod):.3f} dx, max {mod.max():.3f} dx, "
+          f"pooled {math.sqrt(np.mean(mod**2)):.3f} dx")
     errs, sig, cal = np.array([r["err"] for r in rows]), np.array([r["sig"] for r in rows]), \
         rows[0]["cal"]
     ratios = np.sqrt(np.mean(errs**2, axis=0)) / np.median(sig, axis=0)

@@ -240,3 +240,31 @@ def test_refine_spatial_hexapod7(hexapod7):
         again = hx.mrp(dp.scheme, dp.theta, guess, hx.NOMINAL, k)
         assert again.status == hx.OK and np.abs(again.x - dp.pose).max() < 1e-9
     assert moved >= 10
+
+
+def test_refine_keeps_a_start_below_its_bounds_where_it_is(hexapod7):
+    """A selected candidate accepted with a driver ratio under IPOPT's bound (1.2x the
+    acceptance threshold) would make the start infeasible (IPOPT then left every point off its
+    MRP, and nothing improved: the planned hexapod7 design of 90 lost 1.6x in predicted sigma).
+    Such a point stays at its candidate pose, bit for bit, while the others are refined and
+    the A criterion still falls."""
+    pytest.importorskip("casadi")
+    rh, hx, c = hexapod7
+    base, _ = PL.base_set(c)
+    cb = PL.restrict(c, base)
+    ratio = np.array([dp.driver_indicator for dp in cb.points])
+    low = [int(j) for j in np.flatnonzero(ratio < 1.2 * PL._min_driver_indicator(rh))]
+    assert len(low) >= 3
+    idx = PL.select(cb, 50, "A")
+    idx = [j for j in idx if j not in low][:50 - len(low)] + low
+    new, ks, info = PL.refine(rh, hx, cb, idx, "A", DX, max_iter=30)
+    for j, dp in zip(idx, new):
+        if j in low:
+            assert np.array_equal(dp.pose, cb.points[j].pose)
+    A, scale = PL._rows(cb)
+    before = float(PL.criterion(A[idx].T @ A[idx], "A", scale))
+    c2 = PL.from_design_points(hx, new, cb.names, ks)
+    after = float(PL.criterion(((c2.J / scale) / np.sqrt(c2.v)[:, None]).T
+                               @ ((c2.J / scale) / np.sqrt(c2.v)[:, None]), "A", scale))
+    moved = sum(np.abs(dp.pose - cb.points[j].pose).max() > 1e-6 for j, dp in zip(idx, new))
+    assert after < 0.9 * before and moved >= 10, (after / before, moved)

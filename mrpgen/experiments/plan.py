@@ -332,7 +332,7 @@ def refine(robot, pkg, c: Candidates, idx, kind: str = "D", dx: float = 1e-4,
     dim = robot.dim
     geo = D._Geometry(robot, p_nom)
     lo, hi = inner_strokes(robot, pkg)
-    X, g, lbg, ubg, x0, lbx, ubx = [], [], [], [], [], [], []
+    X, g, lbg, ubg, x0, lbx, ubx, eq = [], [], [], [], [], [], [], []
     M = 0
     P = ca.DM(p_nom)
     for j in idx:
@@ -349,6 +349,7 @@ def refine(robot, pkg, c: Candidates, idx, kind: str = "D", dx: float = 1e-4,
         g += [F, th]
         lbg += [0.0] + list(lo)
         ubg += [0.0] + list(hi)
+        eq += [True] + [False] * len(lo)
         # driver regular: Hadamard ratio of the locked + driver rows (angle columns / L_c)
         jac = funcs["jacobian_pose"](x, th, P)
         rows = jac[list(pkg.SUBSETS[sc.driver_subset]), :] @ ca.diag(1.0 / ca.DM(geo.scale))
@@ -360,6 +361,7 @@ def refine(robot, pkg, c: Candidates, idx, kind: str = "D", dx: float = 1e-4,
         g.append(had)
         lbg.append((1.2 * _min_driver_indicator(robot)) ** 2)
         ubg.append(1.0)
+        eq.append(False)
         step = np.r_[np.full(dim, box[0]), np.full(pkg.NPOSE - dim, box[1])]
         x0 += list(dp.pose)
         lbx += list(dp.pose - step)
@@ -370,7 +372,20 @@ def refine(robot, pkg, c: Candidates, idx, kind: str = "D", dx: float = 1e-4,
         f = ca.trace(ca.solve(M, ca.diag(ca.DM(1.0 / scale**2))))
     else:  # E: no smooth form; refine on D, the exchange already chose for E
         f = -ca.log(ca.det(M))
-    nlp = {"x": ca.vertcat(*X), "f": f, "g": ca.vertcat(*g)}
+    # a feasible start: a candidate accepted below 1.2x the driver bound (or with a reading
+    # nearer a stroke end than the margin) stays where it is, its constraints left out; an
+    # infeasible start sent IPOPT into restoration and off every MRP at its iteration limit
+    width = len(lbg) // len(idx)  # F, the M readings, the driver ratio of each point
+    G = ca.vertcat(*g)
+    g0 = np.array(ca.Function("g0", [ca.vertcat(*X)], [G])(x0)).ravel()
+    lbg, ubg, ineq = np.array(lbg), np.array(ubg), ~np.array(eq)
+    bad = (ineq & ((g0 < lbg) | (g0 > ubg))).reshape(len(idx), width).any(axis=1)
+    free = np.repeat(~bad, width)
+    for i in np.flatnonzero(bad):
+        sl = slice(i * pkg.NPOSE, (i + 1) * pkg.NPOSE)
+        lbx[sl] = ubx[sl] = x0[sl]
+    nlp = {"x": ca.vertcat(*X), "f": f, "g": G[np.flatnonzero(free).tolist()]}
+    lbg, ubg = lbg[free], ubg[free]
     opts = {"ipopt.print_level": 0, "print_time": 0, "ipopt.sb": "yes",
             "ipopt.max_iter": max_iter, "ipopt.hessian_approximation": "limited-memory",
             "ipopt.tol": 1e-8}
@@ -382,9 +397,9 @@ def refine(robot, pkg, c: Candidates, idx, kind: str = "D", dx: float = 1e-4,
     # re-design every refined point with all acceptance tests; keep the candidate otherwise
     t_solve = time.perf_counter() - t
     new, ks, kept = [], [], 0
-    for j, x in zip(idx, xs):
+    for j, x, fixed in zip(idx, xs, bad):
         dp, k = c.points[j], int(c.rec.passive[j])
-        dq = redesign(robot, pkg, dp, k, x, dx)
+        dq = None if fixed else redesign(robot, pkg, dp, k, x, dx)
         new.append(dp if dq is None else dq)
         kept += dq is None
         ks.append(k)
