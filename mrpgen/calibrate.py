@@ -451,19 +451,25 @@ def _relocated(pkg, meas, use_driver, names, engine, max_iter) -> dict:
     as the parameters move. Far from home, at nominal parameters that miss the readings by
     centimetres, that first location can land on another motion reversal of the same 1-DOF
     curve, or find none: the record is then fitted to the wrong reversal (the fit stops in a
-    spurious minimum) or left out. A re-run from the estimate locates every record afresh
-    where the model is close (docs/calibration.md, "Re-location at the estimate"). A re-run
-    that changes nothing is dropped, so the estimate is the first run's bit for bit then."""
+    spurious minimum), or it loses its MRP on the way and holds every step back (the fit ends
+    ``no_convergence``), or it is left out. A re-run from the estimate, or from the last
+    iterate of a fit held back so, locates every record afresh where the model is closer
+    (docs/calibration.md, "Re-location at the estimate"). A re-run that changes nothing is
+    dropped, so the estimate is the first run's bit for bit then."""
     out = _drive(pkg, meas, use_driver, names, engine, max_iter)
-    first_used, rounds, moved = out["records_used"], 0, 0.0
-    while out["status"] == "converged" and rounds < RELOCATE_ROUNDS:
+    first = {"records_used_first": out["records_used"], "first_status": out["status"]}
+    rounds, moved = 0, 0.0
+    while rounds < RELOCATE_ROUNDS and _relocatable(out):
         p = np.array([out["parameters"][q] for q in pkg.PARAMETERS])
         again = _drive(pkg, meas, use_driver, names, engine, max_iter, params0=p)
-        if again["status"] != "converged":
-            break  # keep the converged estimate (the re-run is reported nowhere else)
+        if again["status"] != "converged" and not (
+                out["status"] != "converged" and _relocatable(again)
+                and again["iterations"][-1]["rms"] < out["iterations"][-1]["rms"]):
+            break  # a converged estimate is kept; a held-back fit only for a better one
         q = np.array([again["parameters"][n] for n in pkg.PARAMETERS])
         step = float(np.max(np.abs(q - p) / np.maximum(1.0, np.abs(p))))
-        if step <= RELOCATE_TOL and again["records_used"] == out["records_used"]:
+        if (out["status"] == "converged" and step <= RELOCATE_TOL
+                and again["records_used"] == out["records_used"]):
             break
         rounds += 1
         moved = max(moved, float(np.max(np.abs(q - p))))
@@ -471,9 +477,21 @@ def _relocated(pkg, meas, use_driver, names, engine, max_iter) -> dict:
         again["iterations"] = out["iterations"] + [
             dict(h, iteration=n0 + i) for i, h in enumerate(again["iterations"][1:])]
         out = again
-    out["relocation"] = {"rounds": rounds, "records_used_first": first_used,
-                         "records_used": out["records_used"], "largest_change": moved}
+    out["relocation"] = dict(first, rounds=rounds, records_used=out["records_used"],
+                             largest_change=moved)
     return out
+
+
+def _relocatable(out: dict) -> bool:
+    """A fit worth re-running from its estimate: converged, or held back by a record that lost
+    its model MRP (not one that ran out of iterations or diverged)."""
+    if out["status"] == "converged":
+        return True
+    last = out["iterations"][-1] if out["iterations"] else None
+    return (out["status"] == "no_convergence" and bool(out.get("record_lost"))
+            and last is not None and np.isfinite(last["rms"])
+            and all(np.isfinite(v) for v in last["parameters"].values())
+            and len(out["iterations"]) > 1 and last["rms"] < out["iterations"][0]["rms"])
 
 
 def _drive(pkg, meas, use_driver, names, engine, max_iter, params0=None) -> dict:

@@ -1,11 +1,14 @@
 """Re-location of the model MRPs at the estimate (docs/calibration.md, "Re-location at the
-estimate"), on records where the nominal parameters locate one record on the wrong motion
-reversal and find none for three others.
+estimate"), on two sets of far records: in trial 7 the nominal parameters locate one record
+on the wrong motion reversal and find none for three others (the fit converges in a spurious
+minimum); in trial 9 a record loses its model MRP on the way and holds every step back (the
+fit ends no_convergence at 39 dx).
 
-The records: trial 7 of `bench/study_spatial_calibration.py --plan 90 --keep DIR` (hexapod7,
-90 planned MRPs measured on the Pinocchio plant of trial 7, every reading quantised to
-dx = 1e-5; DIR/train7.csv and DIR/held7.csv). The plant's true parameters are
-`perturbed_params(robot, PLANT_SCALE, 7)`. Checked against references the driver does not
+The records: trials 7 and 9 of `bench/study_spatial_calibration.py --plan 90 --keep DIR`
+(hexapod7, 90 planned MRPs measured on the Pinocchio plant of the trial, every reading
+quantised to dx = 1e-5; DIR/train<t>.csv and DIR/held<t>.csv; trial 7 from the plan before
+its refinement was fixed, trial 9 after). The plant's true parameters are
+`perturbed_params(robot, PLANT_SCALE, t)`. Checked against references the driver does not
 share: every record is a reversal of the plant, so at the true parameters each has a model
 MRP (located afresh from its readings) and must be used; each fitted residual must equal the
 reading minus the model MRP located afresh at the estimate (`predict`), not one followed from
@@ -31,16 +34,14 @@ from mrpgen.experiments.plant import perturbed_params
 from mrpgen.package import load_package
 
 DX = 1e-5
-TRAIN = ROOT / "tests" / "data" / "hexapod7_plan90_t7_train.csv"
-HELD = ROOT / "tests" / "data" / "hexapod7_plan90_t7_held.csv"
+DATA = ROOT / "tests" / "data"
+# trial: (records, what the nominal start gave: status, records used)
+CASES = {7: (89, "converged", 86), 9: (87, "no_convergence", 87)}
 
 
 @pytest.fixture(scope="module")
 def hexa():
-    robot = load(ROOT / "robots" / "hexapod7.yaml")
-    pkg = load_package(ROOT / "generated" / "hexapod7")
-    true = np.asarray(perturbed_params(robot, simulate.PLANT_SCALE, 7), dtype=float)
-    return robot, pkg, true
+    return load(ROOT / "robots" / "hexapod7.yaml"), load_package(ROOT / "generated" / "hexapod7")
 
 
 def _weighted_rms(meas, errors):
@@ -49,17 +50,21 @@ def _weighted_rms(meas, errors):
     return float(np.sqrt(np.sum(ww * np.square(list(errors.values()))) / ww.sum()))
 
 
-@pytest.mark.parametrize("engine", ["c", "python"])
-def test_far_records_are_relocated_at_the_estimate(hexa, engine):
-    robot, pkg, true = hexa
-    meas = read_measurements(str(TRAIN), robot)
+@pytest.mark.parametrize("engine,t", [("c", 7), ("python", 7), ("c", 9)])
+def test_far_records_are_relocated_at_the_estimate(hexa, engine, t):
+    robot, pkg = hexa
+    true = np.asarray(perturbed_params(robot, simulate.PLANT_SCALE, t), dtype=float)
+    train, held = DATA / f"hexapod7_plan90_t{t}_train.csv", DATA / f"hexapod7_plan90_t{t}_held.csv"
+    n, first_status, first_used = CASES[t]
+    meas = read_measurements(str(train), robot)
     at_true = I.records_from_measurements(robot, pkg, meas, params=true)
-    assert not at_true.excluded and len(at_true.lines) == len(meas.rows) == 89
-    out = C.run(robot, pkg, str(TRAIN), engine=engine, dx=DX, validate=str(HELD))
+    assert not at_true.excluded and len(at_true.lines) == len(meas.rows) == n
+    out = C.run(robot, pkg, str(train), engine=engine, dx=DX, validate=str(held))
     assert out["status"] == "converged" and not out["outliers"]
     assert out["records_used"] == len(meas.rows)
     reloc = out["relocation"]
-    assert reloc["rounds"] >= 1 and reloc["records_used_first"] == 86
+    assert reloc["rounds"] >= 1 and reloc["records_used_first"] == first_used
+    assert reloc["first_status"] == first_status
     est = np.array([out["parameters"][q] for q in pkg.PARAMETERS])
     fresh = {r["line"]: r["error"] / DX for r in C.predict(robot, pkg, meas, est)["records"]}
     fitted = {r["line"]: r["residual"] for r in out["record_residuals"]}
