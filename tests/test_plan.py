@@ -268,3 +268,27 @@ def test_refine_keeps_a_start_below_its_bounds_where_it_is(hexapod7):
                                @ ((c2.J / scale) / np.sqrt(c2.v)[:, None]), "A", scale))
     moved = sum(np.abs(dp.pose - cb.points[j].pose).max() > 1e-6 for j, dp in zip(idx, new))
     assert after < 0.9 * before and moved >= 10, (after / before, moved)
+
+
+def test_plan_lower_mobility_3rps4():
+    """3rps4 (3 DOF in a 6-coordinate pose, 3 passive plane rows): the refinement keeps every
+    pose on the motion manifold (the passive constraint rows are equalities of the NLP, and
+    the driver ratio takes them as design does). It raised a casadi error on the 3 x 6 driver
+    rows before, and without the passive rows IPOPT left every point off its MRP. The refined
+    points are MRPs of the generated ``mrp`` and on the passive constraints; the criterion
+    falls."""
+    pytest.importorskip("casadi")
+    import generated.threerps4 as t3
+    r3 = description.load(ROOT / "robots" / "3rps4.yaml")
+    out = PL.plan(r3, t3, 20, dx=1e-5, kind="A")
+    ref = out["refinement"]
+    assert ref["used"] and ref["criterion_after"] < 0.9 * ref["criterion_before"], ref
+    assert ref["points_kept_at_candidate"] < 20
+    for pt in out["points"]:
+        s = pt["scheme_index"]
+        k = [t3.ACTUATORS[i] for i in t3.SCHEMES[s].passive].index(pt["passive"])
+        theta = np.array([pt["expected"][n] for n in t3.ACTUATORS])
+        res = t3.mrp(s, theta, pt["guess"], t3.NOMINAL, k)
+        assert res.status == t3.OK and np.abs(res.x - np.array(pt["guess"])).max() < 1e-6
+        g = t3.closure(res.x, res.theta, t3.NOMINAL)
+        assert np.abs(g).max() < 1e-10

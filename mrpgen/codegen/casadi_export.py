@@ -236,9 +236,10 @@ def load(folder) -> dict:
 
 
 def model_functions(pkg, robot=None) -> dict:
-    """Callables for the planner: ik(x, p), indicators(x, p) -> F, jacobian_pose(x, theta, p)
-    and the Functions, from the package's casadi files, or (files absent, e.g. a package built
-    without casadi) built in memory from the robot's straight-line program."""
+    """Callables for the planner: ik(x, p), closure(x, theta, p), indicators(x, p) -> F,
+    jacobian_pose(x, theta, p) and the Functions, from the package's casadi files, or (files
+    absent, e.g. a package built without casadi) built in memory from the robot's
+    straight-line program."""
     import casadi as ca
 
     folder = os.path.dirname(pkg.__file__)
@@ -257,6 +258,7 @@ def model_functions(pkg, robot=None) -> dict:
     m, n = pkg.M + getattr(pkg, "NPASSIVE", 0), pkg.NPOSE
     return {
         "ik": lambda x, p: f["ik"](x, p),
+        "closure": lambda x, th, p: f["closure"](x, th, p)[0],
         "indicators": lambda x, p: f["indicators"](x, p)[0],
         "jacobian_pose": lambda x, th, p: ca.reshape(f["closure"](x, th, p)[1], m, n),
         "files": f,

@@ -44,6 +44,7 @@ import numpy as np
 
 from .. import identify as ident
 from ..errors import MrpgenError
+from ..model.schemes import with_passive
 from . import design as D
 from .progress import progress
 
@@ -350,9 +351,17 @@ def refine(robot, pkg, c: Candidates, idx, kind: str = "D", dx: float = 1e-4,
         lbg += [0.0] + list(lo)
         ubg += [0.0] + list(hi)
         eq += [True] + [False] * len(lo)
+        npass = getattr(pkg, "NPASSIVE", 0)
+        if npass:  # lower mobility: the passive constraint rows hold too (the motion manifold)
+            g.append(funcs["closure"](x, th, P)[pkg.M:])
+            lbg += [0.0] * npass
+            ubg += [0.0] * npass
+            eq += [True] * npass
         # driver regular: Hadamard ratio of the locked + driver rows (angle columns / L_c)
         jac = funcs["jacobian_pose"](x, th, P)
-        rows = jac[list(pkg.SUBSETS[sc.driver_subset]), :] @ ca.diag(1.0 / ca.DM(geo.scale))
+        # with every passive constraint row (lower mobility), as design's driver_indicator
+        sel = with_passive(pkg, list(pkg.SUBSETS[sc.driver_subset]))
+        rows = jac[sel, :] @ ca.diag(1.0 / ca.DM(geo.scale))
         nrm = ca.sum2(rows**2)
         prod = nrm[0]
         for q in range(1, nrm.shape[0]):
