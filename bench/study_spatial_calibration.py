@@ -287,7 +287,9 @@ def study(robot, pkg, setup: Setup, a, names, tmp: Path) -> None:
             continue
         est = np.array([out["parameters"][n] for n in names])
         held = (out["held"] or {}).get("parameters", [])
-        true = in_gauge(robot, out["_true"], est, held, ("base", "platform"))
+        # the rigid alignment of the gauge; none without held parameters (3rps4: full rank)
+        true = (in_gauge(robot, out["_true"], est, held, ("base", "platform")) if held
+                else np.asarray(out["_true"], dtype=float))
         cal = list(out["sigma"])
         rows.append({"t": t, "cal": cal, "quant": out["_held"], "fit": fit,
                      "err": [est[names.index(n)] - true[names.index(n)] for n in cal],
