@@ -483,12 +483,15 @@ def _relocated(pkg, meas, use_driver, names, engine, max_iter) -> dict:
 
 
 def _relocatable(out: dict) -> bool:
-    """A fit worth re-running from its estimate: converged, or held back by a record that lost
-    its model MRP (not one that ran out of iterations or diverged)."""
+    """A fit worth re-running from its estimate: converged, or held back by a record whose
+    model MRP was no longer found (a branch lost on the way; not a model MRP that left a
+    stroke, which is reported as it is, nor a fit that ran out of iterations or diverged)."""
     if out["status"] == "converged":
         return True
     last = out["iterations"][-1] if out["iterations"] else None
-    return (out["status"] == "no_convergence" and bool(out.get("record_lost"))
+    lost = out.get("record_lost") or {}
+    return (out["status"] == "no_convergence"
+            and str(lost.get("reason", "")).startswith("no model MRP")
             and last is not None and np.isfinite(last["rms"])
             and all(np.isfinite(v) for v in last["parameters"].values())
             and len(out["iterations"]) > 1 and last["rms"] < out["iterations"][0]["rms"])
