@@ -99,7 +99,9 @@ LIBRARY = {
     "4rrr": ("fourrrr", 40, []),
     "fivebar3": ("fivebar3", 40, ["--use-driver", "--noise", f"{DX / np.sqrt(12)},driver={DX}"]),
     "hexapod7": ("hexapod7", 120, []),
-    "octapod8": ("octapod8", 100, []),
+    # 140: 3/4 of them (~94 records for 44 identifiable parameters) leave the estimate's share
+    # of a held-out prediction below the 2 dx allowed for it below, as hexapod7's 120 do
+    "octapod8": ("octapod8", 140, []),
 }
 
 
@@ -140,12 +142,11 @@ def check_against_plant(robot, pkg, true, held, out):
     miss, own = predicted_misses(robot, pkg, held, est)
     nominal, _ = predicted_misses(robot, pkg, held, np.asarray(pkg.NOMINAL, dtype=float))
     assert len(miss) >= 3
-    # every held-out record within its own quantisation + 3 dx (the estimate's own error: with
-    # as few records as here a held-out record's prediction error is of the order of dx; for
-    # octapod8, 69 records for 44 base parameters, calibrate's noise model expects held-out
-    # errors of 1.3-2.0 dx sd), the rms within the rms of the own-quantisation bounds (a
-    # uniform error's rms is 1/sqrt(3) of its bound: the rest is left for the estimate's error)
-    assert np.all(miss <= own + 3 * DX), np.c_[miss, own].round(7)
+    # every held-out record within its own quantisation + 2 dx (the estimate's own error: with
+    # as few records as here a held-out record's prediction error is of the order of dx),
+    # the rms within the rms of the own-quantisation bounds (a uniform error's rms is 1/sqrt(3)
+    # of its bound: the rest is left for the estimate's error)
+    assert np.all(miss <= own + 2 * DX), np.c_[miss, own].round(7)
     assert np.sqrt(np.mean(miss**2)) <= np.sqrt(np.mean(own**2)), (miss / DX).round(2)
     assert np.median(nominal[np.isfinite(nominal)]) > 10 * DX  # the plant is not nominal
     print(f"\n{robot.name}: {out['records_used']} MRPs calibrated, rank {out['rank']}, "
