@@ -485,16 +485,18 @@ def parser() -> argparse.ArgumentParser:
     sm = sub.add_parser("simulate", help="measure MRPs on the simulated plant (Pinocchio) "
                         "and write a measurement CSV")
     sm.add_argument("robot", help=ROBOT_HELP)
-    sm.add_argument("--points", help="design (MRPs designed near home, any robot), grid, "
-                    "circle (the paper's 4RPR sets) or a CSV file of points x,y[,z] (default: "
-                    "grid for the 4RPR with its default schemes, else design)")
+    sm.add_argument("--points", help="design (MRPs designed near home, any robot), check "
+                    "(held-out check points for calibrate --validate: the third of the MRPs "
+                    "designed near home whose readings' noise moves the prediction least), "
+                    "grid, circle (the paper's 4RPR sets) or a CSV file of points x,y[,z] "
+                    "(default: grid for the 4RPR with its default schemes, else design)")
     sm.add_argument("--scheme", action="append", help="scheme label or index, repeatable "
                     "(default: the paper's two schemes for the 4RPR, every scheme otherwise)")
     sm.add_argument("--watch", action="append", metavar="NAME", help="measure only this "
                     "watched actuator of each scheme, repeatable (default: every watched one, "
                     "one record each)")
-    sm.add_argument("--mrps", type=_int_in(1, 100_000), help="--points design: MRPs in all, "
-                    "round robin over the schemes and watched actuators (default 4 each)")
+    sm.add_argument("--mrps", type=_int_in(1, 100_000), help="--points design/check: MRPs "
+                    "in all, round robin over the schemes and watched actuators (default 4 each)")
     sm.add_argument("--dx", type=_finite(0.0), default=0.0, help="encoder resolution [m]")
     sm.add_argument("--noise", type=_finite(0.0), default=0.0, help="Gaussian encoder noise sigma")
     sm.add_argument("--offset", action="append", metavar="NAME=VALUE",

@@ -700,8 +700,8 @@ def base_size(robot: d.RobotDescription) -> float:
 def designs_near_home(pkg: ModuleType, robot: d.RobotDescription,
                       pairs: Sequence[tuple[int, int]], n: int, seed: int = 0, *,
                       dx: float = DESIGN_DX, margin: float = MARGIN,
-                      min_driver_indicator: float | None = None, tries: int = HOME_TRIES
-                      ) -> tuple[list[DesignPoint], list[str]]:
+                      min_driver_indicator: float | None = None, tries: int = HOME_TRIES,
+                      stream: int | None = None) -> tuple[list[DesignPoint], list[str]]:
     """``n`` design points for any robot, spread round robin over ``pairs`` (scheme index,
     k: the k-th watched actuator), at the nominal parameters: the default point set of
     ``mrpgen simulate``.
@@ -711,7 +711,8 @@ def designs_near_home(pkg: ModuleType, robot: d.RobotDescription,
     and designs the point P = the watched leg's platform point at that pose with that pose as
     the guess (:func:`design_point`: every acceptance test, the clearance traced over at most
     HOME_MAX_LENGTH of platform motion; spatial robots accept a normalised driver indicator
-    >= 0.05 by default, planar ones 0.1). An accepted MRP must also be found again from its
+    >= 0.05 by default, planar ones 0.1); ``stream`` (default none) appended to that seed
+    draws another sequence for the same ``seed``. An accepted MRP must also be found again from its
     readings alone, as the calibration driver does (``calibration.fit_pose`` then ``mrp``: the
     same pose), and differ from the MRPs already taken. A pair with no accepted point after
     ``tries`` draws for one MRP is dropped (named in the returned notes); the others go on
@@ -724,7 +725,8 @@ def designs_near_home(pkg: ModuleType, robot: d.RobotDescription,
     dim, npose = robot.dim, len(home)
     box = np.r_[np.full(dim, HOME_POSITION_BOX * base_size(robot)),
                 np.full(npose - dim, HOME_ANGLE_BOX)]
-    rngs = {pair: np.random.default_rng([seed, *pair]) for pair in pairs}
+    rngs = {pair: np.random.default_rng([seed, *pair] + ([] if stream is None else [stream]))
+            for pair in pairs}
     live = list(pairs)
     designs: list[DesignPoint] = []
     notes: list[str] = []
@@ -762,6 +764,45 @@ def designs_near_home(pkg: ModuleType, robot: d.RobotDescription,
             else:
                 designs.append(got)
     return designs, notes
+
+
+CHECK_POOL = 3  # check points: the quietest 1 in CHECK_POOL of the MRPs designed near home
+CHECK_STREAM = 1  # their own random stream: never the training designs of the same seed
+
+
+def reading_noise(pkg: ModuleType, designs: Sequence[DesignPoint]) -> np.ndarray:
+    """Per design point v = 1 + sum_l (d theta0_i / d theta_l)^2 at the nominal parameters:
+    the variance of its predicted passive reading, in units of one reading's variance, when
+    every reading (passive and locked) carries the same independent noise (docs/identify.md;
+    ``identify.locked_sensitivity``)."""
+    from mrpgen import identify
+
+    pts = [(dp.scheme, pkg.SCHEMES[dp.scheme].passive.index(dp.passive), dp.theta, dp.pose, j)
+           for j, dp in enumerate(designs)]
+    rec = identify._from_points(pkg, pts, None, "check points")
+    if rec.excluded:
+        raise MrpgenError(f"design point {rec.excluded[0][0]}: {rec.excluded[0][1]}")
+    return 1.0 + np.sum(identify.locked_sensitivity(pkg, rec) ** 2, axis=1)
+
+
+def check_designs(pkg: ModuleType, robot: d.RobotDescription,
+                  pairs: Sequence[tuple[int, int]], n: int, seed: int = 1, *,
+                  dx: float = DESIGN_DX, pool: int = CHECK_POOL
+                  ) -> tuple[list[DesignPoint], list[str]]:
+    """``n`` check points for held-out validation (``calibrate --validate``): ``pool`` * n
+    MRPs designed near home (:func:`designs_near_home`, ``seed``, CHECK_STREAM), of which
+    the n whose predicted passive reading is least sensitive to the readings' own noise
+    (:func:`reading_noise`; ties by design order). A held-out record's prediction error is
+    its own readings' noise through the model MRP plus the calibrated model's error; quiet
+    records show the second. Chosen by their noise at the nominal parameters only, not by
+    the calibration's data or estimate."""
+    many, notes = designs_near_home(pkg, robot, pairs, pool * n, seed, dx=dx,
+                                    stream=CHECK_STREAM)
+    if not many:
+        return [], notes
+    v = reading_noise(pkg, many)
+    picked = sorted(sorted(range(len(many)), key=lambda j: (v[j], j))[:n])
+    return [many[j] for j in picked], notes
 
 
 def _platform_point(robot: d.RobotDescription, leg: int, x: np.ndarray) -> np.ndarray:

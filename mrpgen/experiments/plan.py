@@ -52,7 +52,8 @@ CRITERIA = ("D", "A", "E")
 FORMAT = "mrpgen-plan-1"
 GRID = 21  # candidate grid of the passive platform point, per axis
 GRID_TRIM = 0.02  # the grid spans the base's bounding box less this fraction on every side
-PER_PAIR = 6  # spatial candidates per (scheme, passive actuator)
+PER_PAIR = 6  # spatial candidates per (scheme, passive actuator), at least
+SPATIAL_CANDIDATES_PER_MRP = 5  # spatial: at least this many candidates per planned MRP
 SPATIAL_TRIES = 10  # poses near home tried per spatial candidate
 REDESIGN_TOL = 1e-4  # a refined point's exact MRP within this of IPOPT's pose (m, rad)
 #: every planned reading keeps this from its stroke's ends (m; a crank leg: the same travel of
@@ -129,6 +130,14 @@ def inner_strokes(robot, pkg) -> tuple[np.ndarray, np.ndarray]:
 def _inside(theta, strokes) -> bool:
     lo, hi = strokes
     return bool(np.all((lo <= theta) & (theta <= hi)))
+
+
+def spatial_per_pair(pkg, n_mrps: int) -> int:
+    """Spatial candidates per (scheme, passive actuator) for a plan of ``n_mrps``: PER_PAIR,
+    or more when the pairs are few, so that there are at least SPATIAL_CANDIDATES_PER_MRP
+    candidates per planned MRP (a selection of 40 from 70 has little to choose from)."""
+    pairs = sum(len(sc.passive) for sc in pkg.SCHEMES)
+    return max(PER_PAIR, math.ceil(SPATIAL_CANDIDATES_PER_MRP * n_mrps / max(pairs, 1)))
 
 
 def spatial_candidates(robot, pkg, names=None, dx: float = 1e-4, seed: int = 0,
@@ -424,15 +433,17 @@ def refine(robot, pkg, c: Candidates, idx, kind: str = "D", dx: float = 1e-4,
 
 def plan(robot, pkg, n_mrps: int, names=None, dx: float = 1e-4, kind: str = "A",
          seed: int = 0, do_refine: bool = True, grid: int | None = GRID, log=None,
-         processes: int | None = None) -> dict:
-    """The plan (a JSON-ready dict, docs/plan.md)."""
+         processes: int | None = None, per_pair: int | None = None) -> dict:
+    """The plan (a JSON-ready dict, docs/plan.md). ``per_pair``: spatial candidates per
+    (scheme, passive actuator), default ``spatial_per_pair``."""
     if kind not in CRITERIA:
         raise MrpgenError(f"--criterion: one of {', '.join(CRITERIA)}, got {kind!r}")
     if not dx > 0:
         raise MrpgenError("--dx: the encoder resolution must be > 0")
     t0 = time.perf_counter()
+    per_pair = per_pair or spatial_per_pair(pkg, n_mrps)
     c = candidates(robot, pkg, names, dx, GRID if grid is None else grid, seed=seed,
-                   processes=processes)
+                   processes=processes, per_pair=per_pair)
     t_cand = time.perf_counter() - t0
     if log:
         log(f"{len(c.J)} feasible candidate MRPs ({t_cand:.1f} s)")
@@ -475,6 +486,8 @@ def plan(robot, pkg, n_mrps: int, names=None, dx: float = 1e-4, kind: str = "A",
     out = {
         "format": FORMAT, "robot": robot.name, "parameters": c.names, "dx": dx,
         "criterion": kind, "seed": seed, "candidates": len(c.J), "mrps": len(final),
+        **({"candidates_per_pair": per_pair} if robot.space != "planar" or robot.chains
+           else {}),
         "held": held,
         "noise_model": "every reading quantised: sigma = dx/sqrt(12), locked readings "
                        "included; weight = 1 / (1 + sum_l (dtheta_i/dtheta_l)^2)",

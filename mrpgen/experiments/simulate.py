@@ -9,7 +9,10 @@ Defaults:
   those named by ``--watch``;
 * points: the paper's grid for the 4RPR with its default schemes, else ``design``: MRPs
   designed near home (:func:`mrpgen.experiments.design.designs_near_home`), ``--mrps N`` of
-  them in all (default 4 per scheme and watched actuator), spread round robin;
+  them in all (default 4 per scheme and watched actuator), spread round robin; ``check``:
+  points for held-out validation (``calibrate --validate``), the quietest third of three
+  times as many MRPs designed near home from another random stream
+  (:func:`mrpgen.experiments.design.check_designs`);
 * plant: the paper's for the 4RPR (pi0 + (dL, -dL, -dL, -dL, dL), dL = 1 mm), for any other
   robot :func:`mrpgen.experiments.plant.perturbed_params` (1 mm / 1 mrad of seeded sign on
   every parameter the robot file marks ``calibrate: true``); ``--true NAME=VALUE`` overrides
@@ -155,9 +158,10 @@ def run(robot: d.RobotDescription, pkg: ModuleType, params: np.ndarray, points: 
                                                design.paper_points(points, passive), s, enc,
                                                method=method, k=k))
         return res
-    if points == "design":
+    if points in ("design", "check"):
         n = mrps if mrps is not None else MRPS_PER_PAIR * len(todo)
-        designs, res.notes = design.designs_near_home(pkg, robot, todo, n, seed, dx=enc.dx)
+        near = design.designs_near_home if points == "design" else design.check_designs
+        designs, res.notes = near(pkg, robot, todo, n, seed, dx=enc.dx)
         _add(res, *design.measure_designs(robot, pkg, params, designs, enc, method=method))
         return res
     pts = design.read_points(points)  # one-line MrpgenError on bad files

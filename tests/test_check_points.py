@@ -1,0 +1,100 @@
+"""Check points for held-out validation (`mrpgen simulate --points check`,
+`design.check_designs`) and the spatial planner's candidate count (`plan.spatial_per_pair`).
+
+A held-out record's prediction error is its own readings' noise carried through the model MRP
+plus the calibrated model's error. Check points are the designs whose predicted passive reading
+is least sensitive to that noise: v = 1 + sum_l (d theta0_i / d theta_l)^2. Here v is
+recomputed by central differences of the generated `mrp` (the whole MRP solve re-run with one
+locked reading moved), not by the implicit differentiation `reading_noise` uses."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mrpgen import description
+from mrpgen.experiments import design as D
+from mrpgen.experiments import plan as PL
+from mrpgen.experiments import simulate
+from mrpgen.package import load_package
+
+ROOT = Path(__file__).resolve().parents[1]
+DX = 1e-5
+
+
+@pytest.fixture(scope="module")
+def threerps4():
+    robot = description.load(ROOT / "robots" / "3rps4.yaml")
+    pkg = load_package(ROOT / "generated" / "threerps4")
+    return robot, pkg, simulate.pairs(robot, pkg, None, None)
+
+
+def fd_noise(pkg, dp, h: float = 1e-6) -> float:
+    """v of a design point by central differences of the full MRP solve."""
+    sc = pkg.SCHEMES[dp.scheme]
+    k = sc.passive.index(dp.passive)
+    p = np.asarray(pkg.NOMINAL, dtype=float)
+    grad = []
+    for q in sc.locked:
+        ends = []
+        for sgn in (1.0, -1.0):
+            th = np.array(dp.theta, dtype=float)
+            th[q] += sgn * h
+            res = pkg.mrp(dp.scheme, th, dp.pose, p, k)
+            assert res.status == pkg.OK
+            ends.append(res.theta[dp.passive])
+        grad.append((ends[0] - ends[1]) / (2 * h))
+    return 1.0 + float(np.sum(np.square(grad)))
+
+
+def test_check_points_are_the_quietest_of_their_pool(threerps4):
+    robot, pkg, todo = threerps4
+    n = 8
+    pool, _ = D.designs_near_home(pkg, robot, todo, D.CHECK_POOL * n, 1, dx=DX,
+                                  stream=D.CHECK_STREAM)
+    assert len(pool) == D.CHECK_POOL * n
+    v_fd = np.array([fd_noise(pkg, dp) for dp in pool])
+    np.testing.assert_allclose(D.reading_noise(pkg, pool), v_fd, rtol=1e-5)
+    check, _ = D.check_designs(pkg, robot, todo, n, 1, dx=DX)
+    chosen = [j for j, dp in enumerate(pool) if any(np.array_equal(dp.pose, c.pose)
+                                                   for c in check)]
+    assert len(check) == n and len(chosen) == n
+    order = np.sort(v_fd)
+    assert np.all(v_fd[chosen] <= order[n - 1] * (1 + 1e-6))  # the n quietest
+    # quieter than the plain near-home designs of that seed, and none of them: own stream
+    near, _ = D.designs_near_home(pkg, robot, todo, n, 1, dx=DX)
+    v_near = np.array([fd_noise(pkg, dp) for dp in near])
+    assert v_fd[chosen].mean() < 0.7 * v_near.mean()
+    assert not any(np.abs(c.pose - dp.pose).max() < 1e-9 for c in check for dp in near)
+
+
+def test_simulate_points_check(tmp_path):
+    """`mrpgen simulate --points check` measures the check points; the same command gives the
+    same file."""
+    out = []
+    for k in range(2):
+        path = tmp_path / f"c{k}.csv"
+        res = subprocess.run([sys.executable, "-m", "mrpgen.cli", "simulate",
+                              "robots/3rps4.yaml", "--points", "check", "--mrps", "4", "--dx",
+                              str(DX), "--method", "events", "--seed", "1", "-o", str(path)],
+                             cwd=ROOT, capture_output=True, text=True, timeout=600)
+        assert res.returncode == 0, res.stderr
+        out.append(path.read_text())
+    assert out[0] == out[1] and len(out[0].splitlines()) == 5
+
+
+def test_spatial_candidates_per_mrp(threerps4):
+    """At least SPATIAL_CANDIDATES_PER_MRP spatial candidates per planned MRP: 3rps4 has 12
+    (scheme, watched) pairs, so 40 MRPs ask for ceil(5 * 40 / 12) = 17 per pair; few MRPs
+    keep PER_PAIR."""
+    _, pkg, _ = threerps4
+    pairs = sum(len(sc.passive) for sc in pkg.SCHEMES)
+    assert pairs == 12
+    assert PL.spatial_per_pair(pkg, 40) == 17
+    assert PL.spatial_per_pair(pkg, 10) == PL.PER_PAIR
+    hx = load_package(ROOT / "generated" / "hexapod7")
+    assert PL.spatial_per_pair(hx, 90) == 11  # 42 pairs
