@@ -22,7 +22,11 @@ whole trial), every record measured with `--method events`, calibrated by `mrpge
   predicted sigma (identify's covariance, plan.covariance) against random feasible designs of
   the same size drawn from the planner's candidates (median of `--random` draws).
   `--baseline` repeats the trials with as many near-home MRPs (seed 0, unit weights) as the
-  training set, against the same held-out MRPs, plants and phases.
+  training set, against the same held-out MRPs, plants and phases (its CSVs in a folder
+  ``baseline`` under ``--keep``). `--check N` predicts N check points (``mrpgen simulate
+  --points check``: the quietest third of 3N MRPs designed near home from their own random
+  stream, seed `--held-seed`) in every trial as well: their readings' own noise moves the
+  prediction least, so their rms shows the calibrated model's error.
 
 Printed:
 
@@ -30,8 +34,9 @@ Printed:
 * over the trials: the held-out rms (dx), and per parameter the rms over trials of the error
   after rigid alignment -- the plant's base and platform points moved by the rigid motions
   that put its held coordinates on the estimate's (the gauge of the estimate) -- divided by
-  the median predicted sigma of that parameter (calibrate's noise-model sigma: the design's
-  prediction at the estimate); the median and largest of these ratios;
+  that trial's predicted sigma of that parameter (calibrate's noise-model sigma: the design's
+  prediction at the estimate, from the records the trial used); the median and largest of
+  these ratios;
 * default mode: the same study's fit of all records of trial 0 (rms residual in dx).
 
 Per trial a line on stderr: records used, outliers, the weighted rms of the used records at the
@@ -68,11 +73,13 @@ SPURIOUS = 1.0  # a fit above the true parameters' weighted rms on its own recor
 class Setup:
     """What is measured: near-home ``designs`` (3/4 trained, 1/4 held out; all trained when
     ``held`` is given), or the plan file ``plan`` (trained, with its weights); ``held``: the
-    near-home held-out designs."""
+    near-home held-out designs; ``check``: check points (``design.check_designs``), a second
+    held-out set."""
 
     designs: list | None = None
     plan: Path | None = None
     held: list | None = None
+    check: list | None = None
 
 
 def measure(robot, pkg, setup: Setup, true, enc) -> tuple[list, list | None, list]:
@@ -108,7 +115,29 @@ def trial(robot, pkg, setup: Setup, t: int, dx: float, folder: Path) -> dict:
     if dx and out["status"] == "converged":
         out["_held"] = held_quantisation(robot, pkg, held, true, dx)
         out["_held"]["model"] = model_error(out["validation"], out["_held"]["errors"])
+        if setup.check:
+            out["_check"] = check_points(robot, pkg, setup.check, true, enc, out, dx,
+                                         folder / f"check{t}.csv")
     return out
+
+
+def check_points(robot, pkg, check, true, enc, out, dx: float, path: Path) -> dict:
+    """The check points measured on the plant and predicted at the estimate (what
+    ``calibrate --validate check.csv`` prints): rms (dx), their own quantisation (predicted at
+    the true parameters) and the model's share."""
+    from mrpgen.data import read_measurements
+
+    recs, _ = design.measure_designs(robot, pkg, true, check, enc, method="events")
+    write_csv(recs, path, robot)
+    meas = read_measurements(str(path), robot)
+    est = [out["parameters"][q] for q in pkg.PARAMETERS]
+    v = calibrate.predict(robot, pkg, meas, np.asarray(est, dtype=float))
+    q = held_quantisation(robot, pkg, path, true, dx)
+    at = {r["line"]: r["error"] / dx for r in v["records"]}
+    d = [at[ln] - q["errors"][ln] for ln in at if ln in q["errors"]]
+    return {"rms": v["rms"] / dx, "quant": q["rms"], "expected": q["expected"],
+            "model": float(np.sqrt(np.mean(np.square(d)))) if d else math.nan,
+            "records": len(v["records"]), "total": v["records_total"]}
 
 
 def model_error(validation: dict, at_true: dict) -> float:
@@ -191,7 +220,9 @@ def compare_designs(robot, pkg, path: Path, doc: dict, draws: int) -> None:
     that of ``draws`` random designs of the same size from the planner's candidates."""
     dx, names = float(doc["dx"]), list(doc["parameters"])
     dps, ks, _ = PL.read(robot, pkg, path)
-    c = PL.restrict(PL.candidates(robot, pkg, None, dx, seed=int(doc.get("seed", 0))), names)
+    c = PL.restrict(PL.candidates(robot, pkg, None, dx, seed=int(doc.get("seed", 0)),
+                                  per_pair=int(doc.get("candidates_per_pair", PL.PER_PAIR))),
+                    names)
     chosen = PL.from_design_points(pkg, dps, names, ks)
     cov = PL.covariance(chosen, range(len(dps)), dx)
     sig = np.sqrt(np.diag(cov))
@@ -227,11 +258,15 @@ def main() -> None:
     ap.add_argument("--save", help="--plan: write the plan here")
     ap.add_argument("--held", type=int, default=40, help="near-home held-out MRPs (plan)")
     ap.add_argument("--held-seed", type=int, default=1)
+    ap.add_argument("--check", type=int, default=0, help="also predict this many check points "
+                    "(`simulate --points check`, seed --held-seed) in every trial")
     ap.add_argument("--random", type=int, default=20, help="random designs compared (plan)")
     ap.add_argument("--baseline", action="store_true",
                     help="plan: also train on as many near-home MRPs, same held-out set")
     ap.add_argument("--keep", help="write the trials' CSVs (train<t>.csv, held<t>.csv) and "
                                    "the plan here instead of a temporary folder")
+    ap.add_argument("--json", help="write every trial's errors, sigmas and held-out figures "
+                                   "here (one list per study: planned, then baseline)")
     a = ap.parse_args()
     robot = description.load(ROOT / "robots" / f"{a.robot}.yaml")
     pkg = load_package(ROOT / "generated" / FOLDERS[a.robot])
@@ -243,7 +278,9 @@ def main() -> None:
         if a.plan or a.design:
             path, doc = planned(robot, pkg, a, tmp)
             held, _ = design.designs_near_home(pkg, robot, todo, a.held, a.held_seed, dx=a.dx)
-            setup = Setup(plan=path, held=held)
+            check = (design.check_designs(pkg, robot, todo, a.check, a.held_seed, dx=a.dx)[0]
+                     if a.check else None)
+            setup = Setup(plan=path, held=held, check=check)
             train = [np.asarray(p["guess"]) for p in doc["points"]]
             same = sum(any(np.abs(h.pose - x).max() < 1e-6 for x in train) for h in held)
             print(f"{a.robot}: {len(train)} planned MRPs ({doc['criterion']}-optimal from "
@@ -258,7 +295,8 @@ def main() -> None:
                 print(f"baseline: {len(base)} MRPs designed near home (seed 0, the planner's "
                       "candidate stream), unit weights, the same plants, phases and held-out "
                       "MRPs")
-                study(robot, pkg, Setup(designs=base, held=held), a, names, tmp)
+                study(robot, pkg, Setup(designs=base, held=held, check=check), a, names,
+                      tmp / "baseline")
             return
         designs, _ = design.designs_near_home(pkg, robot, todo, a.mrps, 0, dx=a.dx)
         print(f"{a.robot}: {len(designs)} MRPs designed near home over {len(todo)} schemes")
@@ -267,7 +305,9 @@ def main() -> None:
 
 
 def study(robot, pkg, setup: Setup, a, names, tmp: Path) -> None:
-    """The exact-data run and the quantised trials (module docstring)."""
+    """The exact-data run and the quantised trials (module docstring); with ``--json`` the
+    trials' rows are appended to that file."""
+    tmp.mkdir(parents=True, exist_ok=True)
     ex0 = trial(robot, pkg, setup, 0, 0.0, tmp)
     v = ex0["validation"]
     print(f"exact data: {ex0['status']}, {ex0['records_used']} MRPs, rank {ex0['rank']}; "
@@ -292,12 +332,20 @@ def study(robot, pkg, setup: Setup, a, names, tmp: Path) -> None:
                 else np.asarray(out["_true"], dtype=float))
         cal = list(out["sigma"])
         rows.append({"t": t, "cal": cal, "quant": out["_held"], "fit": fit,
+                     "check": out.get("_check"),
                      "err": [est[names.index(n)] - true[names.index(n)] for n in cal],
                      "sig": [out["sigma"][n] for n in cal],
                      "used": (out["records_used"], out["records"],
                               len(out["validation"]["records"]),
                               out["validation"]["records_total"]),
                      "rms": out["validation"]["rms"], "exp": out["validation"]["expected_rms"]})
+    if a.json:
+        dump = Path(a.json)
+        old = json.loads(dump.read_text(encoding="utf-8")) if dump.exists() else []
+        keys = ("t", "cal", "err", "sig", "rms", "exp", "used", "check")
+        old.append([{k: r[k] for k in keys} | {"quant": {k: v for k, v in r["quant"].items()
+                                                          if k != "errors"}} for r in rows])
+        dump.write_text(json.dumps(old), encoding="utf-8")
     ok = status.count("converged")
     print(f"{a.trials} trials (dx = {a.dx:g}, random phases): {ok} converged "
           f"({', '.join(sorted(set(status)))})")
@@ -340,14 +388,27 @@ def summarise(rows: list[dict]) -> None:
     print(f"  the calibrated model against the true geometry (the same held-out readings "
           f"predicted at both): rms median {np.median(mod):.3f} dx, max {mod.max():.3f} dx, "
           f"pooled {math.sqrt(np.mean(mod**2)):.3f} dx")
+    if rows[0].get("check"):
+        ck = [r["check"] for r in rows]
+        c = {k: np.array([x[k] for x in ck]) for k in ("rms", "quant", "expected", "model")}
+        print(f"check points ({ck[0]['total']} per trial, `simulate --points check`): "
+              f"{sum(x['records'] for x in ck)} of {sum(x['total'] for x in ck)} predicted; "
+              f"held-out rms median {np.median(c['rms']):.3f} dx, max {c['rms'].max():.3f} "
+              f"dx, pooled {math.sqrt(np.mean(c['rms']**2)):.3f} dx; their own quantisation "
+              f"{np.median(c['quant']):.3f} dx (expected {np.median(c['expected']):.3f}); "
+              f"model against truth median {np.median(c['model']):.3f} dx")
     errs, sig, cal = np.array([r["err"] for r in rows]), np.array([r["sig"] for r in rows]), \
         rows[0]["cal"]
-    ratios = np.sqrt(np.mean(errs**2, axis=0)) / np.median(sig, axis=0)
+    # each trial's error against that trial's sigma: a design that lost a record predicts a
+    # larger sigma for the parameters the record carried (hexapod7 b6x: 1.2-4.1e-5 m)
+    ratios = np.sqrt(np.mean(np.square(errs / sig), axis=0))
     worst = int(np.argmax(ratios))
-    print(f"error after rigid alignment / predicted sigma, rms over trials, "
+    spread = sig.max(axis=0) / sig.min(axis=0)
+    print(f"error after rigid alignment / the trial's predicted sigma, rms over trials, "
           f"{len(ratios)} parameters: median {np.median(ratios):.2f}, max "
           f"{ratios[worst]:.2f} ({cal[worst]}); all errors / sigma rms "
-          f"{np.sqrt(np.mean(np.square(errs / sig))):.2f}")
+          f"{np.sqrt(np.mean(np.square(errs / sig))):.2f}; predicted sigma over the trials: "
+          f"largest / smallest up to {spread.max():.2f} ({cal[int(np.argmax(spread))]})")
 
 
 def all_records(robot, pkg, designs, dx: float, tmp: Path) -> None:
