@@ -268,6 +268,8 @@ def main() -> None:
     ap.add_argument("--json", help="write every trial's errors, sigmas and held-out figures "
                                    "here (one list per study: planned, then baseline)")
     a = ap.parse_args()
+    if a.json:
+        Path(a.json).unlink(missing_ok=True)  # one list per study of this run
     robot = description.load(ROOT / "robots" / f"{a.robot}.yaml")
     pkg = load_package(ROOT / "generated" / FOLDERS[a.robot])
     todo = simulate.pairs(robot, pkg, None, None)
@@ -300,7 +302,9 @@ def main() -> None:
             return
         designs, _ = design.designs_near_home(pkg, robot, todo, a.mrps, 0, dx=a.dx)
         print(f"{a.robot}: {len(designs)} MRPs designed near home over {len(todo)} schemes")
-        study(robot, pkg, Setup(designs=designs), a, names, tmp)
+        check = (design.check_designs(pkg, robot, todo, a.check, a.held_seed, dx=a.dx)[0]
+                 if a.check else None)
+        study(robot, pkg, Setup(designs=designs, check=check), a, names, tmp)
         all_records(robot, pkg, designs, a.dx, tmp)
 
 
@@ -345,7 +349,7 @@ def study(robot, pkg, setup: Setup, a, names, tmp: Path) -> None:
         keys = ("t", "cal", "err", "sig", "rms", "exp", "used", "check")
         old.append([{k: r[k] for k in keys} | {"quant": {k: v for k, v in r["quant"].items()
                                                           if k != "errors"}} for r in rows])
-        dump.write_text(json.dumps(old), encoding="utf-8")
+        dump.write_text(json.dumps(old).replace("NaN", "null"), encoding="utf-8")  # strict JSON
     ok = status.count("converged")
     print(f"{a.trials} trials (dx = {a.dx:g}, random phases): {ok} converged "
           f"({', '.join(sorted(set(status)))})")
@@ -391,8 +395,9 @@ def summarise(rows: list[dict]) -> None:
     if rows[0].get("check"):
         ck = [r["check"] for r in rows]
         c = {k: np.array([x[k] for x in ck]) for k in ("rms", "quant", "expected", "model")}
-        print(f"check points ({ck[0]['total']} per trial, `simulate --points check`): "
-              f"{sum(x['records'] for x in ck)} of {sum(x['total'] for x in ck)} predicted; "
+        per = [x["total"] for x in ck]
+        print(f"check points ({min(per)}-{max(per)} measured per trial, `simulate --points "
+              f"check`): {sum(x['records'] for x in ck)} of {sum(per)} predicted; "
               f"held-out rms median {np.median(c['rms']):.3f} dx, max {c['rms'].max():.3f} "
               f"dx, pooled {math.sqrt(np.mean(c['rms']**2)):.3f} dx; their own quantisation "
               f"{np.median(c['quant']):.3f} dx (expected {np.median(c['expected']):.3f}); "

@@ -208,6 +208,9 @@ def cmd_simulate(args) -> int:
                       args.seed)
     if getattr(args, "design", None):
         return _simulate_design(args, robot, pkg, plant.params)
+    if args.check:
+        raise MrpgenError("simulate --check: measures a plan's check points, give --design "
+                          "plan.json (or design check points here with --points check)")
     todo = sim.pairs(robot, pkg, args.scheme, args.watch)
     points = args.points or sim.default_points(robot, args.scheme, args.mrps)
     enc = _encoder(args, robot)
@@ -257,18 +260,21 @@ def _simulate_design(args, robot, pkg, params) -> int:
     if args.scheme:
         raise MrpgenError("simulate: give --design or --scheme, not both")
     enc = _encoder(args, robot)
+    key = "check" if args.check else "points"
     records, rejected, weights = plan.simulate(robot, pkg, params, args.design, enc,
-                                               method=args.method)
+                                               method=args.method, key=key)
     plan.write_csv(records, weights, args.output, robot)
     if args.json:
         print(json.dumps({"records": len(records), "output": args.output,
-                          "design": args.design, "rejected": [r.reason for r in rejected],
+                          "design": args.design, "points": key,
+                          "rejected": [r.reason for r in rejected],
                           "plant_parameters": dict(zip(robot.parameter_names,
                                                        map(float, params)))}, indent=1))
         return 0 if records else 1
     for r in rejected:
         print(f"  rejected: {r.reason}", file=sys.stderr)
     print(f"{len(records)} MRP records written to {args.output} from {args.design}"
+          f"{' (its check points)' if args.check else ''}"
           f" ({len(rejected)} points rejected); plant parameters "
           + ", ".join(f"{n} = {v:.6g}" for n, v in zip(robot.parameter_names, params)))
     return 0 if records else 1
@@ -284,7 +290,7 @@ def cmd_plan(args) -> int:
     log = None if args.json else (lambda text: print(f"  {text}", file=sys.stderr))
     out = plan.plan(robot, pkg, args.mrps, names, args.dx, args.criterion, args.seed,
                     do_refine=not args.no_refine, grid=args.grid, log=log,
-                    processes=args.processes)
+                    processes=args.processes, check=args.check)
     plan.write(out, args.output)
     if args.map:
         from .experiments import report
@@ -496,7 +502,8 @@ def parser() -> argparse.ArgumentParser:
                     "watched actuator of each scheme, repeatable (default: every watched one, "
                     "one record each)")
     sm.add_argument("--mrps", type=_int_in(1, 100_000), help="--points design/check: MRPs "
-                    "in all, round robin over the schemes and watched actuators (default 4 each)")
+                    "in all (design: round robin over the schemes and watched actuators; "
+                    "default 4 each)")
     sm.add_argument("--dx", type=_finite(0.0), default=0.0, help="encoder resolution [m]")
     sm.add_argument("--noise", type=_finite(0.0), default=0.0, help="Gaussian encoder noise sigma")
     sm.add_argument("--offset", action="append", metavar="NAME=VALUE",
@@ -508,6 +515,8 @@ def parser() -> argparse.ArgumentParser:
                     "robots: nominal + 1 mm / 1 mrad of seeded sign on every calibrated one)")
     sm.add_argument("--design", metavar="JSON", help="measure the MRPs of a plan file "
                     "(`mrpgen plan`, docs/plan.md) instead of --points/--scheme")
+    sm.add_argument("--check", action="store_true", help="--design: measure the plan's "
+                    "check points (`mrpgen plan --check N`) instead of its MRPs")
     sm.add_argument("--method", choices=("sweep", "events"), default="sweep",
                     help="dense driver sweep, or its exact limit (faster)")
     sm.add_argument("--seed", type=_int_in(0, 2**32 - 1), default=0, help="seed of the "
@@ -537,6 +546,9 @@ def parser() -> argparse.ArgumentParser:
                     "refinement of the chosen points")
     pl.add_argument("--seed", type=_int_in(0, 2**32 - 1), default=0,
                     help="seed of the random comparison designs")
+    pl.add_argument("--check", type=_int_in(0, 100_000), default=0, metavar="N",
+                    help="also write N check points for held-out validation (the quietest "
+                    "third of 3N MRPs designed near home; `simulate --design PLAN --check`)")
     pl.add_argument("-o", "--output", required=True, help="plan file (JSON)")
     pl.add_argument("-g", "--generated", help="generated folder (default generated/<robot>)")
     pl.add_argument("--json", action="store_true", help="print the summary as JSON")

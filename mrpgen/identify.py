@@ -148,10 +148,11 @@ def subset(rec: Records, idx) -> Records:
                    list(rec.excluded), rec.params)
 
 
-def read_design(robot, pkg, path) -> list:
+def read_design(robot, pkg, path, key: str = "points") -> list:
     """A design file (JSON, docs/identify.md): {"points": [{"scheme": label or index,
-    "passive": name (optional), "locked": {actuator: reading}, "guess": [pose] (optional)}]}.
-    Bad files: one-line MrpgenError naming the file and the point."""
+    "passive": name (optional), "locked": {actuator: reading}, "guess": [pose] (optional)}]}
+    (``key``: another list of the same form, a plan's "check"). Bad files: one-line
+    MrpgenError naming the file and the point."""
     from .data import SchemeError, scheme_of
 
     try:
@@ -160,14 +161,14 @@ def read_design(robot, pkg, path) -> list:
         raise MrpgenError(f"{path}: {exc.strerror or exc}") from None
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise MrpgenError(f"{path}: not a JSON design file ({exc})") from None
-    pts = doc.get("points") if isinstance(doc, dict) else None
+    pts = doc.get(key) if isinstance(doc, dict) else None
     if not isinstance(pts, list) or not pts:
-        raise MrpgenError(f"{path}: expected an object with a non-empty list \"points\"")
+        raise MrpgenError(f"{path}: expected an object with a non-empty list \"{key}\"")
     labels = [sc.label for sc in pkg.SCHEMES]
     names = list(pkg.ACTUATORS)
     out = []
     for j, pt in enumerate(pts):
-        where = f"{path}: points[{j}]"
+        where = f"{path}: {key}[{j}]"
         if not isinstance(pt, dict) or not isinstance(pt.get("locked"), dict):
             raise MrpgenError(f"{where}: expected an object with \"scheme\" and \"locked\"")
         sc_id = pt.get("scheme")

@@ -9,6 +9,7 @@ locked reading moved), not by the implicit differentiation `reading_noise` uses.
 
 from __future__ import annotations
 
+import csv
 import subprocess
 import sys
 from pathlib import Path
@@ -85,6 +86,19 @@ def test_simulate_points_check(tmp_path):
         assert res.returncode == 0, res.stderr
         out.append(path.read_text())
     assert out[0] == out[1] and len(out[0].splitlines()) == 5
+    # the records are those of design.check_designs (the exact plant's locked readings at the
+    # check points' designs), not of the plain near-home designs
+    robot = description.load(ROOT / "robots" / "3rps4.yaml")
+    pkg = load_package(ROOT / "generated" / "threerps4")
+    check, _ = D.check_designs(pkg, robot, simulate.pairs(robot, pkg, None, None), 4, 1,
+                               dx=DX)
+    names = list(robot.actuator_names)
+    got = [{n: float(r[n]) for n in r["locked"].split("+")}
+           for r in csv.DictReader(out[0].splitlines())]
+    want = [{names[q]: v for q, v in dp.locked.items()} for dp in check]
+    assert len(got) == len(want)
+    for g, w in zip(got, want):  # quantised readings of the same locked values
+        assert g.keys() == w.keys() and max(abs(g[n] - w[n]) for n in g) <= DX
 
 
 def test_spatial_candidates_per_mrp(threerps4):
@@ -98,3 +112,60 @@ def test_spatial_candidates_per_mrp(threerps4):
     assert PL.spatial_per_pair(pkg, 10) == PL.PER_PAIR
     hx = load_package(ROOT / "generated" / "hexapod7")
     assert PL.spatial_per_pair(hx, 90) == 11  # 42 pairs
+
+
+def mrpgen(*args):
+    return subprocess.run([sys.executable, "-m", "mrpgen.cli", *map(str, args)], cwd=ROOT,
+                          capture_output=True, text=True, timeout=600)
+
+
+def test_plan_check_points_and_simulate_them(threerps4, tmp_path):
+    """`mrpgen plan --check N` writes the check points of the plan's seed next to its MRPs
+    (none of them planned); `simulate --design plan.json --check` measures them, and on exact
+    encoders every record is predicted at the plant's parameters to rounding; `--check`
+    without `--design` is a one-line error."""
+    import json
+
+    from mrpgen import calibrate
+    from mrpgen.data import read_measurements
+
+    robot, pkg, _ = threerps4
+    plan = tmp_path / "plan.json"
+    res = mrpgen("plan", "robots/3rps4.yaml", "--mrps", 10, "--no-refine", "--dx", DX,
+                 "--check", 5, "-o", plan)
+    assert res.returncode == 0, res.stderr
+    assert "check points: 5" in res.stdout
+    doc = json.loads(plan.read_text())
+    assert doc["candidates_per_pair"] == PL.spatial_per_pair(pkg, 10) == PL.PER_PAIR
+    pairs = [(s, k) for s, sc in enumerate(pkg.SCHEMES) for k in range(len(sc.passive))]
+    want, _ = D.check_designs(pkg, robot, pairs, 5, 0, dx=DX)
+    assert [c["guess"] for c in doc["check"]] == [list(map(float, dp.pose)) for dp in want]
+    planned = np.array([p["guess"] for p in doc["points"]])
+    assert all(np.abs(planned - c["guess"]).max(axis=1).min() > 1e-6 for c in doc["check"])
+    data = tmp_path / "check.csv"
+    res = mrpgen("simulate", "robots/3rps4.yaml", "--design", plan, "--check", "--method",
+                 "events", "-o", data, "--json")
+    assert res.returncode == 0, res.stderr
+    out = json.loads(res.stdout)
+    assert out["points"] == "check"
+    true = out["plant_parameters"]
+    p = np.array([true[n] for n in robot.parameter_names])
+    pred = calibrate.predict(robot, pkg, read_measurements(str(data), robot), p)
+    assert len(pred["records"]) >= 4 and pred["max"] < 1e-9
+    nominal = calibrate.predict(robot, pkg, read_measurements(str(data), robot),
+                                np.asarray(pkg.NOMINAL, dtype=float))
+    assert nominal["max"] > 1e-5  # the plant is not the nominal robot: the check can fail
+    res = mrpgen("simulate", "robots/3rps4.yaml", "--check", "-o", tmp_path / "x.csv")
+    assert res.returncode != 0 and len(res.stderr.strip().splitlines()) == 1
+    assert "--design" in res.stderr
+
+
+def test_planar_plan_has_no_spatial_candidate_count(tmp_path):
+    """Planar robots take their candidates from a grid: no candidates_per_pair in the plan."""
+    import json
+
+    plan = tmp_path / "p.json"
+    res = mrpgen("plan", "robots/4rpr.yaml", "--mrps", 5, "--grid", 3, "--no-refine", "-o",
+                 plan)
+    assert res.returncode == 0, res.stderr
+    assert "candidates_per_pair" not in json.loads(plan.read_text())

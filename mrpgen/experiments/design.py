@@ -711,12 +711,15 @@ def designs_near_home(pkg: ModuleType, robot: d.RobotDescription,
     and designs the point P = the watched leg's platform point at that pose with that pose as
     the guess (:func:`design_point`: every acceptance test, the clearance traced over at most
     HOME_MAX_LENGTH of platform motion; spatial robots accept a normalised driver indicator
-    >= 0.05 by default, planar ones 0.1); ``stream`` (default none) appended to that seed
-    draws another sequence for the same ``seed``. An accepted MRP must also be found again from its
+    >= 0.05 by default, planar ones 0.1); ``stream`` (default none; >= 1, since numpy pads
+    a seed sequence with zeros) appended to that seed draws another sequence for the same
+    ``seed``. An accepted MRP must also be found again from its
     readings alone, as the calibration driver does (``calibration.fit_pose`` then ``mrp``: the
     same pose), and differ from the MRPs already taken. A pair with no accepted point after
     ``tries`` draws for one MRP is dropped (named in the returned notes); the others go on
     until ``n`` MRPs are designed or every pair is dropped. Returns (designs, notes)."""
+    if stream is not None and not stream >= 1:
+        raise ValueError(f"designs_near_home: stream must be >= 1, got {stream}")  # 0 = none
     if min_driver_indicator is None:
         min_driver_indicator = (SPATIAL_MIN_DRIVER_INDICATOR if robot.space == "spatial"
                                 else MIN_DRIVER_INDICATOR)
@@ -798,9 +801,12 @@ def check_designs(pkg: ModuleType, robot: d.RobotDescription,
     the calibration's data or estimate."""
     many, notes = designs_near_home(pkg, robot, pairs, pool * n, seed, dx=dx,
                                     stream=CHECK_STREAM)
+    if len(many) < pool * n:
+        notes.append(f"check points: {len(many)} MRPs designed near home of the {pool * n} "
+                     f"asked; the {min(n, len(many))} quietest of them taken")
     if not many:
         return [], notes
-    v = reading_noise(pkg, many)
+    v = np.nan_to_num(reading_noise(pkg, many), nan=np.inf)
     picked = sorted(sorted(range(len(many)), key=lambda j: (v[j], j))[:n])
     return [many[j] for j in picked], notes
 

@@ -433,9 +433,10 @@ def refine(robot, pkg, c: Candidates, idx, kind: str = "D", dx: float = 1e-4,
 
 def plan(robot, pkg, n_mrps: int, names=None, dx: float = 1e-4, kind: str = "A",
          seed: int = 0, do_refine: bool = True, grid: int | None = GRID, log=None,
-         processes: int | None = None, per_pair: int | None = None) -> dict:
+         processes: int | None = None, per_pair: int | None = None, check: int = 0) -> dict:
     """The plan (a JSON-ready dict, docs/plan.md). ``per_pair``: spatial candidates per
-    (scheme, passive actuator), default ``spatial_per_pair``."""
+    (scheme, passive actuator), default ``spatial_per_pair``; ``check``: that many check
+    points for held-out validation (``design.check_designs``, the plan's seed)."""
     if kind not in CRITERIA:
         raise MrpgenError(f"--criterion: one of {', '.join(CRITERIA)}, got {kind!r}")
     if not dx > 0:
@@ -483,6 +484,10 @@ def plan(robot, pkg, n_mrps: int, names=None, dx: float = 1e-4, kind: str = "A",
         r = rng.choice(len(c.J), size=n_mrps, replace=False)
         rand.append(predicted_mean_abs(covariance(c, r, dx))["p95"])
     pred = predicted_mean_abs(cov)
+    checks: list = []
+    if check:
+        pairs = [(s, k) for s, sc in enumerate(pkg.SCHEMES) for k in range(len(sc.passive))]
+        checks, _ = D.check_designs(pkg, robot, pairs, check, seed, dx=dx)
     out = {
         "format": FORMAT, "robot": robot.name, "parameters": c.names, "dx": dx,
         "criterion": kind, "seed": seed, "candidates": len(c.J), "mrps": len(final),
@@ -499,6 +504,9 @@ def plan(robot, pkg, n_mrps: int, names=None, dx: float = 1e-4, kind: str = "A",
         "points": [_point_json(robot, pkg, dp, k, w, dx)
                    for dp, k, w in zip(final, ks, 1.0 / chosen.v / (1.0 / chosen.v).max())],
     }
+    if check:
+        out["check"] = [_point_json(robot, pkg, dp, pkg.SCHEMES[dp.scheme].passive.index(
+            dp.passive), 1.0, dx) for dp in checks]
     return out
 
 
@@ -525,17 +533,17 @@ def write(out: dict, path) -> None:
     Path(path).write_text(json.dumps(out, indent=1) + "\n", encoding="utf-8")
 
 
-def read(robot, pkg, path) -> tuple[list, list, list]:
-    """A plan file's points as design points (for the plant), passive index k and weights.
-    Validated by identify's design-file reader (scheme, passive, locked, guess); a plan needs
-    ``kind``, ``curvature`` and the pose ``guess`` too, which identify's minimal format leaves
-    optional."""
-    pts = ident.read_design(robot, pkg, path)
+def read(robot, pkg, path, key: str = "points") -> tuple[list, list, list]:
+    """A plan file's points (``key`` "check": its check points) as design points (for the
+    plant), passive index k and weights. Validated by identify's design-file reader (scheme,
+    passive, locked, guess); a plan needs ``kind``, ``curvature`` and the pose ``guess`` too,
+    which identify's minimal format leaves optional."""
+    pts = ident.read_design(robot, pkg, path, key)
     doc = json.loads(Path(path).read_text(encoding="utf-8"))
     dps, ks, ws = [], [], []
     p = np.asarray(pkg.NOMINAL, dtype=float)
-    for (s, k, theta, guess, j), raw in zip(pts, doc["points"]):
-        where = f"{path}: points[{j}]"
+    for (s, k, theta, guess, j), raw in zip(pts, doc[key]):
+        where = f"{path}: {key}[{j}]"
         if guess is None:
             raise MrpgenError(f"{where}.guess: a plan point needs the MRP pose")
         res = pkg.mrp(s, theta, guess, p, k)
@@ -562,10 +570,12 @@ def read(robot, pkg, path) -> tuple[list, list, list]:
     return dps, ks, ws
 
 
-def simulate(robot, pkg, true_params, path, encoder, method: str = "sweep"):
-    """``mrpgen simulate --design plan.json``: measure every planned MRP on the plant.
-    Returns (records, rejections, weights of the records)."""
-    dps, _, ws = read(robot, pkg, path)
+def simulate(robot, pkg, true_params, path, encoder, method: str = "sweep",
+             key: str = "points"):
+    """``mrpgen simulate --design plan.json [--check]``: measure every planned MRP (``key``
+    "check": every check point) on the plant. Returns (records, rejections, weights of the
+    records)."""
+    dps, _, ws = read(robot, pkg, path, key)
     records, rejected, weights = [], [], []
     for dp, w in zip(dps, ws):  # one at a time: a rejection keeps the weights aligned
         rec, rej = D.measure_designs(robot, pkg, true_params, [dp], encoder, method=method)
@@ -610,4 +620,6 @@ def print_summary(out: dict) -> None:
                   f"{r['points_kept_at_candidate']} points kept at their candidate)")
         else:
             print(f"  refinement skipped: {r.get('reason')}")
+    if "check" in out:
+        print(f"  check points: {len(out['check'])} (`mrpgen simulate --design PLAN --check`)")
     print(f"  time {out['seconds']:.1f} s")
