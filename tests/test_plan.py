@@ -292,3 +292,19 @@ def test_plan_lower_mobility_3rps4():
         assert res.status == t3.OK and np.abs(res.x - np.array(pt["guess"])).max() < 1e-6
         g = t3.closure(res.x, res.theta, t3.NOMINAL)
         assert np.abs(g).max() < 1e-10
+
+
+def test_plan_fewer_mrps_than_parameters(capsys, tmp_path):
+    """3rps4 identifies 10 parameters: a plan of 5 MRPs is a one-line error naming --mrps
+    (it was an internal LinAlgError from the random comparison designs); 10 MRPs plan, and
+    every random comparison design counted is one that identifies all 10."""
+    robot = ROOT / "robots" / "3rps4.yaml"
+    assert main(["plan", str(robot), "--mrps", "5", "--no-refine", "--dx", "1e-5",
+                 "-o", str(tmp_path / "p.json")]) == 2
+    err = [ln for ln in capsys.readouterr().err.splitlines() if ln.startswith("mrpgen")]
+    assert len(err) == 1 and "--mrps 5" in err[0] and "10 identifiable" in err[0]
+    assert main(["plan", str(robot), "--mrps", "10", "--no-refine", "--dx", "1e-5",
+                 "-o", str(tmp_path / "p.json"), "--json"]) == 0
+    doc = json.loads((tmp_path / "p.json").read_text())
+    rand = doc["random_designs_predicted_p95"]
+    assert rand is None or 1 <= rand["designs"] <= PL.RANDOM_DESIGNS

@@ -54,6 +54,8 @@ GRID = 21  # candidate grid of the passive platform point, per axis
 GRID_TRIM = 0.02  # the grid spans the base's bounding box less this fraction on every side
 PER_PAIR = 6  # spatial candidates per (scheme, passive actuator), at least
 SPATIAL_CANDIDATES_PER_MRP = 5  # spatial: at least this many candidates per planned MRP
+RANDOM_DESIGNS = 20  # random feasible designs the plan is compared with
+RANDOM_TRIES = 200  # random draws at most (a singular draw is not a feasible design)
 SPATIAL_TRIES = 10  # poses near home tried per spatial candidate
 REDESIGN_TOL = 1e-4  # a refined point's exact MRP within this of IPOPT's pose (m, rad)
 #: every planned reading keeps this from its stroke's ends (m; a crank leg: the same travel of
@@ -272,6 +274,15 @@ def select(c: Candidates, n: int, kind: str = "D", max_sweeps: int = 50) -> list
     return chosen
 
 
+def _full_rank(c: Candidates, idx) -> bool:
+    """The records ``idx`` identify every parameter (numerical rank of the column-scaled rows,
+    numpy's default tolerance)."""
+    scale = np.linalg.norm(c.J, axis=0)
+    scale[scale == 0] = 1.0
+    rows = c.J[np.asarray(idx, dtype=int)] / scale
+    return bool(len(rows) >= c.J.shape[1] and np.linalg.matrix_rank(rows) == c.J.shape[1])
+
+
 def covariance(c: Candidates, idx, dx: float, weighted: bool = True) -> np.ndarray:
     """Covariance of the (weighted, 1 / v_r) least-squares estimate from the records idx at
     reading noise dx / sqrt(12) (identify's sandwich formula)."""
@@ -456,7 +467,14 @@ def plan(robot, pkg, n_mrps: int, names=None, dx: float = 1e-4, kind: str = "A",
         if log:
             log(f"planning the {len(base)} identifiable parameters; held (not identifiable "
                 f"from any candidate): {', '.join(held)}")
+    p = len(c.names)
+    if n_mrps < p:
+        raise MrpgenError(f"--mrps {n_mrps}: {robot.name} has {p} identifiable parameters "
+                          f"here, a plan needs at least {p} MRPs (more for redundancy)")
     idx = select(c, n_mrps, kind)
+    if not _full_rank(c, idx):
+        raise MrpgenError(f"--mrps {n_mrps}: no selection of {n_mrps} of the {len(c.J)} "
+                          f"candidates identifies the {p} parameters; plan more MRPs")
     A, scale = _rows(c)
     M = A[idx].T @ A[idx]
     crit_discrete = float(criterion(M, kind, scale))
@@ -480,9 +498,12 @@ def plan(robot, pkg, n_mrps: int, names=None, dx: float = 1e-4, kind: str = "A",
     sig = np.sqrt(np.diag(cov))
     rng = np.random.default_rng(seed)
     rand = []
-    for _ in range(20):
+    for _ in range(RANDOM_TRIES):  # 20 feasible random designs, singular draws skipped
         r = rng.choice(len(c.J), size=n_mrps, replace=False)
-        rand.append(predicted_mean_abs(covariance(c, r, dx))["p95"])
+        if _full_rank(c, r):
+            rand.append(predicted_mean_abs(covariance(c, r, dx))["p95"])
+        if len(rand) == RANDOM_DESIGNS:
+            break
     pred = predicted_mean_abs(cov)
     checks: list = []
     if check:
@@ -498,8 +519,9 @@ def plan(robot, pkg, n_mrps: int, names=None, dx: float = 1e-4, kind: str = "A",
                        "included; weight = 1 / (1 + sum_l (dtheta_i/dtheta_l)^2)",
         "predicted_sigma": dict(zip(c.names, map(float, sig))),
         "predicted_mean_abs_error": pred,
-        "random_designs_predicted_p95": {"median": float(np.median(rand)),
-                                         "min": float(np.min(rand))},
+        "random_designs_predicted_p95": ({"median": float(np.median(rand)),
+                                          "min": float(np.min(rand)), "designs": len(rand)}
+                                         if rand else None),
         "refinement": refined, "seconds": time.perf_counter() - t0,
         "points": [_point_json(robot, pkg, dp, k, w, dx)
                    for dp, k, w in zip(final, ks, 1.0 / chosen.v / (1.0 / chosen.v).max())],
@@ -608,9 +630,11 @@ def print_summary(out: dict) -> None:
     print(f"  schemes used: {len(sch)} ({', '.join(map(str, sch))})")
     print("  predicted sigma: " + ", ".join(f"{n} {s:.3g}" for n, s in
                                             out["predicted_sigma"].items()))
+    rand = out["random_designs_predicted_p95"]
     print(f"  predicted mean |pi - pi_true|: median {pm['median'] / dx:.3g} dx, "
-          f"p95 {pm['p95'] / dx:.3g} dx (random designs of the same size: p95 "
-          f"{out['random_designs_predicted_p95']['median'] / dx:.3g} dx)")
+          f"p95 {pm['p95'] / dx:.3g} dx (random designs of the same size: "
+          + (f"p95 {rand['median'] / dx:.3g} dx)" if rand else
+             f"none of {RANDOM_TRIES} random draws identifies every parameter)"))
     r = out["refinement"]
     if r:
         if "criterion_after" in r:
