@@ -250,6 +250,9 @@ def compare_designs(robot, pkg, path: Path, doc: dict, draws: int) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--robot", default="hexapod7", choices=sorted(FOLDERS))
+    ap.add_argument("--robot-file", help="another robot file (with --generated): e.g. "
+                                         "tests/data/hexapod7u.yaml")
+    ap.add_argument("--generated", help="its generated package (mrpgen build -o DIR)")
     ap.add_argument("--trials", type=int, default=30)
     ap.add_argument("--mrps", type=int, default=120, help="near-home MRPs (default mode)")
     ap.add_argument("--dx", type=float, default=1e-5)
@@ -270,8 +273,13 @@ def main() -> None:
     a = ap.parse_args()
     if a.json:
         Path(a.json).unlink(missing_ok=True)  # one list per study of this run
-    robot = description.load(ROOT / "robots" / f"{a.robot}.yaml")
-    pkg = load_package(ROOT / "generated" / FOLDERS[a.robot])
+    if bool(a.robot_file) != bool(a.generated):
+        ap.error("--robot-file and --generated go together")
+    robot = description.load(Path(a.robot_file) if a.robot_file
+                             else ROOT / "robots" / f"{a.robot}.yaml")
+    pkg = load_package(Path(a.generated) if a.generated
+                       else ROOT / "generated" / FOLDERS[a.robot])
+    a.robot = robot.name
     todo = simulate.pairs(robot, pkg, None, None)
     names = list(robot.parameter_names)
     with tempfile.TemporaryDirectory() as name:
