@@ -203,26 +203,30 @@ def held_quantisation(robot, pkg, held: Path, true, dx: float) -> dict:
             "errors": {r["line"]: r["error"] / dx for r in pred}}
 
 
-def planned(robot, pkg, a, folder: Path) -> tuple[Path, dict]:
+def planned(robot, pkg, a, folder: Path) -> tuple[Path, dict, object]:
     """The plan file of ``--design``, or the plan of ``--plan N`` made in-process (A-optimal,
-    IPOPT refinement, as ``mrpgen plan --mrps N --dx``) and written to ``--save`` / folder."""
+    IPOPT refinement, as ``mrpgen plan --mrps N --dx``) and written to ``--save`` / folder;
+    and the candidates of the plan made here (None for a plan file)."""
     if a.design:
-        return Path(a.design), json.loads(Path(a.design).read_text(encoding="utf-8"))
-    doc = PL.plan(robot, pkg, a.plan, dx=a.dx, kind="A",
+        return Path(a.design), json.loads(Path(a.design).read_text(encoding="utf-8")), None
+    c = PL.candidates(robot, pkg, None, a.dx, per_pair=PL.spatial_per_pair(pkg, a.plan))
+    doc = PL.plan(robot, pkg, a.plan, dx=a.dx, kind="A", given=c,
                   log=lambda m: print("  " + m, file=sys.stderr))
     path = Path(a.save) if a.save else folder / "plan.json"
     PL.write(doc, path)
-    return path, doc
+    return path, doc, c
 
 
-def compare_designs(robot, pkg, path: Path, doc: dict, draws: int) -> None:
+def compare_designs(robot, pkg, path: Path, doc: dict, draws: int, cands=None) -> None:
     """Print the planned design's predicted sigma (identify's covariance, weights 1/v_r) and
-    that of ``draws`` random designs of the same size from the planner's candidates."""
+    that of ``draws`` random designs of the same size from the planner's candidates
+    (``cands``, or computed again for a plan file)."""
     dx, names = float(doc["dx"]), list(doc["parameters"])
     dps, ks, _ = PL.read(robot, pkg, path)
-    c = PL.restrict(PL.candidates(robot, pkg, None, dx, seed=int(doc.get("seed", 0)),
-                                  per_pair=int(doc.get("candidates_per_pair", PL.PER_PAIR))),
-                    names)
+    if cands is None:
+        cands = PL.candidates(robot, pkg, None, dx, seed=int(doc.get("seed", 0)),
+                              per_pair=int(doc.get("candidates_per_pair", PL.PER_PAIR)))
+    c = PL.restrict(cands, names)
     chosen = PL.from_design_points(pkg, dps, names, ks)
     cov = PL.covariance(chosen, range(len(dps)), dx)
     sig = np.sqrt(np.diag(cov))
@@ -286,7 +290,7 @@ def main() -> None:
         tmp = Path(a.keep or name)
         tmp.mkdir(parents=True, exist_ok=True)
         if a.plan or a.design:
-            path, doc = planned(robot, pkg, a, tmp)
+            path, doc, cands = planned(robot, pkg, a, tmp)
             held, _ = design.designs_near_home(pkg, robot, todo, a.held, a.held_seed, dx=a.dx)
             check = (design.check_designs(pkg, robot, todo, a.check, a.held_seed, dx=a.dx)[0]
                      if a.check else None)
@@ -298,7 +302,7 @@ def main() -> None:
                   f"{'used' if (doc.get('refinement') or {}).get('used') else 'not used'}) "
                   f"trained with the plan's weights; {len(held)} held-out MRPs designed near "
                   f"home (seed {a.held_seed}, {same} of them at a planned pose)")
-            compare_designs(robot, pkg, path, doc, a.random)
+            compare_designs(robot, pkg, path, doc, a.random, cands)
             study(robot, pkg, setup, a, names, tmp)
             if a.baseline:
                 base, _ = design.designs_near_home(pkg, robot, todo, len(train), 0, dx=a.dx)

@@ -215,3 +215,25 @@ def test_chain_design_points_are_distance_mrps(pair):
             # passive rows in, the chain's only the readings on the motion manifold)
             eta = geo.driver_indicator(dist, dist.SCHEMES[dp.scheme], r.x)
             assert abs(eta - dp.driver_indicator) < 1e-9
+
+
+def test_plan_on_chain_legs(pair):
+    """`mrpgen plan` on chain legs: a discrete plan (the casadi export has no chain indicator
+    to refine with; it raised a KeyError), whose points are MRPs of the distance model of
+    the same machine, with finite predicted sigma."""
+    from mrpgen.experiments import plan as PL
+
+    robot, dist, chain, _, _, crobot = pair
+    if robot.name != "fourrpr":
+        pytest.skip("one chain robot is enough here")
+    doc = PL.plan(crobot, chain, 8, dx=1e-4, per_pair=1)
+    assert doc["refinement"]["used"] is False and "chain legs" in doc["refinement"]["reason"]
+    assert doc["mrps"] == 8 and all(np.isfinite(list(doc["predicted_sigma"].values())))
+    for pt in doc["points"]:
+        theta = np.array([pt["expected"][n] for n in dist.ACTUATORS])
+        sc = dist.SCHEMES[pt["scheme_index"]]
+        k = sc.passive.index(list(dist.ACTUATORS).index(pt["passive"]))
+        x, status = dist.c_library().fit_pose(theta)
+        r = dist.mrp(pt["scheme_index"], theta, guess=x, k=k)
+        assert status == 0 and r.ok
+        assert np.abs(r.theta - theta).max() < 1e-9

@@ -444,21 +444,26 @@ def refine(robot, pkg, c: Candidates, idx, kind: str = "D", dx: float = 1e-4,
 
 def plan(robot, pkg, n_mrps: int, names=None, dx: float = 1e-4, kind: str = "A",
          seed: int = 0, do_refine: bool = True, grid: int | None = GRID, log=None,
-         processes: int | None = None, per_pair: int | None = None, check: int = 0) -> dict:
+         processes: int | None = None, per_pair: int | None = None, check: int = 0,
+         given: Candidates | None = None) -> dict:
     """The plan (a JSON-ready dict, docs/plan.md). ``per_pair``: spatial candidates per
     (scheme, passive actuator), default ``spatial_per_pair``; ``check``: that many check
-    points for held-out validation (``design.check_designs``, the plan's seed)."""
+    points for held-out validation (``design.check_designs``, the plan's seed); ``given``:
+    the candidates already computed (``candidates`` with the same arguments), for studies
+    that compare the plan with random designs of the same candidates."""
     if kind not in CRITERIA:
         raise MrpgenError(f"--criterion: one of {', '.join(CRITERIA)}, got {kind!r}")
     if not dx > 0:
         raise MrpgenError("--dx: the encoder resolution must be > 0")
     t0 = time.perf_counter()
     per_pair = per_pair or spatial_per_pair(pkg, n_mrps)
-    c = candidates(robot, pkg, names, dx, GRID if grid is None else grid, seed=seed,
-                   processes=processes, per_pair=per_pair)
+    c = given if given is not None else candidates(
+        robot, pkg, names, dx, GRID if grid is None else grid, seed=seed,
+        processes=processes, per_pair=per_pair)
     t_cand = time.perf_counter() - t0
     if log:
-        log(f"{len(c.J)} feasible candidate MRPs ({t_cand:.1f} s)")
+        log(f"{len(c.J)} feasible candidate MRPs "
+            f"({'given' if given is not None else f'{t_cand:.1f} s'})")
     if not len(c.J):
         raise MrpgenError(f"--mrps {n_mrps}: no feasible candidate MRP")
     base, held = base_set(c)
@@ -481,7 +486,10 @@ def plan(robot, pkg, n_mrps: int, names=None, dx: float = 1e-4, kind: str = "A",
     final = c.points and [c.points[j] for j in idx]
     ks = [int(c.rec.passive[j]) for j in idx]
     refined = None
-    if do_refine:
+    if do_refine and robot.chains:
+        refined = {"used": False, "reason": "chain legs: the casadi model has no indicator "
+                   "functions (the runtime evaluates det[E_S; Phi_z]); discrete plan"}
+    elif do_refine:
         try:
             new, ks2, refined = refine(robot, pkg, c, idx, kind, dx, log=log)
             c2 = from_design_points(pkg, new, c.names, ks2)
