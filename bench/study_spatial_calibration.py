@@ -234,7 +234,7 @@ def compare_designs(robot, pkg, path: Path, doc: dict, draws: int, cands=None) -
     rs, rp, rsig = [], [], []
     while len(rs) < draws:
         idx = rng.choice(len(c.J), size=len(dps), replace=False)
-        if np.linalg.matrix_rank(c.J[idx] / np.linalg.norm(c.J, axis=0)) < len(names):
+        if not PL._full_rank(c, idx):
             continue  # not feasible: a singular design identifies nothing
         cr = PL.covariance(c, idx, dx)
         rsig.append(np.sqrt(np.diag(cr)))

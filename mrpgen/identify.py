@@ -323,6 +323,12 @@ def random_candidates(robot, pkg, per_scheme=4, seed=0, tries=100) -> Records:
     return out
 
 
+def reading_variance(pkg, rec: Records) -> np.ndarray:
+    """Per record v = 1 + sum_l (d theta0_i / d theta_l)^2: the variance of its residual in
+    units of one reading's variance when every reading carries the same independent noise."""
+    return 1.0 + np.sum(locked_sensitivity(pkg, rec) ** 2, axis=1)
+
+
 def locked_sensitivity(pkg, rec: Records, params=None, driver: bool = False) -> np.ndarray:
     """(n, M) at ``params`` (default: where the records were located): d theta0_i / d theta_a
     of each record's model MRP reading with respect to its locked readings a (0 for the

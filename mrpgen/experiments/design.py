@@ -785,7 +785,7 @@ def reading_noise(pkg: ModuleType, designs: Sequence[DesignPoint]) -> np.ndarray
     rec = identify._from_points(pkg, pts, None, "check points")
     if rec.excluded:
         raise MrpgenError(f"design point {rec.excluded[0][0]}: {rec.excluded[0][1]}")
-    return 1.0 + np.sum(identify.locked_sensitivity(pkg, rec) ** 2, axis=1)
+    return identify.reading_variance(pkg, rec)
 
 
 def check_designs(pkg: ModuleType, robot: d.RobotDescription,

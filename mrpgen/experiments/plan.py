@@ -88,7 +88,7 @@ def candidates(robot, pkg, names=None, dx: float = 1e-4, grid: int = GRID,
     lo, hi = lo + GRID_TRIM * (hi - lo), hi - GRID_TRIM * (hi - lo)
     axes = [np.linspace(a, b, grid) for a, b in zip(lo, hi)]
     cand = np.array(np.meshgrid(*axes, indexing="ij")).reshape(len(axes), -1).T
-    pairs = [(s, k) for s, sc in enumerate(pkg.SCHEMES) for k in range(len(sc.passive))]
+    pairs = _pairs(pkg)
     _PAIR_JOB.update(pkg=pkg, robot=robot, points=cand, dx=dx, eta=min_driver_indicator,
                      strokes=inner_strokes(robot, pkg))
     try:
@@ -138,8 +138,13 @@ def spatial_per_pair(pkg, n_mrps: int) -> int:
     """Spatial candidates per (scheme, passive actuator) for a plan of ``n_mrps``: PER_PAIR,
     or more when the pairs are few, so that there are at least SPATIAL_CANDIDATES_PER_MRP
     candidates per planned MRP (a selection of 40 from 70 has little to choose from)."""
-    pairs = sum(len(sc.passive) for sc in pkg.SCHEMES)
-    return max(PER_PAIR, math.ceil(SPATIAL_CANDIDATES_PER_MRP * n_mrps / max(pairs, 1)))
+    return max(PER_PAIR, math.ceil(SPATIAL_CANDIDATES_PER_MRP * n_mrps
+                                   / max(len(_pairs(pkg)), 1)))
+
+
+def _pairs(pkg) -> list[tuple[int, int]]:
+    """Every (scheme index, k-th watched actuator) of the package."""
+    return [(s, k) for s, sc in enumerate(pkg.SCHEMES) for k in range(len(sc.passive))]
 
 
 def spatial_candidates(robot, pkg, names=None, dx: float = 1e-4, seed: int = 0,
@@ -148,7 +153,7 @@ def spatial_candidates(robot, pkg, names=None, dx: float = 1e-4, seed: int = 0,
     """Spatial robots: ``per_pair`` design points per (scheme, passive actuator) from seeded
     poses near home (``design.designs_near_home``: every acceptance test, found again from
     the readings alone), SPATIAL_TRIES poses tried per point."""
-    pairs = [(s, k) for s, sc in enumerate(pkg.SCHEMES) for k in range(len(sc.passive))]
+    pairs = _pairs(pkg)
     dps, _ = D.designs_near_home(pkg, robot, pairs, per_pair * len(pairs), seed, dx=dx,
                                  min_driver_indicator=min_driver_indicator,
                                  tries=SPATIAL_TRIES)
@@ -200,8 +205,7 @@ def from_design_points(pkg, dps, names=None, ks=None) -> Candidates:
     pas = np.array([pkg.SCHEMES[s].passive[k] for s, k in zip(rec.schemes, rec.passive)],
                    dtype=int)
     J = rec.sens[np.arange(n), pas][:, cols] if n else np.zeros((0, len(cols)))
-    dl = ident.locked_sensitivity(pkg, rec)
-    v = 1.0 + np.sum(dl**2, axis=1)
+    v = ident.reading_variance(pkg, rec)
     return Candidates(list(dps), J, v, names, rec)
 
 
@@ -515,8 +519,7 @@ def plan(robot, pkg, n_mrps: int, names=None, dx: float = 1e-4, kind: str = "A",
     pred = predicted_mean_abs(cov)
     checks: list = []
     if check:
-        pairs = [(s, k) for s, sc in enumerate(pkg.SCHEMES) for k in range(len(sc.passive))]
-        checks, _ = D.check_designs(pkg, robot, pairs, check, seed, dx=dx)
+        checks, _ = D.check_designs(pkg, robot, _pairs(pkg), check, seed, dx=dx)
     out = {
         "format": FORMAT, "robot": robot.name, "parameters": c.names, "dx": dx,
         "criterion": kind, "seed": seed, "candidates": len(c.J), "mrps": len(final),
