@@ -167,6 +167,32 @@ def test_forward_kinematics_agrees(pair):
         assert np.abs(fa.x - x).max() < 1e-12
 
 
+def test_fit_pose_batch_is_the_single_fit(pair):
+    """The vectorised pose fit (fit_pose_batch: chain robots have no indicator batch kernel
+    but take it too) is the scalar fit bit for bit, and the C's to rounding; its platform
+    pose is the distance path's fit of the same readings."""
+    robot, dist, chain, dps, p, _ = pair
+    cal = import_module(chain.__name__ + ".calibration")
+    rt = import_module(chain.__name__ + ".mrp_runtime")
+    assert rt._use_batch(cal.MODEL, None, ("closure_and_jacobian_batch",))
+    found = [dist.mrp(dp.scheme, dp.theta, guess=dp.pose, params=p,
+                      k=dist.SCHEMES[dp.scheme].passive.index(dp.passive)) for dp in dps]
+    assert all(r.ok for r in found)
+    T = np.array([r.theta for r in found])  # consistent readings at p: one pose fits them
+    X = cal.fit_pose_batch(T, params=p)
+    lib = chain.c_library()
+    for th, x in zip(T, X, strict=True):
+        one, status = cal.fit_pose(th, params=p)
+        c, c_status = lib.fit_pose(th, params=p)
+        d, d_status = dist.c_library().fit_pose(th, params=p)
+        assert status == c_status == d_status == 0
+        assert np.array_equal(x, one)
+        assert np.abs(c - x).max() < TOL
+        assert np.abs(d - x[:len(d)]).max() < 1e-10
+    poses = np.array([r.x for r in found])
+    assert np.abs(X[:, :poses.shape[1]] - poses).max() < 1e-10
+
+
 def test_calibration_agrees(pair):
     """Both calibration drivers on the same exact MRP records recover the same estimate."""
     robot, dist, chain, dps, p, _ = pair

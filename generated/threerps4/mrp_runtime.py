@@ -985,12 +985,14 @@ def has_batch(model) -> bool:
     return all(callable(getattr(model, name, None)) for name in _BATCH_KERNELS)
 
 
-def _use_batch(model, batch):
+def _use_batch(model, batch, kernels=_BATCH_KERNELS):
+    """Whether to take the vectorised path: ``batch`` (None: when the model has every one of
+    ``kernels``)."""
+    lacks = [name for name in kernels if not callable(getattr(model, name, None))]
     if batch is None:
-        return has_batch(model)
-    if batch and not has_batch(model):
-        raise ValueError("batch=True but the model lacks " + ", ".join(
-            name for name in _BATCH_KERNELS if not callable(getattr(model, name, None))))
+        return not lacks
+    if batch and lacks:
+        raise ValueError("batch=True but the model lacks " + ", ".join(lacks))
     return bool(batch)
 
 
@@ -1162,9 +1164,11 @@ def _solve_b(a, b):
     return ok
 
 
-def _fit_from_b(model, d, T, P, X, max_iter):
-    """_fit_from for a batch (X (B, NPOSE) in place): statuses (B,)."""
+def _fit_from_b(model, d, T, P, X, max_iter, first=0):
+    """_fit_from for a batch (X (B, NPOSE) in place; coordinates first.. only, the others
+    held): statuses (B,)."""
     B, np_, m = len(X), d.npose, d.rows
+    n = np_ - first
     status = np.full(B, NO_CONVERGENCE)
     act = np.arange(B)
     for _it in range(max_iter):
@@ -1172,20 +1176,21 @@ def _fit_from_b(model, d, T, P, X, max_iter):
             break
         xa = X[act]
         g, J = _cj_b(model, d, xa, T[act], P)
-        b = np.zeros((len(act), np_))
-        a = np.zeros((len(act), np_, np_))
+        b = np.zeros((len(act), n))
+        a = np.zeros((len(act), n, n))
         for r in range(m):
-            b = b - J[:, r, :] * g[:, r, None]
-            a = a + J[:, r, :, None] * J[:, r, None, :]
+            Jr = J[:, r, first:]
+            b = b - Jr * g[:, r, None]
+            a = a + Jr[:, :, None] * Jr[:, None, :]
         rhs = b[:, :, None].copy()
         ok = _solve_b(a, rhs)
         b = rhs[:, :, 0]
         status[act[~ok]] = SINGULAR
         act, xa, b = act[ok], xa[ok], b[ok]
-        xa = xa + b
+        xa[:, first:] = xa[:, first:] + b
         X[act] = xa
         step = _max_abs(b, 0.0)
-        size = _max_abs(xa, 1.0)
+        size = _max_abs(xa[:, first:], 1.0)
         bad = ~np.isfinite(step)
         done = ~bad & (step <= 1e-8 * size)
         status[act[bad]] = NO_CONVERGENCE
@@ -1215,6 +1220,8 @@ def _fit_pose_b(model, d, T, P, G):
         Y[:, last - 2] += np.array([_TILT[(k // 18) % 3] for k in range(n_starts)])[ks]
         Y[:, last - 1] += np.array([_TILT[(k // 6) % 3] for k in range(n_starts)])[ks]
     TT = np.repeat(T, n_starts, axis=0)
+    if d.nplatform < np_:  # _fit_start: chain legs' joints first (platform held)
+        _fit_from_b(model, d, TT, P, Y, 4, d.nplatform)
     st = _fit_from_b(model, d, TT, P, Y, 4)  # unconverged fits count too
     usable = ((st != SINGULAR) & np.isfinite(Y).all(axis=1)).reshape(B, n_starts)
     g = _cj_b(model, d, Y, TT, P)[0]
@@ -1239,8 +1246,8 @@ def _fit_pose_b(model, d, T, P, G):
         if o.size:  # the guess's own start, refined the same way: kept if about as good
             Yo = Y0[f[o]]
             _fit_from_b(model, d, T[f[o]], P, Yo, 8)
-            c0 = _sq_b(_cj_b(model, d, Yo, T[f[o]], P)[0], d.m)
-            cb = _sq_b(_cj_b(model, d, Xf[o], T[f[o]], P)[0], d.m)
+            c0 = _sq_b(_cj_b(model, d, Yo, T[f[o]], P)[0], d.rows)
+            cb = _sq_b(_cj_b(model, d, Xf[o], T[f[o]], P)[0], d.rows)
             keep = np.isfinite(Yo).all(axis=1) & (c0 <= GUESS_FACTOR * cb)
             Xf[o[keep]] = Yo[keep]
         if angles:
@@ -1437,7 +1444,10 @@ def fit_pose_many(model, thetas, params=None, guess=None, *, batch=None, chunk=N
     T = _rows(thetas, B, d.m, "thetas")
     P = _params_or_nominal(model, params, d.nparams)
     g = _vector(model.HOME if guess is None else guess, d.npose, "guess")
-    return _fit_pose_many(model, d, T, P, g, _use_batch(model, batch), chunk)
+    # the pose fit needs the closure kernel only: chain robots (no indicator_gradient_batch)
+    # take the vectorised path too
+    return _fit_pose_many(model, d, T, P, g,
+                          _use_batch(model, batch, ("closure_and_jacobian_batch",)), chunk)
 
 
 def _fit_pose_many(model, d, T, P, guess, batch, chunk=None):
