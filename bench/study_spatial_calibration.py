@@ -30,6 +30,9 @@ whole trial), every record measured with `--method events`, calibrated by `mrpge
 
 Printed:
 
+* plan: the predicted held-out and check-point rms (the design's covariance carried to each
+  record's reading, and the record's own quantisation) and the design size the held-out
+  target rms <= dx would need;
 * one exact-data run (dx = 0): the largest held-out prediction error after calibration;
 * over the trials: the held-out rms (dx), and per parameter the rms over trials of the error
   after rigid alignment -- the plant's base and platform points moved by the rigid motions
@@ -217,10 +220,45 @@ def planned(robot, pkg, a, folder: Path) -> tuple[Path, dict, object]:
     return path, doc, c
 
 
-def compare_designs(robot, pkg, path: Path, doc: dict, draws: int, cands=None) -> None:
+def held_prediction(pkg, names, cov, dps, dx: float) -> tuple[float, float]:
+    """(model, own), rms over the design points ``dps`` in dx: the predicted sd of the
+    calibrated model's prediction of each point's passive reading (g C g^T, g its sensitivity
+    row to ``names``, C a design's covariance of them) and the point's own reading noise
+    sqrt(v_r / 12). A held-out record is expected to be predicted to sqrt(model^2 + own^2)."""
+    ks = [pkg.SCHEMES[dp.scheme].passive.index(dp.passive) for dp in dps]
+    c = PL.from_design_points(pkg, dps, names, ks)
+    model = np.einsum("ri,ij,rj->r", c.J, cov, c.J)
+    return math.sqrt(float(np.mean(model))) / dx, math.sqrt(float(np.mean(c.v)) / 12.0)
+
+
+def print_held_prediction(pkg, names, cov, random_covs, sets, n: int, dx: float) -> None:
+    """The held-out rms each set of design points (name -> points) is expected to show with
+    the planned design and with the random ones (median), and where it meets dx."""
+    for name, dps in sets.items():
+        if not dps:
+            continue
+        model, own = held_prediction(pkg, names, cov, dps, dx)
+        rand = float(np.median([held_prediction(pkg, names, r, dps, dx)[0]
+                                for r in random_covs]))
+        total = math.hypot(model, own)
+        if own >= 1:
+            need = "rms <= dx is out of reach: the records' own noise alone exceeds dx"
+        elif total <= 1:
+            need = "rms <= dx expected"
+        else:
+            need = (f"rms <= dx needs the model share <= {math.sqrt(1 - own**2):.3g} dx: "
+                    f"about {math.ceil(n * model**2 / (1 - own**2))} MRPs of this design's "
+                    "kind (variance ~ 1 / N)")
+        print(f"predicted {name} rms: model {model:.3g} dx (random designs {rand:.3g} dx), "
+              f"own quantisation {own:.3g} dx, expected {total:.3g} dx; {need}")
+
+
+def compare_designs(robot, pkg, path: Path, doc: dict, draws: int, cands=None,
+                    sets=None) -> None:
     """Print the planned design's predicted sigma (identify's covariance, weights 1/v_r) and
     that of ``draws`` random designs of the same size from the planner's candidates
-    (``cands``, or computed again for a plan file)."""
+    (``cands``, or computed again for a plan file); with ``sets`` (name -> design points)
+    the held-out rms each set is expected to show (:func:`print_held_prediction`)."""
     dx, names = float(doc["dx"]), list(doc["parameters"])
     dps, ks, _ = PL.read(robot, pkg, path)
     if cands is None:
@@ -231,12 +269,13 @@ def compare_designs(robot, pkg, path: Path, doc: dict, draws: int, cands=None) -
     cov = PL.covariance(chosen, range(len(dps)), dx)
     sig = np.sqrt(np.diag(cov))
     rng = np.random.default_rng([int(doc.get("seed", 0)), 11])
-    rs, rp, rsig = [], [], []
+    rs, rp, rsig, rcov = [], [], [], []
     while len(rs) < draws:
         idx = rng.choice(len(c.J), size=len(dps), replace=False)
         if not PL._full_rank(c, idx):
             continue  # not feasible: a singular design identifies nothing
         cr = PL.covariance(c, idx, dx)
+        rcov.append(cr)
         rsig.append(np.sqrt(np.diag(cr)))
         rs.append(math.sqrt(np.mean(np.diag(cr))))
         rp.append(PL.predicted_mean_abs(cr)["p95"])
@@ -249,6 +288,8 @@ def compare_designs(robot, pkg, path: Path, doc: dict, draws: int, cands=None) -
           f"{np.median(rs) / dx:.3g} dx, p95 {np.median(rp) / dx:.3g} dx; random / planned: "
           f"rms sigma {np.median(rs) / planned_rms:.2f}, p95 {np.median(rp) / p95:.2f}, per "
           f"parameter median {np.median(per):.2f} (min {per.min():.2f})")
+    if sets:
+        print_held_prediction(pkg, names, cov, rcov, sets, len(dps), dx)
 
 
 def main() -> None:
@@ -302,7 +343,8 @@ def main() -> None:
                   f"{'used' if (doc.get('refinement') or {}).get('used') else 'not used'}) "
                   f"trained with the plan's weights; {len(held)} held-out MRPs designed near "
                   f"home (seed {a.held_seed}, {same} of them at a planned pose)")
-            compare_designs(robot, pkg, path, doc, a.random, cands)
+            compare_designs(robot, pkg, path, doc, a.random, cands,
+                            {"held-out": held, "check point": check})
             study(robot, pkg, setup, a, names, tmp)
             if a.baseline:
                 base, _ = design.designs_near_home(pkg, robot, todo, len(train), 0, dx=a.dx)
