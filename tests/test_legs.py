@@ -22,6 +22,11 @@ ROBOTS = {
     "rus4point": ROOT / "tests" / "data" / "rus4point.yaml",
     "pus4point": ROOT / "tests" / "data" / "pus4point.yaml",
     "prr3point": ROOT / "tests" / "data" / "prr3point.yaml",
+    # spatial frames on crank legs: their build once stopped in the architecture check (a
+    # crank out of reach near home) and, for rus7, on a name shared by a crank's vector and
+    # its twist row (a cyclic program)
+    "rus7": ROOT / "tests" / "data" / "rus7.yaml",
+    "mixed4": ROOT / "tests" / "data" / "mixed4.yaml",
 }
 H = 1e-6
 #: robots whose 1-DOF curves from home (0.9 of arc length) pass an MRP on some scheme (the
@@ -87,6 +92,23 @@ def test_jacobians_match_finite_differences_of_the_distance_equations(built):
             assert np.abs(np.reshape(eng.jacobian_params(x, t), (m, -1)) - jp).max() < 1e-8, name
 
 
+def twist_factor(robot, x) -> float:
+    """det(d omega / d angles), omega the platform's angular velocity in the base frame (by
+    differences of the description's rotation): a spatial frame's indicators are determinants
+    of rows in twist coordinates (v, omega), det of the rows of dg/dx divided by this; 1 for
+    other platforms."""
+    if robot.space != "spatial" or robot.platform_type != "frame":
+        return 1.0
+    R = D.platform_rotation(robot, x)
+    cols = []
+    for j in range(robot.dim, len(x)):
+        e = H * np.eye(len(x))[j]
+        W = (D.platform_rotation(robot, x + e) - D.platform_rotation(robot, x - e)) / (2 * H)
+        W = W @ R.T
+        cols.append([W[2, 1], W[0, 2], W[1, 0]])
+    return float(np.linalg.det(np.array(cols).T))
+
+
 def test_indicators_are_determinants_and_gradients_match_finite_differences(built):
     robot, engines, pkg = built
     p0 = robot.nominal_vector()
@@ -95,7 +117,7 @@ def test_indicators_are_determinants_and_gradients_match_finite_differences(buil
         for name, eng in engines.items():
             F = eng.indicators(x)
             for si, s in enumerate(pkg.SUBSETS):
-                ref = np.linalg.det(rows[list(s)])
+                ref = np.linalg.det(rows[list(s)]) / twist_factor(robot, x)
                 assert abs(F[si] - ref) < 1e-8 * max(1.0, abs(ref)), (name, si)
                 Fs, dx, dp = eng.indicator_gradient(si, x)
                 assert abs(Fs - F[si]) < 1e-14

@@ -258,20 +258,20 @@ def _ik_raw(x, params, m=math):
         rt0 = m.sqrt(-K0*K0 + rr0)
         cs0 = c1*(K0*al0 + be0*rt0)
         sn0 = c1*(K0*be0 - al0*rt0)
-        w1_0 = -c2 - p_LB
-        al1 = p_a2*w1_0
+        wc1_0 = -c2 - p_LB
+        al1 = p_a2*wc1_0
         be1 = p_a2*x_y
-        K1 = c0 + ((1.0/2.0))*p_a2*p_a2 - (1.0/2.0)*p_d2*p_d2 + ((1.0/2.0))*w1_0*w1_0
+        K1 = c0 + ((1.0/2.0))*p_a2*p_a2 - (1.0/2.0)*p_d2*p_d2 + ((1.0/2.0))*wc1_0*wc1_0
         rr1 = al1*al1 + be1*be1
         c3 = 1.0/(rr1)
         rt1 = m.sqrt(-K1*K1 + rr1)
         cs1 = c3*(K1*al1 - be1*rt1)
         sn1 = c3*(K1*be1 + al1*rt1)
-        w2_0 = -c2 - p_cx
-        w2_1 = -p_cy + x_y
-        al2 = p_a3*w2_0
-        be2 = p_a3*w2_1
-        K2 = ((1.0/2.0))*p_a3*p_a3 - (1.0/2.0)*p_d3*p_d3 + ((1.0/2.0))*w2_0*w2_0 + ((1.0/2.0))*w2_1*w2_1
+        wc2_0 = -c2 - p_cx
+        wc2_1 = -p_cy + x_y
+        al2 = p_a3*wc2_0
+        be2 = p_a3*wc2_1
+        K2 = ((1.0/2.0))*p_a3*p_a3 - (1.0/2.0)*p_d3*p_d3 + ((1.0/2.0))*wc2_0*wc2_0 + ((1.0/2.0))*wc2_1*wc2_1
         rr2 = al2*al2 + be2*be2
         c4 = 1.0/(rr2)
         rt2 = m.sqrt(-K2*K2 + rr2)
@@ -320,10 +320,10 @@ def _indicators_raw(x, params, m=math):
         h0_1 = -c3 - p_a1*sn0
         q0_0 = 2.0*h0_0
         q0_1 = 2.0*h0_1
-        w1_0 = -c4
-        al1 = p_a2*w1_0
+        wc1_0 = -c4
+        al1 = p_a2*wc1_0
         be1 = p_a2*x_y
-        K1 = c0 + ((1.0/2.0))*p_a2*p_a2 - (1.0/2.0)*p_d2*p_d2 + ((1.0/2.0))*w1_0*w1_0
+        K1 = c0 + ((1.0/2.0))*p_a2*p_a2 - (1.0/2.0)*p_d2*p_d2 + ((1.0/2.0))*wc1_0*wc1_0
         rr1 = al1*al1 + be1*be1
         c5 = 1.0/(rr1)
         rt1 = m.sqrt(-K1*K1 + rr1)
@@ -333,11 +333,11 @@ def _indicators_raw(x, params, m=math):
         h1_1 = -c3 - p_a2*sn1
         q1_0 = -2.0*h1_0
         q1_1 = -2.0*h1_1
-        w2_0 = -c6
-        w2_1 = -c7
-        al2 = p_a3*w2_0
-        be2 = p_a3*w2_1
-        K2 = ((1.0/2.0))*p_a3*p_a3 - (1.0/2.0)*p_d3*p_d3 + ((1.0/2.0))*w2_0*w2_0 + ((1.0/2.0))*w2_1*w2_1
+        wc2_0 = -c6
+        wc2_1 = -c7
+        al2 = p_a3*wc2_0
+        be2 = p_a3*wc2_1
+        K2 = ((1.0/2.0))*p_a3*p_a3 - (1.0/2.0)*p_d3*p_d3 + ((1.0/2.0))*wc2_0*wc2_0 + ((1.0/2.0))*wc2_1*wc2_1
         rr2 = al2*al2 + be2*be2
         c8 = 1.0/(rr2)
         rt2 = m.sqrt(-K2*K2 + rr2)
@@ -391,10 +391,10 @@ def _indicator_gradient_0_raw(x, params, m=math):
         h0_1 = -c6 - p_a1*sn0
         q0_0 = 2.0*h0_0
         q0_1 = 2.0*h0_1
-        w1_0 = -c7
-        al1 = p_a2*w1_0
+        wc1_0 = -c7
+        al1 = p_a2*wc1_0
         be1 = p_a2*x_y
-        K1 = c0 + ((1.0/2.0))*p_a2*p_a2 - (1.0/2.0)*p_d2*p_d2 + ((1.0/2.0))*w1_0*w1_0
+        K1 = c0 + ((1.0/2.0))*p_a2*p_a2 - (1.0/2.0)*p_d2*p_d2 + ((1.0/2.0))*wc1_0*wc1_0
         rr1 = al1*al1 + be1*be1
         c8 = m.sqrt(-K1*K1 + rr1)
         c9 = 1.0/(rr1)
@@ -424,7 +424,7 @@ def _indicator_gradient_0_raw(x, params, m=math):
         g0_70 = -K1*c14*g0_68 + c12*g0_67 + c13*g0_66
         g0_71 = be1*c16 + c17*g0_66 - c18*g0_67
         g0_72 = al1*c16 + c17*g0_67 + c18*g0_66
-        g0_73 = g0_70*w1_0 + g0_72*p_a2
+        g0_73 = g0_70*wc1_0 + g0_72*p_a2
         c24 = g0_65 + g0_73
         g0_74 = -q1_0
         g0_75 = 2.0*g0_74
@@ -441,7 +441,7 @@ def _indicator_gradient_0_raw(x, params, m=math):
         g0_83 = K0*c22 + al0*c23 - c1*c19
     except (ValueError, ZeroDivisionError, OverflowError):
         return [math.nan] * 1, [math.nan] * 2, [math.nan] * 11
-    return [M0_1], [c24 + g0_76 + g0_81*x_x + g0_83*p_a1, g0_64 + g0_70*x_y + g0_71*p_a2 + g0_75 + g0_81*x_y + g0_82*p_a1], [-c24, 0.0, 0.0, -cs0*g0_76 - g0_75*sn0 + g0_81*p_a1 + g0_82*x_y + g0_83*x_x, -cs1*g0_65 - g0_64*sn1 + g0_70*p_a2 + g0_71*x_y + g0_72*w1_0, 0.0, -g0_81*p_d1, -g0_70*p_d2, 0.0, 0.0, 0.0]
+    return [M0_1], [c24 + g0_76 + g0_81*x_x + g0_83*p_a1, g0_64 + g0_70*x_y + g0_71*p_a2 + g0_75 + g0_81*x_y + g0_82*p_a1], [-c24, 0.0, 0.0, -cs0*g0_76 - g0_75*sn0 + g0_81*p_a1 + g0_82*x_y + g0_83*x_x, -cs1*g0_65 - g0_64*sn1 + g0_70*p_a2 + g0_71*x_y + g0_72*wc1_0, 0.0, -g0_81*p_d1, -g0_70*p_d2, 0.0, 0.0, 0.0]
 
 
 def _indicator_gradient_1_raw(x, params, m=math):
@@ -476,11 +476,11 @@ def _indicator_gradient_1_raw(x, params, m=math):
         h0_1 = -c5 - p_a1*sn0
         q0_0 = 2.0*h0_0
         q0_1 = 2.0*h0_1
-        w2_0 = -c6
-        w2_1 = -c7
-        al2 = p_a3*w2_0
-        be2 = p_a3*w2_1
-        K2 = ((1.0/2.0))*p_a3*p_a3 - (1.0/2.0)*p_d3*p_d3 + ((1.0/2.0))*w2_0*w2_0 + ((1.0/2.0))*w2_1*w2_1
+        wc2_0 = -c6
+        wc2_1 = -c7
+        al2 = p_a3*wc2_0
+        be2 = p_a3*wc2_1
+        K2 = ((1.0/2.0))*p_a3*p_a3 - (1.0/2.0)*p_d3*p_d3 + ((1.0/2.0))*wc2_0*wc2_0 + ((1.0/2.0))*wc2_1*wc2_1
         rr2 = al2*al2 + be2*be2
         c8 = m.sqrt(-K2*K2 + rr2)
         c9 = 1.0/(rr2)
@@ -510,9 +510,9 @@ def _indicator_gradient_1_raw(x, params, m=math):
         g1_91 = -K2*c14*g1_89 + c12*g1_88 + c13*g1_87
         g1_92 = be2*c16 + c17*g1_87 - c18*g1_88
         g1_93 = al2*c16 + c17*g1_88 + c18*g1_87
-        g1_94 = g1_91*w2_1 + g1_92*p_a3
+        g1_94 = g1_91*wc2_1 + g1_92*p_a3
         c25 = g1_85 + g1_94
-        g1_95 = g1_91*w2_0 + g1_93*p_a3
+        g1_95 = g1_91*wc2_0 + g1_93*p_a3
         c24 = g1_86 + g1_95
         g1_96 = -q2_0
         g1_97 = 2.0*g1_96
@@ -529,7 +529,7 @@ def _indicator_gradient_1_raw(x, params, m=math):
         g1_105 = K0*c22 + al0*c23 - c0*c19
     except (ValueError, ZeroDivisionError, OverflowError):
         return [math.nan] * 1, [math.nan] * 2, [math.nan] * 11
-    return [M0_2], [c24 + g1_103*x_x + g1_105*p_a1 + g1_98, c25 + g1_103*x_y + g1_104*p_a1 + g1_97], [0.0, -c24, -c25, -cs0*g1_98 + g1_103*p_a1 + g1_104*x_y + g1_105*x_x - g1_97*sn0, 0.0, -cs2*g1_86 - g1_85*sn2 + g1_91*p_a3 + g1_92*w2_1 + g1_93*w2_0, -g1_103*p_d1, 0.0, -g1_91*p_d3, 0.0, 0.0]
+    return [M0_2], [c24 + g1_103*x_x + g1_105*p_a1 + g1_98, c25 + g1_103*x_y + g1_104*p_a1 + g1_97], [0.0, -c24, -c25, -cs0*g1_98 + g1_103*p_a1 + g1_104*x_y + g1_105*x_x - g1_97*sn0, 0.0, -cs2*g1_86 - g1_85*sn2 + g1_91*p_a3 + g1_92*wc2_1 + g1_93*wc2_0, -g1_103*p_d1, 0.0, -g1_91*p_d3, 0.0, 0.0]
 
 
 def _indicator_gradient_2_raw(x, params, m=math):
@@ -550,10 +550,10 @@ def _indicator_gradient_2_raw(x, params, m=math):
         c6 = -x_y
         c7 = c0 + p_cx
         c8 = c6 + p_cy
-        w1_0 = -c1
-        al1 = p_a2*w1_0
+        wc1_0 = -c1
+        al1 = p_a2*wc1_0
         be1 = p_a2*x_y
-        K1 = ((1.0/2.0))*p_a2*p_a2 - (1.0/2.0)*p_d2*p_d2 + ((1.0/2.0))*w1_0*w1_0 + ((1.0/2.0))*x_y*x_y
+        K1 = ((1.0/2.0))*p_a2*p_a2 - (1.0/2.0)*p_d2*p_d2 + ((1.0/2.0))*wc1_0*wc1_0 + ((1.0/2.0))*x_y*x_y
         rr1 = al1*al1 + be1*be1
         c2 = m.sqrt(-K1*K1 + rr1)
         c3 = 1.0/(rr1)
@@ -571,11 +571,11 @@ def _indicator_gradient_2_raw(x, params, m=math):
         h1_1 = -c6 - p_a2*sn1
         q1_0 = -2.0*h1_0
         q1_1 = -2.0*h1_1
-        w2_0 = -c7
-        w2_1 = -c8
-        al2 = p_a3*w2_0
-        be2 = p_a3*w2_1
-        K2 = ((1.0/2.0))*p_a3*p_a3 - (1.0/2.0)*p_d3*p_d3 + ((1.0/2.0))*w2_0*w2_0 + ((1.0/2.0))*w2_1*w2_1
+        wc2_0 = -c7
+        wc2_1 = -c8
+        al2 = p_a3*wc2_0
+        be2 = p_a3*wc2_1
+        K2 = ((1.0/2.0))*p_a3*p_a3 - (1.0/2.0)*p_d3*p_d3 + ((1.0/2.0))*wc2_0*wc2_0 + ((1.0/2.0))*wc2_1*wc2_1
         rr2 = al2*al2 + be2*be2
         c9 = m.sqrt(-K2*K2 + rr2)
         c10 = 1.0/(rr2)
@@ -605,9 +605,9 @@ def _indicator_gradient_2_raw(x, params, m=math):
         g2_113 = -K2*c15*g2_111 + c13*g2_110 + c14*g2_109
         g2_114 = be2*c17 + c18*g2_109 - c19*g2_110
         g2_115 = al2*c17 + c18*g2_110 + c19*g2_109
-        g2_116 = g2_113*w2_1 + g2_114*p_a3
+        g2_116 = g2_113*wc2_1 + g2_114*p_a3
         c29 = g2_107 + g2_116
-        g2_117 = g2_113*w2_0 + g2_115*p_a3
+        g2_117 = g2_113*wc2_0 + g2_115*p_a3
         c28 = g2_108 + g2_117
         g2_118 = -q2_0
         g2_119 = -2.0*g2_118
@@ -620,11 +620,11 @@ def _indicator_gradient_2_raw(x, params, m=math):
         g2_125 = -K1*c22*g2_123 + c20*g2_122 + c21*g2_121
         g2_126 = be1*c24 + c25*g2_121 - c26*g2_122
         g2_127 = al1*c24 + c25*g2_122 + c26*g2_121
-        g2_128 = g2_125*w1_0 + g2_127*p_a2
+        g2_128 = g2_125*wc1_0 + g2_127*p_a2
         c27 = g2_120 + g2_128
     except (ValueError, ZeroDivisionError, OverflowError):
         return [math.nan] * 1, [math.nan] * 2, [math.nan] * 11
-    return [M1_2], [c27 + c28, c29 + g2_119 + g2_125*x_y + g2_126*p_a2], [-c27, -c28, -c29, 0.0, -cs1*g2_120 - g2_119*sn1 + g2_125*p_a2 + g2_126*x_y + g2_127*w1_0, -cs2*g2_108 - g2_107*sn2 + g2_113*p_a3 + g2_114*w2_1 + g2_115*w2_0, 0.0, -g2_125*p_d2, -g2_113*p_d3, 0.0, 0.0]
+    return [M1_2], [c27 + c28, c29 + g2_119 + g2_125*x_y + g2_126*p_a2], [-c27, -c28, -c29, 0.0, -cs1*g2_120 - g2_119*sn1 + g2_125*p_a2 + g2_126*x_y + g2_127*wc1_0, -cs2*g2_108 - g2_107*sn2 + g2_113*p_a3 + g2_114*wc2_1 + g2_115*wc2_0, 0.0, -g2_125*p_d2, -g2_113*p_d3, 0.0, 0.0]
 
 
 def closure(x, theta, params=None):

@@ -147,7 +147,8 @@ class MovingLeg:
             t = p.assign(sum(w[i] * self.u[i] for i in range(d)), f"t{k}")
             ww = sum(v * v for v in w)
             return p.assign(t + sign * sp.sqrt(self.length ** 2 - ww + t * t), f"sl{k}")
-        w = [p.assign(self.end[i] - self.base[i], f"w{k}_{i}") for i in range(d)]
+        # names apart from twist_row's w<k>_<i> (a spatial frame: the same leg's indicator row)
+        w = [p.assign(self.end[i] - self.base[i], f"wc{k}_{i}") for i in range(d)]
         al = p.assign(sum(w[i] * self.c[i] for i in range(d)), f"al{k}")
         be = p.assign(sum(w[i] * self.nc[i] for i in range(d)), f"be{k}")
         kk = p.assign((sum(v * v for v in w) + sum(v * v for v in self.c)
@@ -367,8 +368,16 @@ def passive_row(prog: Program, robot: RobotDescription, con, k: int, x, rot, by_
     return h
 
 
+#: check_architecture draws at most this many samples per sample it needs: a draw where a leg
+#: cannot close (a crank out of reach: math domain error) is no valid sample and is skipped
+ARCHITECTURE_DRAWS = 20
+
+
 def check_architecture(model: SymbolicModel, samples: int, seed: int = 1) -> None:
-    """An indicator identically zero on random valid samples is an architectural singularity."""
+    """An indicator identically zero on random valid samples is an architectural singularity.
+    Samples are drawn near home (0.02 in position, 0.1 in the other coordinates, parameters
+    1e-3 off); those where some leg cannot close are skipped, at most ARCHITECTURE_DRAWS
+    draws per sample."""
     robot = model.robot
     rng = np.random.default_rng(seed)
     entries = inline(model.program, [e for row in model.indicator_rows for e in row])
@@ -379,21 +388,34 @@ def check_architecture(model: SymbolicModel, samples: int, seed: int = 1) -> Non
     n = len(model.x)
     scale = np.array([0.02] * robot.dim + [0.1] * (n - robot.dim))
     worst = np.zeros(len(model.subsets))
-    for _ in range(samples):
+    valid = 0
+    for _ in range(ARCHITECTURE_DRAWS * samples):
+        if valid == samples:
+            break
         xs = home + scale * rng.uniform(-1, 1, n)
         ps = p0 + 1e-3 * rng.uniform(-1, 1, len(p0))
-        jac = np.array(f(xs, ps)).reshape(robot.m + robot.npassive, n)
+        try:
+            jac = np.array(f(xs, ps), dtype=float).reshape(robot.m + robot.npassive, n)
+        except (ValueError, ZeroDivisionError, OverflowError):
+            continue  # a leg out of reach at this sample
+        if not np.all(np.isfinite(jac)):
+            continue
+        valid += 1
         for si, s in enumerate(model.subsets):
             sub = jac[list(s) + passive]
             scale_rows = np.prod(np.linalg.norm(sub, axis=1))
             worst[si] = max(worst[si], abs(np.linalg.det(sub)) / max(scale_rows, 1e-300))
+    if samples and not valid:
+        raise MrpgenError(f"{robot.path}: home: no leg configuration closes near the home pose "
+                          f"(every one of {ARCHITECTURE_DRAWS * samples} samples within 0.02 "
+                          "of it leaves some leg's reach)")
     names = robot.actuator_names
     for sc in model.schemes:
         for i, si in zip(sc.passive, sc.indicators):
             if worst[si] < 1e-12:
                 raise MrpgenError(f"{robot.path}: architectural singularity: the indicator of "
                                   f"scheme {sc.index} ({scheme_label(sc, names)}) for "
-                                  f"{names[i]} is identically zero on {samples} samples")
+                                  f"{names[i]} is identically zero on {valid} samples")
 
 
 def inline(prog: Program, exprs: list[sp.Expr]) -> list[sp.Expr]:

@@ -31,6 +31,8 @@ class Program:
         if expr.is_Atom:
             return expr
         sym = sp.Symbol(name or f"{self.prefix}{len(self.statements)}", real=True)
+        if sym in self._index:  # one symbol for two values: the program would be cyclic
+            raise ValueError(f"straight-line program: {sym} assigned twice")
         self._index[sym] = len(self.statements)
         self.statements.append((sym, expr))
         if isinstance(expr, sp.Function):
