@@ -208,6 +208,11 @@ def cmd_simulate(args) -> int:
                       args.seed)
     if getattr(args, "design", None):
         return _simulate_design(args, robot, pkg, plant.params)
+    if args.mrps is not None and (args.points or "design") in ("design", "check"):
+        from .experiments.design import CHECK_POOL
+
+        _near_home("--mrps", args.mrps, args.mrps * (CHECK_POOL if args.points == "check"
+                                                      else 1))
     if args.check:
         raise MrpgenError("simulate --check: measures a plan's check points, give --design "
                           "plan.json (or design check points here with --points check)")
@@ -287,6 +292,7 @@ def cmd_plan(args) -> int:
     robot = load(args.robot)
     pkg = _generated(robot, args.generated)
     names = args.parameters.split(",") if args.parameters else None
+    _plan_bounds(args, robot, pkg)
     log = None if args.json else (lambda text: print(f"  {text}", file=sys.stderr))
     out = plan.plan(robot, pkg, args.mrps, names, args.dx, args.criterion, args.seed,
                     do_refine=not args.no_refine, grid=args.grid, log=log,
@@ -302,6 +308,38 @@ def cmd_plan(args) -> int:
         plan.print_summary(out)
         print(f"  wrote {args.output}")
     return 0
+
+
+#: MRPs designed near home by one command at most (`simulate --points design|check`, `plan
+#: --check`, a spatial plan's candidates): 0.05-0.2 s each, so minutes, not hours
+MAX_NEAR_HOME = 5000
+
+
+def _near_home(option: str, n: int, designs: int, what: str = "asks") -> None:
+    """Refuse ``option`` ``n`` at once when it asks for more than MAX_NEAR_HOME designs."""
+    if designs > MAX_NEAR_HOME:
+        raise MrpgenError(f"{option} {n}: {what} for {designs} MRPs designed near home, at "
+                          f"most {MAX_NEAR_HOME} per run")
+
+
+def _plan_bounds(args, robot, pkg) -> None:
+    """``plan --mrps N --check C``: refused before any work when the candidates cannot give N
+    MRPs (planar: the grid's points times the (scheme, watched) pairs) or when N or C ask
+    for more than MAX_NEAR_HOME designs near home."""
+    from .experiments import design, plan
+
+    pairs = len(plan._pairs(pkg))
+    if robot.space == "planar" and not robot.chains:
+        grid = args.grid or plan.GRID
+        most = grid ** robot.dim * pairs
+        if args.mrps > most:
+            raise MrpgenError(f"--mrps {args.mrps}: at most {most} feasible candidate MRPs "
+                              f"({grid}^{robot.dim} grid points x {pairs} (scheme, watched) "
+                              "pairs); plan fewer or raise --grid")
+    else:
+        _near_home("--mrps", args.mrps, plan.spatial_per_pair(pkg, args.mrps) * pairs,
+                   "its candidates ask")
+    _near_home("--check", args.check, design.CHECK_POOL * args.check)
 
 
 def cmd_fig4(args) -> int:
@@ -503,7 +541,7 @@ def parser() -> argparse.ArgumentParser:
                     "one record each)")
     sm.add_argument("--mrps", type=_int_in(1, 100_000), help="--points design/check: MRPs "
                     "in all (design: round robin over the schemes and watched actuators; "
-                    "default 4 each)")
+                    f"default 4 each; at most {MAX_NEAR_HOME} designed, check: 3 per MRP)")
     sm.add_argument("--dx", type=_finite(0.0), default=0.0, help="encoder resolution [m]")
     sm.add_argument("--noise", type=_finite(0.0), default=0.0, help="Gaussian encoder noise sigma")
     sm.add_argument("--offset", action="append", metavar="NAME=VALUE",
@@ -531,7 +569,9 @@ def parser() -> argparse.ArgumentParser:
                         "information of a calibration experiment (docs/plan.md)")
     pl.add_argument("robot", help=ROBOT_HELP)
     pl.add_argument("--mrps", type=_int_in(1, 100_000), required=True,
-                    help="number of MRPs to plan")
+                    help="number of MRPs to plan (at most the candidates: planar robots "
+                    f"grid^2 x the (scheme, watched) pairs; spatial ones {MAX_NEAR_HOME} "
+                    "candidates near home)")
     pl.add_argument("--parameters", metavar="A,B,...", help="parameters to calibrate "
                     "(default: those the robot file marks)")
     pl.add_argument("--dx", type=_finite(0.0), default=1e-4, help="encoder resolution [m] "
@@ -548,7 +588,8 @@ def parser() -> argparse.ArgumentParser:
                     help="seed of the random comparison designs")
     pl.add_argument("--check", type=_int_in(0, 100_000), default=0, metavar="N",
                     help="also write N check points for held-out validation (the quietest "
-                    "third of 3N MRPs designed near home; `simulate --design PLAN --check`)")
+                    "third of 3N MRPs designed near home, 3N at most "
+                    f"{MAX_NEAR_HOME}; `simulate --design PLAN --check`)")
     pl.add_argument("-o", "--output", required=True, help="plan file (JSON)")
     pl.add_argument("-g", "--generated", help="generated folder (default generated/<robot>)")
     pl.add_argument("--json", action="store_true", help="print the summary as JSON")

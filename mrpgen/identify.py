@@ -148,67 +148,174 @@ def subset(rec: Records, idx) -> Records:
                    list(rec.excluded), rec.params)
 
 
+#: keys of a design-file point (docs/identify.md) and those a plan adds (docs/plan.md); any
+#: other key is refused (a misspelt "wieght" would otherwise be a silent default)
+DESIGN_KEYS = ("scheme", "passive", "locked", "guess")
+PLAN_KEYS = ("scheme_index", "driver", "expected", "kind", "driver_from", "driver_to",
+             "driver_direction", "weight", "curvature", "margin_scale", "point",
+             "driver_indicator", "clearance")
+MAX_DESIGN_POINTS = 100_000  # points of one list of a design or plan file, at most
+MAX_DESIGN_BYTES = 256 << 20  # a design or plan file larger than this is refused unread
+
+
+class _DuplicateKey(ValueError):
+    pass
+
+
+def _no_duplicates(pairs: list) -> dict:
+    """json object hook: a key given twice is refused (json would keep the last silently)."""
+    out: dict = {}
+    for k, v in pairs:
+        if k in out:
+            raise _DuplicateKey(f"key {k[:80]!r} given twice in one object")
+        out[k] = v
+    return out
+
+
+def _parse_int(text: str) -> int | float:
+    """A JSON integer; one beyond Python's 4300 digits is an infinite number, refused with
+    its place by the field's check, not by the parser without one."""
+    try:
+        return int(text)
+    except ValueError:
+        return -math.inf if text.startswith("-") else math.inf
+
+
+def load_design_json(path):
+    """The JSON document of a design or plan file (UTF-8, a byte-order mark allowed); one-line
+    MrpgenError naming the file for a missing, unreadable, oversized or malformed one."""
+    try:
+        with open(path, "rb") as fh:
+            data = fh.read(MAX_DESIGN_BYTES + 1)
+    except OSError as exc:
+        raise MrpgenError(f"{path}: {exc.strerror or exc}") from None
+    except ValueError as exc:  # a NUL byte in the path
+        raise MrpgenError(f"{path!r}: {exc}") from None
+    if len(data) > MAX_DESIGN_BYTES:
+        raise MrpgenError(f"{path}: larger than {MAX_DESIGN_BYTES} bytes: not a design file")
+    try:
+        return json.loads(data.decode("utf-8-sig"), object_pairs_hook=_no_duplicates,
+                          parse_int=_parse_int)
+    except UnicodeDecodeError as exc:
+        raise MrpgenError(f"{path}: not a JSON design file (not UTF-8: byte "
+                          f"{exc.start})") from None
+    except _DuplicateKey as exc:
+        raise MrpgenError(f"{path}: not a JSON design file ({exc})") from None
+    except RecursionError:
+        raise MrpgenError(f"{path}: not a JSON design file (nested too deeply)") from None
+    except ValueError as exc:  # JSONDecodeError
+        raise MrpgenError(f"{path}: not a JSON design file ({str(exc)[:200]})") from None
+
+
+def finite_number(v) -> float | None:
+    """``v`` as a float when it is a finite JSON number (not a bool), else None."""
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        return None
+    try:
+        f = float(v)
+    except OverflowError:  # an integer beyond the float range
+        return None
+    return f if math.isfinite(f) else None
+
+
+def _text(v) -> str:
+    """A user value for a message: its repr, at most 80 characters."""
+    r = repr(v)
+    return r if len(r) <= 80 else r[:77] + "..."
+
+
 def read_design(robot, pkg, path, key: str = "points") -> list:
     """A design file (JSON, docs/identify.md): {"points": [{"scheme": label or index,
     "passive": name (optional), "locked": {actuator: reading}, "guess": [pose] (optional)}]}
     (``key``: another list of the same form, a plan's "check"). Bad files: one-line
     MrpgenError naming the file and the point."""
+    return read_design_doc(robot, pkg, path, key)[1]
+
+
+def read_design_doc(robot, pkg, path, key: str = "points") -> tuple[dict, list]:
+    """(the JSON document, read_design's points) of a design or plan file, read once."""
+    doc = load_design_json(path)
+    if not isinstance(doc, dict):
+        raise MrpgenError(f"{path}: expected an object with a non-empty list \"{key}\"")
+    if "robot" in doc and doc["robot"] != robot.name:
+        raise MrpgenError(f"{path}: robot: the file is for {_text(doc['robot'])}, not "
+                          f"{robot.name!r}")
+    pts = doc.get(key)
+    if not isinstance(pts, list) or not pts:
+        hint = " (`mrpgen plan --check N` writes one)" if key == "check" else ""
+        raise MrpgenError(f"{path}: expected an object with a non-empty list \"{key}\"{hint}")
+    if len(pts) > MAX_DESIGN_POINTS:
+        raise MrpgenError(f"{path}: {key}: {len(pts)} points, at most {MAX_DESIGN_POINTS}")
+    return doc, [_design_point(robot, pkg, pt, f"{path}: {key}[{j}]", j)
+                 for j, pt in enumerate(pts)]
+
+
+def _design_point(robot, pkg, pt, where: str, j: int) -> tuple:
+    """(scheme, k, readings, guess or None, j) of one point; MrpgenError at ``where``."""
     from .data import SchemeError, scheme_of
 
-    try:
-        doc = json.loads(Path(path).read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise MrpgenError(f"{path}: {exc.strerror or exc}") from None
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise MrpgenError(f"{path}: not a JSON design file ({exc})") from None
-    pts = doc.get(key) if isinstance(doc, dict) else None
-    if not isinstance(pts, list) or not pts:
-        raise MrpgenError(f"{path}: expected an object with a non-empty list \"{key}\"")
     labels = [sc.label for sc in pkg.SCHEMES]
     names = list(pkg.ACTUATORS)
-    out = []
-    for j, pt in enumerate(pts):
-        where = f"{path}: {key}[{j}]"
-        if not isinstance(pt, dict) or not isinstance(pt.get("locked"), dict):
-            raise MrpgenError(f"{where}: expected an object with \"scheme\" and \"locked\"")
-        sc_id = pt.get("scheme")
-        if isinstance(sc_id, bool) or not isinstance(sc_id, (int, str)):
-            raise MrpgenError(f"{where}.scheme: expected a scheme label or index")
-        if isinstance(sc_id, int):
-            if not 0 <= sc_id < len(labels):
-                raise MrpgenError(f"{where}.scheme: {sc_id} outside 0..{len(labels) - 1}")
-            s = sc_id
-        elif sc_id in labels:
-            s = labels.index(sc_id)
-        else:
-            raise MrpgenError(f"{where}.scheme: no scheme {sc_id[:80]!r} (see `mrpgen schemes`)")
-        sc = pkg.SCHEMES[s]
-        k = 0
-        if "passive" in pt:
-            try:
-                s2, k = scheme_of(robot, [names[q] for q in sc.locked], names[sc.driver],
-                                  str(pt["passive"]))
-            except SchemeError as exc:
-                raise MrpgenError(f"{where}.passive: {exc.problem}") from None
-        theta = np.zeros(pkg.M)
-        want = {names[q] for q in sc.locked}
-        if set(pt["locked"]) != want:
-            raise MrpgenError(f"{where}.locked: expected the readings of "
-                              f"{', '.join(sorted(want, key=natural_key))}")
-        for n, v in pt["locked"].items():
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise MrpgenError(f"{where}.locked.{n}: not a finite number")
-            theta[names.index(n)] = float(v)
-        guess = pt.get("guess")
-        if guess is not None:
-            if (not isinstance(guess, list) or len(guess) != pkg.NPOSE or not all(
-                    isinstance(g, (int, float)) and not isinstance(g, bool)
-                    and math.isfinite(g) for g in guess)):
-                raise MrpgenError(f"{where}.guess: expected {pkg.NPOSE} finite numbers "
-                                  f"({', '.join(pkg.POSE)})")
-            guess = np.array(guess, dtype=float)
-        out.append((s, k, theta, guess, j))
-    return out
+    if not isinstance(pt, dict) or "locked" not in pt:
+        raise MrpgenError(f"{where}: expected an object with \"scheme\" and \"locked\"")
+    if not isinstance(pt["locked"], dict):
+        raise MrpgenError(f"{where}.locked: expected an object {{actuator: reading}}")
+    unknown = [q for q in pt if q not in DESIGN_KEYS + PLAN_KEYS]
+    if unknown:
+        raise MrpgenError(f"{where}: unknown key {_text(unknown[0])} (a point has "
+                          f"{', '.join(DESIGN_KEYS)}; a plan's also {', '.join(PLAN_KEYS)})")
+    sc_id = pt.get("scheme")
+    if isinstance(sc_id, bool) or not isinstance(sc_id, (int, str)):
+        raise MrpgenError(f"{where}.scheme: expected a scheme label or index")
+    if isinstance(sc_id, int):
+        if not 0 <= sc_id < len(labels):
+            raise MrpgenError(f"{where}.scheme: {_text(sc_id)} outside 0..{len(labels) - 1}")
+        s = sc_id
+    elif sc_id in labels:
+        s = labels.index(sc_id)
+    else:
+        raise MrpgenError(f"{where}.scheme: no scheme {_text(sc_id)} (see `mrpgen schemes`)")
+    sc = pkg.SCHEMES[s]
+    if "scheme_index" in pt and (isinstance(pt["scheme_index"], bool)
+                                 or pt["scheme_index"] != s):
+        raise MrpgenError(f"{where}.scheme_index: {_text(pt['scheme_index'])} is not the "
+                          f"index {s} of its scheme")
+    if "driver" in pt and pt["driver"] != names[sc.driver]:
+        raise MrpgenError(f"{where}.driver: {_text(pt['driver'])} is not the driver "
+                          f"{names[sc.driver]} of its scheme")
+    k = 0
+    if "passive" in pt:
+        if not isinstance(pt["passive"], str):
+            raise MrpgenError(f"{where}.passive: expected an actuator name")
+        try:
+            _, k = scheme_of(robot, [names[q] for q in sc.locked], names[sc.driver],
+                             pt["passive"][:200])
+        except SchemeError as exc:
+            raise MrpgenError(f"{where}.passive: {_one_line(exc.problem)}") from None
+    theta = np.zeros(pkg.M)
+    want = {names[q] for q in sc.locked}
+    if set(pt["locked"]) != want:
+        raise MrpgenError(f"{where}.locked: expected the readings of "
+                          f"{', '.join(sorted(want, key=natural_key))}")
+    for n, v in pt["locked"].items():
+        f = finite_number(v)
+        if f is None:
+            raise MrpgenError(f"{where}.locked.{n}: not a finite number")
+        theta[names.index(n)] = f
+    guess = pt.get("guess")
+    if guess is not None:
+        vals = ([finite_number(g) for g in guess] if isinstance(guess, list)
+                and len(guess) == pkg.NPOSE else None)
+        if vals is None or None in vals:
+            raise MrpgenError(f"{where}.guess: expected {pkg.NPOSE} finite numbers "
+                              f"({', '.join(pkg.POSE)})")
+        guess = np.array(vals, dtype=float)
+    return s, k, theta, guess, j
+
+
+def _one_line(text: str) -> str:
+    text = " ".join(str(text).split())
+    return text if len(text) <= 200 else text[:197] + "..."
 
 
 def records_from_design(robot, pkg, path, params=None) -> Records:

@@ -569,12 +569,18 @@ def write(out: dict, path) -> None:
 def read(robot, pkg, path, key: str = "points") -> tuple[list, list, list]:
     """A plan file's points (``key`` "check": its check points) as design points (for the
     plant), passive index k and weights. Validated by identify's design-file reader (scheme,
-    passive, locked, guess); a plan needs ``kind``, ``curvature`` and the pose ``guess`` too,
-    which identify's minimal format leaves optional."""
-    pts = ident.read_design(robot, pkg, path, key)
-    doc = json.loads(Path(path).read_text(encoding="utf-8"))
+    passive, locked, guess); a plan point needs the pose ``guess`` too, which identify's
+    minimal format leaves optional. The kind, curvature and margin scale are the nominal
+    model's at the MRP found from the guess (the file's, when given, must agree); weight,
+    point, driver_indicator and clearance are checked (docs/plan.md, "plan.json"). Bad files:
+    one-line MrpgenError naming the file and the place."""
+    doc, pts = ident.read_design_doc(robot, pkg, path, key)
+    if "format" in doc and doc["format"] != FORMAT:
+        raise MrpgenError(f"{path}: format: {ident._text(doc['format'])} is not {FORMAT!r}")
     dps, ks, ws = [], [], []
     p = np.asarray(pkg.NOMINAL, dtype=float)
+    lo, hi = np.asarray(pkg.STROKES, dtype=float).T
+    names = list(pkg.ACTUATORS)
     for (s, k, theta, guess, j), raw in zip(pts, doc[key]):
         where = f"{path}: {key}[{j}]"
         if guess is None:
@@ -583,24 +589,80 @@ def read(robot, pkg, path, key: str = "points") -> tuple[list, list, list]:
         if res.status != pkg.OK:
             raise MrpgenError(f"{where}: no model MRP from the guess "
                               f"({pkg.STATUS[res.status]})")
+        out = [q for q in range(len(lo)) if not lo[q] <= res.theta[q] <= hi[q]]
+        if out:
+            q = out[0]
+            raise MrpgenError(f"{where}: the model MRP has {names[q]} = {res.theta[q]:.6g}, "
+                              f"outside its stroke [{lo[q]:g}, {hi[q]:g}]")
         sc = pkg.SCHEMES[s]
-        kappa = raw.get("curvature")
-        if not isinstance(kappa, (int, float)) or not math.isfinite(kappa) or kappa == 0:
-            kappa = D._curvature(pkg, sc, sc.passive[k], res.x, res.theta, p)
+        kappa = D._curvature(pkg, sc, sc.passive[k], res.x, res.theta, p)
+        if not math.isfinite(kappa) or kappa == 0:
+            raise MrpgenError(f"{where}: no curvature of {names[sc.passive[k]]} at the "
+                              f"model MRP (a degenerate reversal)")
         kind = "min" if kappa > 0 else "max"
-        w = raw.get("weight", 1.0)
-        if isinstance(w, bool) or not isinstance(w, (int, float)) or not w > 0:
-            raise MrpgenError(f"{where}.weight: must be a number > 0")
+        _agrees(where, raw, kappa, kind)
+        scale = D._driver_scale(robot, sc.driver, p)[0]
+        if "margin_scale" in raw:
+            m = _number(where, raw, "margin_scale", 0.0, math.inf)
+            if abs(m - scale) > 1e-9 * scale:
+                raise MrpgenError(f"{where}.margin_scale: {m:g} is not the driver's "
+                                  f"{scale:g} (driver units per m of margin)")
+        w = _number(where, raw, "weight", 0.0, math.inf, 1.0)
+        width = float(hi[sc.driver] - lo[sc.driver])
+        # no clearance given: no second, wider sweep (docs/plan.md)
+        clearance = _number(where, raw, "clearance", 0.0, width, 0.0, closed=True)
+        indicator = _number(where, raw, "driver_indicator", 0.0, 1.0 + 1e-9, 1.0, closed=True)
+        for q in ("driver_from", "driver_to"):
+            if q in raw:
+                _number(where, raw, q, -math.inf, math.inf)
+        P = res.x[:robot.dim]
+        if "point" in raw:
+            P = raw["point"]
+            vals = ([ident.finite_number(v) for v in P] if isinstance(P, list)
+                    and len(P) == robot.dim else None)
+            if vals is None or None in vals:
+                raise MrpgenError(f"{where}.point: expected {robot.dim} finite numbers")
+            P = np.array(vals, dtype=float)
         dps.append(D.DesignPoint(
-            P=np.asarray(raw.get("point", res.x[:robot.dim]), dtype=float), scheme=s,
-            label=sc.label, driver=sc.driver, passive=sc.passive[k], pose=res.x,
-            theta=res.theta, locked={q: float(theta[q]) for q in sc.locked}, kind=kind,
-            curvature=float(kappa), driver_indicator=float(raw.get("driver_indicator", 1.0)),
-            clearance=float(raw.get("clearance", math.inf)), clearance_limit="",
-            margin_scale=float(raw.get("margin_scale", 1.0))))
+            P=np.array(P, dtype=float), scheme=s, label=sc.label, driver=sc.driver,
+            passive=sc.passive[k], pose=res.x, theta=res.theta,
+            locked={q: float(theta[q]) for q in sc.locked}, kind=kind,
+            curvature=float(kappa), driver_indicator=indicator, clearance=clearance,
+            clearance_limit="", margin_scale=float(scale)))
         ks.append(k)
-        ws.append(float(w))
+        ws.append(w)
     return dps, ks, ws
+
+
+def _number(where: str, raw: dict, name: str, lo: float, hi: float,
+            default: float | None = None, closed: bool = False) -> float:
+    """raw[name] as a finite number in (lo, hi) (``closed``: [lo, hi]); ``default`` when
+    absent. One-line MrpgenError at ``where``.name otherwise."""
+    if name not in raw and default is not None:
+        return default
+    v = ident.finite_number(raw.get(name))
+    ok = v is not None and ((lo <= v <= hi) if closed else (lo < v < hi))
+    if not ok:
+        if math.isinf(lo) and math.isinf(hi):
+            rule = "a finite number"
+        elif math.isinf(hi):
+            rule = f"a number {'>=' if closed else '>'} {lo:g}"
+        else:
+            rule = f"a number in {'[' if closed else '('}{lo:g}, {hi:g}{']' if closed else ')'}"
+        raise MrpgenError(f"{where}.{name}: must be {rule}, got {ident._text(raw.get(name))}")
+    return v
+
+
+def _agrees(where: str, raw: dict, kappa: float, kind: str) -> None:
+    """The file's kind and curvature, when given, agree with the model's at the MRP."""
+    if "kind" in raw and raw["kind"] != kind:
+        raise MrpgenError(f"{where}.kind: {ident._text(raw['kind'])}, but the model MRP is a "
+                          f"{kind} (curvature {kappa:.4g})")
+    if "curvature" in raw:
+        c = _number(where, raw, "curvature", -math.inf, math.inf)
+        if c == 0 or (c > 0) != (kappa > 0):
+            raise MrpgenError(f"{where}.curvature: {c:g}, but the model MRP has curvature "
+                              f"{kappa:.4g} (a {kind})")
 
 
 def simulate(robot, pkg, true_params, path, encoder, method: str = "sweep",
