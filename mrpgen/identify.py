@@ -156,6 +156,9 @@ PLAN_KEYS = ("scheme_index", "driver", "expected", "kind", "driver_from", "drive
              "driver_indicator", "clearance")
 MAX_DESIGN_POINTS = 100_000  # points of one list of a design or plan file, at most
 MAX_DESIGN_BYTES = 256 << 20  # a design or plan file larger than this is refused unread
+#: |pose coordinate| of a guess at most: beyond ~1e15 rad the MRP solver reports OK at a pose
+#: that does not hold the locked readings (its steps vanish in the angle's rounding)
+MAX_GUESS = 1e6
 
 
 class _DuplicateKey(ValueError):
@@ -309,6 +312,9 @@ def _design_point(robot, pkg, pt, where: str, j: int) -> tuple:
         if vals is None or None in vals:
             raise MrpgenError(f"{where}.guess: expected {pkg.NPOSE} finite numbers "
                               f"({', '.join(pkg.POSE)})")
+        if max(map(abs, vals)) > MAX_GUESS:
+            raise MrpgenError(f"{where}.guess: a coordinate beyond {MAX_GUESS:g} (m or rad): "
+                              "not a pose the solver can resolve")
         guess = np.array(vals, dtype=float)
     return s, k, theta, guess, j
 

@@ -447,6 +447,8 @@ def test_regression_missing_clearance_is_no_wider_sweep(base, tmp_path):
 @pytest.mark.parametrize("edit, needle, reader", [
     (first_locked(HUGE_INT), "not a finite number", ident.read_design),  # OverflowError
     (setter("points", 1, "guess", [0.2, HUGE_INT, 0.0]), "points[1].guess", ident.read_design),
+    (lambda doc: doc["points"][1]["guess"].__setitem__(2, 1e15),  # the runtime's mrp says
+     "points[1].guess: a coordinate beyond 1e+06", PL.read),  # OK at a pose off the locked
     (setter("points", 1, "passive", ["theta1"]), "points[1].passive: expected an actuator "
      "name", ident.read_design),  # its str() was looked up
     (setter("points", 1, "scheme", "x" * 100_000), "points[1].scheme: no scheme 'xxx",
@@ -475,6 +477,19 @@ def test_regression_bad_text(base, tmp_path, text, needle):
     for fn in (ident.read_design, PL.read):
         with pytest.raises(MrpgenError, match=needle):
             fn(robot, pkg, path)
+
+
+def test_point_and_size_bounds(base, tmp_path, monkeypatch):
+    """A list longer than MAX_DESIGN_POINTS, a file larger than MAX_DESIGN_BYTES: refused
+    before any point is solved (the bounds lowered here to keep the files small)."""
+    robot, pkg, doc, path, _ = base
+    monkeypatch.setattr(ident, "MAX_DESIGN_POINTS", 5)
+    with pytest.raises(MrpgenError, match="points: 6 points, at most 5"):
+        PL.read(robot, pkg, path)
+    assert len(PL.read(robot, pkg, path, "check")[0]) == 2
+    monkeypatch.setattr(ident, "MAX_DESIGN_BYTES", 1000)
+    with pytest.raises(MrpgenError, match="larger than 1000 bytes"):
+        ident.read_design(robot, pkg, path)
 
 
 def test_regression_bom_is_accepted(base, tmp_path):

@@ -589,12 +589,16 @@ def read(robot, pkg, path, key: str = "points") -> tuple[list, list, list]:
         if res.status != pkg.OK:
             raise MrpgenError(f"{where}: no model MRP from the guess "
                               f"({pkg.STATUS[res.status]})")
+        sc = pkg.SCHEMES[s]
+        lock = list(sc.locked)
+        if not np.abs(res.theta[lock] - theta[lock]).max() <= 1e-9:
+            raise MrpgenError(f"{where}: no model MRP from the guess (the solver's pose does "
+                              "not hold the locked readings)")
         out = [q for q in range(len(lo)) if not lo[q] <= res.theta[q] <= hi[q]]
         if out:
             q = out[0]
             raise MrpgenError(f"{where}: the model MRP has {names[q]} = {res.theta[q]:.6g}, "
                               f"outside its stroke [{lo[q]:g}, {hi[q]:g}]")
-        sc = pkg.SCHEMES[s]
         kappa = D._curvature(pkg, sc, sc.passive[k], res.x, res.theta, p)
         if not math.isfinite(kappa) or kappa == 0:
             raise MrpgenError(f"{where}: no curvature of {names[sc.passive[k]]} at the "
