@@ -81,21 +81,23 @@ def results(robot, pkg, path) -> dict:
 # ----------------------------------------------------------------------------- the oracle
 
 
-def passive_kind(pkg, s, k, theta, x, h=2e-4) -> str | None:
+def passive_kind(pkg, s, k, theta, x) -> str | None:
     """min / max of the passive reading along the locked curve at the MRP: a second difference
-    of the generated fk in the driver (h, not the reader's step), None when fk fails."""
+    of the generated fk in the driver (steps 2e-4, 2e-5, 2e-6, not the reader's: the first
+    whose fk succeeds), None when none does."""
     sc = pkg.SCHEMES[s]
     sel = sorted([*sc.locked, sc.driver])
-    vals = []
-    for t in (-h, h):
-        th = np.array(theta, dtype=float)
-        th[sc.driver] += t
-        res = pkg.fk(th, sel, x, pkg.NOMINAL)
-        if not res.ok:
-            return None
-        vals.append(pkg.ik(res.x, pkg.NOMINAL)[sc.passive[k]])
-    d2 = vals[0] + vals[1] - 2 * theta[sc.passive[k]]
-    return "min" if d2 > 0 else "max"
+    for h in (2e-4, 2e-5, 2e-6):
+        vals = []
+        for t in (-h, h):
+            th = np.array(theta, dtype=float)
+            th[sc.driver] += t
+            res = pkg.fk(th, sel, x, pkg.NOMINAL)
+            if res.ok:
+                vals.append(pkg.ik(res.x, pkg.NOMINAL)[sc.passive[k]])
+        if len(vals) == 2:
+            return "min" if vals[0] + vals[1] - 2 * theta[sc.passive[k]] > 0 else "max"
+    return None
 
 
 def fin(v) -> bool:
@@ -116,6 +118,9 @@ def check_design_result(pkg, doc, key, got) -> list[str]:
     bad = []
     for (s, k, theta, guess, j), raw in zip(got, doc[key]):
         sc = pkg.SCHEMES[s]
+        extra = set(raw) - set(ident.DESIGN_KEYS + ident.PLAN_KEYS)
+        if extra:  # a misspelt key read as its default
+            bad.append(f"{key}[{j}]: accepted with unknown keys {sorted(extra)}")
         if s != scheme_named(pkg, raw):
             bad.append(f"{key}[{j}]: scheme {s}, the file names {raw['scheme']!r}")
         want_k = sc.passive.index(list(pkg.ACTUATORS).index(raw["passive"])) \
@@ -258,7 +263,12 @@ def mutate(doc, rng) -> tuple[str, bytes, str | None]:
         parent = parent[k]
     last = path[-1]
     op = rng.choice(["drop", "rename", "type", "type", "type", "scheme", "actuator",
-                     "number"])
+                     "number", "nudge"])
+    if op == "nudge" and len(path) >= 2 and path[0] in KEYS:  # locked readings moved
+        pt = doc[path[0]][path[1]]
+        q = list(pt["locked"])[rng.integers(len(pt["locked"]))]
+        pt["locked"][q] += float(rng.uniform(-0.4, 0.4))
+        return f"nudge {path[:2]}.locked.{q}", dumps(doc), place_of(path[:2])
     if op == "drop" and isinstance(parent, dict):
         del parent[last]
         return f"drop {path}", dumps(doc), place_of(path[:2])
@@ -539,6 +549,7 @@ def test_cli_sample(base, tmp_path):
               if w in ("bom", "deep", "duplicate weight")]
     cases.append(("weight 1e999", path.read_bytes().replace(b'"weight": 1.0', b'"weight": 1e999',
                                                            1)))
+    seen = set()
     for i, (what, data) in enumerate(cases):
         p = tmp_path / f"cli{i}.json"
         p.write_bytes(data)
@@ -548,6 +559,7 @@ def test_cli_sample(base, tmp_path):
             api = None
         except MrpgenError as exc:
             api = str(exc)
+        seen.add(api is None)
         for argv in (["simulate", ROBOT, *GEN, "--design", p, "--method", "events", "-o",
                       tmp_path / f"cli{i}.csv"], ["identify", ROBOT, *GEN, "--design", p]):
             res = cli(*argv, cwd=tmp_path)
@@ -560,6 +572,7 @@ def test_cli_sample(base, tmp_path):
             if argv[0] == "simulate" and api is not None:
                 assert res.returncode == 2 and res.stderr == f"mrpgen: error: {api}\n", \
                     (what, res.stderr)
+    assert seen == {True, False}  # the sample has accepted and refused files
 
 
 @pytest.mark.parametrize("args, needle", [
@@ -575,3 +588,25 @@ def test_counts_beyond_what_the_robot_gives_are_refused_at_once(tmp_path, args, 
     res = cli(*args, "-o", tmp_path / "out", cwd=tmp_path)
     assert res.returncode == 2 and needle in res.stderr, res.stderr
     assert res.stderr.count("\n") == 1 and not (tmp_path / "out").exists()
+
+
+def test_crank_robot_plan_reads_back(tmp_path):
+    """fivebar3 (crank drivers, margin_scale 1 / |crank| = 5): its own plan is read back with
+    the plan's kind, curvature and margin scale (now the model's, computed by the reader), and
+    another margin scale is refused."""
+    robot = description.load(ROOT / "robots" / "fivebar3.yaml")
+    pkg = load_package(ROOT / "generated" / "fivebar3")
+    doc = PL.plan(robot, pkg, 12, dx=1e-5, grid=5, do_refine=False, processes=1)
+    path = tmp_path / "plan.json"
+    PL.write(doc, path)
+    dps, _, ws = PL.read(robot, pkg, path)
+    assert [dp.kind for dp in dps] == [pt["kind"] for pt in doc["points"]]
+    assert [dp.margin_scale for dp in dps] == [pt["margin_scale"] for pt in doc["points"]]
+    assert {pt["margin_scale"] for pt in doc["points"]} == {5.0}
+    for dp, pt in zip(dps, doc["points"]):
+        assert dp.curvature == pytest.approx(pt["curvature"], rel=1e-6)  # FD of a re-solve
+    assert ws == [pt["weight"] for pt in doc["points"]]
+    doc["points"][0]["margin_scale"] = 1.0
+    path.write_text(json.dumps(doc))
+    with pytest.raises(MrpgenError, match=r"points\[0\].margin_scale: 1 is not the driver's 5"):
+        PL.read(robot, pkg, path)
