@@ -324,8 +324,9 @@ def _near_home(option: str, n: int, designs: int, what: str = "asks") -> None:
 
 def _plan_bounds(args, robot, pkg) -> None:
     """``plan --mrps N --check C``: refused before any work when the candidates cannot give N
-    MRPs (planar: the grid's points times the (scheme, watched) pairs) or when N or C ask
-    for more than MAX_NEAR_HOME designs near home."""
+    MRPs (planar: the grid's points times the (scheme, watched) pairs; spatial:
+    plan.SPATIAL_MAX_CANDIDATES) or when C asks for more than MAX_NEAR_HOME designs near
+    home."""
     from .experiments import design, plan
 
     pairs = len(plan._pairs(pkg))
@@ -336,9 +337,9 @@ def _plan_bounds(args, robot, pkg) -> None:
             raise MrpgenError(f"--mrps {args.mrps}: at most {most} feasible candidate MRPs "
                               f"({grid}^{robot.dim} grid points x {pairs} (scheme, watched) "
                               "pairs); plan fewer or raise --grid")
-    else:
-        _near_home("--mrps", args.mrps, plan.spatial_per_pair(pkg, args.mrps) * pairs,
-                   "its candidates ask")
+    elif args.mrps > plan.SPATIAL_MAX_CANDIDATES:
+        raise MrpgenError(f"--mrps {args.mrps}: a spatial plan chooses from at most "
+                          f"{plan.SPATIAL_MAX_CANDIDATES} candidate MRPs designed near home")
     _near_home("--check", args.check, design.CHECK_POOL * args.check)
 
 
@@ -570,8 +571,8 @@ def parser() -> argparse.ArgumentParser:
     pl.add_argument("robot", help=ROBOT_HELP)
     pl.add_argument("--mrps", type=_int_in(1, 100_000), required=True,
                     help="number of MRPs to plan (at most the candidates: planar robots "
-                    f"grid^2 x the (scheme, watched) pairs; spatial ones {MAX_NEAR_HOME} "
-                    "candidates near home)")
+                    "grid^2 x the (scheme, watched) pairs; spatial ones 2500 candidates "
+                    "near home)")
     pl.add_argument("--parameters", metavar="A,B,...", help="parameters to calibrate "
                     "(default: those the robot file marks)")
     pl.add_argument("--dx", type=_finite(0.0), default=1e-4, help="encoder resolution [m] "

@@ -114,6 +114,29 @@ def test_spatial_candidates_per_mrp(threerps4):
     assert PL.spatial_per_pair(hx, 90) == 11  # 42 pairs
 
 
+def test_candidate_pairs_are_bounded_for_many_legs():
+    """A spatial plan designs at most SPATIAL_MAX_CANDIDATES candidates: a 10-leg robot (lock
+    5, drive 1, watch 4: 1260 schemes, 5040 pairs) gets that many, round robin over every pair
+    in a seeded order; robots within the bound keep every pair in scheme order."""
+    from itertools import combinations
+    from types import SimpleNamespace
+
+    legs = range(10)
+    schemes = [SimpleNamespace(locked=lk, driver=d, passive=[q for q in legs
+                                                           if q not in lk and q != d])
+               for lk in combinations(legs, 5) for d in legs if d not in lk]
+    pkg = SimpleNamespace(SCHEMES=schemes)
+    pairs, n = PL.candidate_pairs(pkg, PL.PER_PAIR, seed=0)
+    assert len(schemes) == 1260 and len(pairs) == 5040 == len(set(pairs))
+    assert n == PL.SPATIAL_MAX_CANDIDATES < PL.PER_PAIR * 5040
+    assert pairs != PL._pairs(pkg)  # shuffled: the first 2500 are not the first schemes'
+    assert len({s for s, _ in pairs[:n]}) > 1000  # of 1260 schemes, nearly every one
+    assert PL.candidate_pairs(pkg, PL.PER_PAIR, seed=0) == (pairs, n)  # seeded
+    assert PL.candidate_pairs(pkg, PL.PER_PAIR, seed=1)[0] != pairs
+    hx = load_package(ROOT / "generated" / "hexapod7")
+    assert PL.candidate_pairs(hx, 11) == (PL._pairs(hx), 462)  # within the bound: unchanged
+
+
 def mrpgen(*args):
     return subprocess.run([sys.executable, "-m", "mrpgen.cli", *map(str, args)], cwd=ROOT,
                           capture_output=True, text=True, timeout=600)

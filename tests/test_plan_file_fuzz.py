@@ -578,7 +578,7 @@ def test_cli_sample(base, tmp_path):
 @pytest.mark.parametrize("args, needle", [
     (["plan", ROBOT, *GEN, "--mrps", "100000", "--grid", "3"], "at most 108 feasible candidate"),
     (["plan", ROOT / "robots" / "3rps4.yaml", "-g", ROOT / "generated" / "threerps4", "--mrps",
-      "100000"], "at most 5000 per run"),
+      "100000"], "from at most 2500 candidate MRPs"),
     (["plan", ROBOT, *GEN, "--mrps", "6", "--check", "100000"], "--check 100000: asks for 300000"),
     (["simulate", ROBOT, *GEN, "--points", "design", "--mrps", "100000"], "--mrps 100000"),
     (["simulate", ROBOT, *GEN, "--points", "check", "--mrps", "2000"], "asks for 6000 MRPs"),

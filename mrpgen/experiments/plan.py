@@ -54,6 +54,9 @@ GRID = 21  # candidate grid of the passive platform point, per axis
 GRID_TRIM = 0.02  # the grid spans the base's bounding box less this fraction on every side
 PER_PAIR = 6  # spatial candidates per (scheme, passive actuator), at least
 SPATIAL_CANDIDATES_PER_MRP = 5  # spatial: at least this many candidates per planned MRP
+#: spatial: at most this many candidates designed near home (0.05-0.2 s each): beyond, a
+#: seeded share of the (scheme, watched) pairs, round robin (a 10-leg robot has 5040 pairs)
+SPATIAL_MAX_CANDIDATES = 2500
 RANDOM_DESIGNS = 20  # random feasible designs the plan is compared with
 RANDOM_TRIES = 200  # random draws at most (a singular draw is not a feasible design)
 SPATIAL_TRIES = 10  # poses near home tried per spatial candidate
@@ -142,6 +145,18 @@ def spatial_per_pair(pkg, n_mrps: int) -> int:
                                    / max(len(_pairs(pkg)), 1)))
 
 
+def candidate_pairs(pkg, per_pair: int, seed: int = 0) -> tuple[list, int]:
+    """(pairs in the order candidates are designed, how many): every pair, ``per_pair`` each;
+    beyond SPATIAL_MAX_CANDIDATES that many, round robin over the pairs shuffled by ``seed``
+    (each pair's own points do not depend on the order)."""
+    pairs = _pairs(pkg)
+    n = per_pair * len(pairs)
+    if n <= SPATIAL_MAX_CANDIDATES:
+        return pairs, n
+    order = np.random.default_rng([seed, 13]).permutation(len(pairs))
+    return [pairs[j] for j in order], SPATIAL_MAX_CANDIDATES
+
+
 def _pairs(pkg) -> list[tuple[int, int]]:
     """Every (scheme index, k-th watched actuator) of the package."""
     return [(s, k) for s, sc in enumerate(pkg.SCHEMES) for k in range(len(sc.passive))]
@@ -152,9 +167,10 @@ def spatial_candidates(robot, pkg, names=None, dx: float = 1e-4, seed: int = 0,
                        ) -> Candidates:
     """Spatial robots: ``per_pair`` design points per (scheme, passive actuator) from seeded
     poses near home (``design.designs_near_home``: every acceptance test, found again from
-    the readings alone), SPATIAL_TRIES poses tried per point."""
-    pairs = _pairs(pkg)
-    dps, _ = D.designs_near_home(pkg, robot, pairs, per_pair * len(pairs), seed, dx=dx,
+    the readings alone), SPATIAL_TRIES poses tried per point; at most SPATIAL_MAX_CANDIDATES
+    in all, round robin over the pairs in a seeded order (:func:`candidate_pairs`)."""
+    pairs, n = candidate_pairs(pkg, per_pair, seed)
+    dps, _ = D.designs_near_home(pkg, robot, pairs, n, seed, dx=dx,
                                  min_driver_indicator=min_driver_indicator,
                                  tries=SPATIAL_TRIES)
     inner = inner_strokes(robot, pkg)
