@@ -42,7 +42,8 @@ Printed:
   these ratios;
 * default mode: the same study's fit of all records of trial 0 (rms residual in dx).
 
-Per trial a line on stderr: records used, outliers, the weighted rms of the used records at the
+The trials run in a fork pool of `--processes` workers (default every core); each is seeded
+by its index, so the figures are the same for any number. Per trial a line on stderr: records used, outliers, the weighted rms of the used records at the
 estimate and at the true parameters (a fit above the truth on its own records stopped in a
 spurious minimum; the summary is repeated without those trials), held-out rms.
 """
@@ -52,6 +53,8 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import multiprocessing
+import os
 import sys
 import tempfile
 from dataclasses import dataclass
@@ -313,6 +316,9 @@ def main() -> None:
                     help="plan: also train on as many near-home MRPs, same held-out set")
     ap.add_argument("--keep", help="write the trials' CSVs (train<t>.csv, held<t>.csv) and "
                                    "the plan here instead of a temporary folder")
+    ap.add_argument("--processes", type=int, default=os.cpu_count() or 1,
+                    help="trials run in this many worker processes (default: every core; "
+                    "the figures do not depend on it: every trial is seeded by its index)")
     ap.add_argument("--json", help="write every trial's errors, sigmas and held-out figures "
                                    "here (one list per study: planned, then baseline)")
     a = ap.parse_args()
@@ -362,6 +368,38 @@ def main() -> None:
         all_records(robot, pkg, designs, a.dx, tmp)
 
 
+_TRIALS: dict = {}  # what the trial workers share (inherited by fork)
+
+
+def _trial_row(t: int) -> tuple[str, str, dict | None]:
+    """Quantised trial t (study's set-up in _TRIALS): (status, its stderr line, its summary
+    row or None when it did not converge)."""
+    job = _TRIALS
+    robot, names = job["robot"], job["names"]
+    out = trial(robot, job["pkg"], job["setup"], t, job["dx"], job["tmp"])
+    fit = out.get("_fit", {})
+    line = (f"  trial {t}: {out['status']}, {out.get('records_used')} of {out.get('records')}"
+            f" used, {len(out.get('outliers') or [])} outlier(s); the used records at the "
+            f"estimate {fit.get('estimate', math.nan):.3f} dx, at the true parameters "
+            f"{fit.get('true', math.nan):.3f} dx; held-out rms "
+            f"{(out.get('validation') or {}).get('rms', math.nan):.3f} dx")
+    if out["status"] != "converged":
+        return out["status"], line, None
+    est = np.array([out["parameters"][n] for n in names])
+    held = (out["held"] or {}).get("parameters", [])
+    # the rigid alignment of the gauge; none without held parameters (3rps4: full rank)
+    true = (in_gauge(robot, out["_true"], est, held, ("base", "platform")) if held
+            else np.asarray(out["_true"], dtype=float))
+    cal = list(out["sigma"])
+    return out["status"], line, {
+        "t": t, "cal": cal, "quant": out["_held"], "fit": fit, "check": out.get("_check"),
+        "err": [est[names.index(n)] - true[names.index(n)] for n in cal],
+        "sig": [out["sigma"][n] for n in cal],
+        "used": (out["records_used"], out["records"], len(out["validation"]["records"]),
+                 out["validation"]["records_total"]),
+        "rms": out["validation"]["rms"], "exp": out["validation"]["expected_rms"]}
+
+
 def study(robot, pkg, setup: Setup, a, names, tmp: Path) -> None:
     """The exact-data run and the quantised trials (module docstring); with ``--json`` the
     trials' rows are appended to that file."""
@@ -371,32 +409,21 @@ def study(robot, pkg, setup: Setup, a, names, tmp: Path) -> None:
     print(f"exact data: {ex0['status']}, {ex0['records_used']} MRPs, rank {ex0['rank']}; "
           f"{len(v['records'])} held out predicted to max {v['max']:.2e} m")
     rows, status = [], []
-    for t in range(a.trials):
-        out = trial(robot, pkg, setup, t, a.dx, tmp)
-        status.append(out["status"])
-        fit = out.get("_fit", {})
-        print(f"  trial {t}: {out['status']}, {out.get('records_used')} of {out.get('records')}"
-              f" used, {len(out.get('outliers') or [])} outlier(s); the used records at the "
-              f"estimate {fit.get('estimate', math.nan):.3f} dx, at the true parameters "
-              f"{fit.get('true', math.nan):.3f} dx; held-out rms "
-              f"{(out.get('validation') or {}).get('rms', math.nan):.3f} dx",
-              file=sys.stderr, flush=True)
-        if out["status"] != "converged":
-            continue
-        est = np.array([out["parameters"][n] for n in names])
-        held = (out["held"] or {}).get("parameters", [])
-        # the rigid alignment of the gauge; none without held parameters (3rps4: full rank)
-        true = (in_gauge(robot, out["_true"], est, held, ("base", "platform")) if held
-                else np.asarray(out["_true"], dtype=float))
-        cal = list(out["sigma"])
-        rows.append({"t": t, "cal": cal, "quant": out["_held"], "fit": fit,
-                     "check": out.get("_check"),
-                     "err": [est[names.index(n)] - true[names.index(n)] for n in cal],
-                     "sig": [out["sigma"][n] for n in cal],
-                     "used": (out["records_used"], out["records"],
-                              len(out["validation"]["records"]),
-                              out["validation"]["records_total"]),
-                     "rms": out["validation"]["rms"], "exp": out["validation"]["expected_rms"]})
+    _TRIALS.update(robot=robot, pkg=pkg, setup=setup, dx=a.dx, names=names, tmp=tmp)
+    n = min(a.processes, a.trials)
+    try:
+        if n > 1:  # a fork pool; imap keeps the trials' order: the same output for any n
+            with multiprocessing.get_context("fork").Pool(n) as pool:
+                done = list(pool.imap(_trial_row, range(a.trials)))
+        else:
+            done = map(_trial_row, range(a.trials))
+        for st, line, row in done:
+            status.append(st)
+            print(line, file=sys.stderr, flush=True)
+            if row is not None:
+                rows.append(row)
+    finally:
+        _TRIALS.clear()
     if a.json:
         dump = Path(a.json)
         old = json.loads(dump.read_text(encoding="utf-8")) if dump.exists() else []
