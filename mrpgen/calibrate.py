@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from types import SimpleNamespace
 
 import numpy as np
@@ -540,6 +541,8 @@ def _drive(pkg, meas, use_driver, names, engine, max_iter, params0=None) -> dict
         used = np.flatnonzero(np.asarray(res.record_status) == 0)
         resid = np.asarray(res.residuals).reshape(len(used), -1) if len(used) else \
             np.zeros((0, 1))
+    if out["status"] == "no_convergence":
+        out["message"] += _still_falling(out["iterations"], max_iter)
     # per used record: its CSV line, scheme, residual (reading - model MRP) at the estimate
     out["_residuals"] = []
     if len(resid) == len(used):
@@ -557,6 +560,19 @@ def _drive(pkg, meas, use_driver, names, engine, max_iter, params0=None) -> dict
     out["records"] = len(meas.schemes)
     out["engine"] = engine
     return out
+
+
+def _still_falling(iterations, max_iter: int) -> str:
+    """A hint for a fit stopped by the iteration limit while its residual still falls (a
+    weakly identified direction: Gauss-Newton then converges slowly), else ''."""
+    rms = [it.get("rms") for it in iterations or [] if isinstance(it, dict)]
+    if len(rms) < 3 or len(rms) != max_iter + 1 or not all(
+            isinstance(r, float) and math.isfinite(r) for r in rms[-2:]):
+        return ""
+    if not rms[-1] < rms[-2] * (1.0 - 1e-9):
+        return ""
+    return (f"; the residual still falls (rms {rms[-2]:.6g} -> {rms[-1]:.6g} in the last "
+            "iteration): a weakly identified direction, more --max-iter may converge")
 
 
 def summary(out: dict) -> str:

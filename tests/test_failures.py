@@ -142,3 +142,17 @@ def test_bad_options_are_one_line():
 def test_version():
     res = mrpgen("--version")
     assert res.returncode == 0 and res.stdout.startswith("mrpgen ")
+
+
+def test_iteration_limit_hint_only_while_the_residual_falls():
+    """A fit stopped by --max-iter says so, and suggests more iterations only when its last
+    iteration still lowered the residual (hexapod7u's weak directions: 146 iterations)."""
+    from mrpgen.calibrate import _still_falling
+
+    its = [{"iteration": i, "rms": r} for i, r in enumerate([3e-3, 4.2e-6, 4.1e-6])]
+    assert "rms 4.2e-06 -> 4.1e-06" in _still_falling(its, 2)
+    assert "--max-iter" in _still_falling(its, 2)
+    flat = its[:2] + [{"iteration": 2, "rms": 4.2e-6}]
+    assert _still_falling(flat, 2) == ""  # stuck: more iterations would not help
+    assert _still_falling(its, 5) == ""  # stopped before the limit: another reason
+    assert _still_falling(its[:1], 0) == ""
