@@ -43,9 +43,10 @@ Printed:
 * default mode: the same study's fit of all records of trial 0 (rms residual in dx).
 
 The trials run in a fork pool of `--processes` workers (default every core); each is seeded
-by its index, so the figures are the same for any number. Per trial a line on stderr: records used, outliers, the weighted rms of the used records at the
-estimate and at the true parameters (a fit above the truth on its own records stopped in a
-spurious minimum; the summary is repeated without those trials), held-out rms.
+by its index, so the figures are the same for any number. Per trial a line on stderr: records
+used, outliers, the weighted rms of the used records at the estimate and at the true
+parameters (a fit above the truth on its own records stopped in a spurious minimum; the
+summary is repeated without those trials), held-out rms.
 """
 
 from __future__ import annotations
