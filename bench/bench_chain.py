@@ -8,8 +8,9 @@ joint coordinate kept, indicators det[E_S; Phi_z] evaluated numerically by the r
 per path: build time, generated ops and lines, configuration size, C ns/call (native loop,
 bench/harness_bench.c at -O2, median of 15 runs) of residual+Jacobian, all indicators, one
 indicator with its full gradient, all indicators plus one gradient, and the median C time of
-one MRP solve from Python (mrp_many over a batch of design points, per item), with the ratio
-chain / distance.
+one MRP solve from Python (mrp_many over a batch of design points, per item), and the Python
+runtime's pose fit per record (fit_pose_many: vectorised, and its scalar path in the same run),
+with the ratio chain / distance.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import statistics
 import sys
 import tempfile
 import timeit
+from importlib import import_module
 from pathlib import Path
 
 import numpy as np
@@ -51,6 +53,18 @@ def mrp_time(pkg, dps, guesses) -> float:
     return t / len(dps) * 1e6
 
 
+def fit_time(pkg, thetas, batch: bool) -> float:
+    """Median ms per record of the Python runtime's pose fit (fit_pose_many over the records;
+    batch=False: its scalar path, one record at a time, as before chain robots had the
+    vectorised one)."""
+    rt = import_module(pkg.__name__ + ".mrp_runtime")
+    X, st = rt.fit_pose_many(pkg.MODEL, thetas, batch=batch)
+    assert np.all(st == 0), st
+    t = statistics.median(timeit.repeat(lambda: rt.fit_pose_many(pkg.MODEL, thetas, batch=batch),
+                                        number=1, repeat=3))
+    return t / len(thetas) * 1e3
+
+
 def one(robot_file: str) -> None:
     tmp = Path(tempfile.mkdtemp())
     os.environ["MRPGEN_CACHE"] = str(tmp / "cache")
@@ -71,6 +85,8 @@ def one(robot_file: str) -> None:
     t_mrp = {"distance": mrp_time(dist, dps, [dp.pose for dp in dps]),
              "chain": mrp_time(chain, dps, [chain.c_library().fit_pose(dp.theta)[0]
                                             for dp in dps])}
+    th = np.array([dp.theta for dp in dps])
+    t_fit = {(path, b): fit_time(pkgs[path], th, b) for path in pkgs for b in (True, False)}
     print(f"\n{robot.name}: m={robot.m} dof={robot.dof} params={len(robot.parameters)} "
           f"subsets={len(dist.SUBSETS)}")
     print(f"  {'':26s} {'distance':>10s} {'chain':>10s} {'chain/dist':>10s}")
@@ -84,6 +100,12 @@ def one(robot_file: str) -> None:
     a, b = t_mrp["distance"], t_mrp["chain"]
     print(f"  {'one MRP solve C us':26s} {a:10.2f} {b:10.2f} {b / a:10.2f}  ({len(dps)} design "
           "points, mrp_many)")
+    for b, label in ((True, "pose fit Python ms"), (False, "  scalar path ms")):
+        a, c = t_fit["distance", b], t_fit["chain", b]
+        print(f"  {label:26s} {a:10.3g} {c:10.3g} {c / a:10.2f}")
+    print(f"  {'  scalar / vectorised':26s} "
+          f"{t_fit['distance', False] / t_fit['distance', True]:10.2f} "
+          f"{t_fit['chain', False] / t_fit['chain', True]:10.2f}")
 
 
 def main(argv: list[str]) -> None:
