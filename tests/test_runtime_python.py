@@ -297,6 +297,39 @@ def test_fit_pose():
             assert S[j] == status and np.array_equal(X[j], x), (name, j)
 
 
+class _OverflowingGuess:
+    """A planar frame (x, y, phi) whose Gauss-Newton step is +1e10 in phi from every start:
+    the guess's start (phi = 0 + j 1e10) ends its 4 steps at a finite pose whose squared
+    residual overflows (2e154^2 = inf), the other starts at 1e300; after 8 more steps the
+    guess's start too is at 1e300."""
+
+    M = DOF = NPOSE = 3
+    NPARAMS, NSUBSETS, MAX_PASSIVE, ORIENTATION = 1, 1, 1, 2
+    HOME, NOMINAL = [0.0, 0.0, 0.0], [0.0]
+
+    def closure_and_jacobian(self, x, theta, params):
+        phi = x[2]
+        guess_start = abs(phi - round(phi / 1e10) * 1e10) < 0.5
+        f = 2e154 if guess_start and phi < 4.5e10 else 1e150
+        k = f / 1e10
+        return [0.0, 0.0, f], [k, 0.0, 0.0, 0.0, k, 0.0, 0.0, 0.0, -k]
+
+    def closure_and_jacobian_batch(self, X, T, P):
+        out = [self.closure_and_jacobian(x, None, None) for x in np.asarray(X).tolist()]
+        return np.array([g for g, _ in out]), np.array([j for _, j in out])
+
+
+def test_fit_pose_batch_skips_an_overflowing_guess_start():
+    """The guess's own start is refined and compared only when its cost is finite, in the
+    batch path as in the scalar one and mrp_fit_pose (cost0 < HUGE_VAL)."""
+    model = _OverflowingGuess()
+    x, status = rt.fit_pose(model, [0.0, 0.0, 0.0], [0.0])
+    X, S = rt.fit_pose_many(model, [[0.0, 0.0, 0.0]], [0.0], batch=True)
+    assert status == S[0] == rt.OK
+    assert abs(x[2] - (12e10 + 2 * math.pi / 6) % (2 * math.pi)) < 1e-3  # start 1, refined
+    assert np.array_equal(X[0], x)
+
+
 # ---------------------------------------------------------------- calibration
 
 

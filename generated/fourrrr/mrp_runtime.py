@@ -1235,7 +1235,7 @@ def _fit_pose_b(model, d, T, P, G):
         best = np.where(better, cost[:, k], best)
         found |= better
         X[better] = Y[better, k]
-    own = found & usable[:, 0] & (cost[:, 0] > best)
+    own = found & usable[:, 0] & (cost[:, 0] > best) & (cost[:, 0] < _INF)  # as _fit_pose
     Y0 = Y[:, 0].copy()
     status = np.full(B, NO_CONVERGENCE)
     f = np.flatnonzero(found)
