@@ -330,6 +330,30 @@ def test_fit_pose_batch_skips_an_overflowing_guess_start():
     assert np.array_equal(X[0], x)
 
 
+class _PassiveRowDecides(_OverflowingGuess):
+    """2 actuator rows and 1 passive row on (x, y, phi), J = 1e20 I (every start converges
+    at once): the starts' residuals are constants. The guess's start (phi = 0) fits the
+    actuator rows as well as start 1 (phi = pi/3) but its passive row 10 times worse."""
+
+    M, DOF, NPASSIVE = 2, 2, 1
+
+    def closure_and_jacobian(self, x, theta, params):
+        k = round(x[2] / (math.pi / 3))
+        g = {0: [0.1, 0.0, 1.0], 1: [0.1, 0.0, 0.1]}.get(k, [1.0, 1.0, 1.0])
+        return g, (1e20 * np.eye(3)).ravel().tolist()
+
+
+def test_fit_pose_batch_compares_the_guess_start_on_every_row():
+    """The guess's own start is kept or not on the squared residual of every closure row
+    (passive rows too), in the batch path as in the scalar one and mrp_fit_pose."""
+    model = _PassiveRowDecides()
+    x, status = rt.fit_pose(model, [0.0, 0.0], [0.0])
+    X, S = rt.fit_pose_many(model, [[0.0, 0.0]], [0.0], batch=True)
+    assert status == S[0] == rt.OK
+    assert abs(x[2] - math.pi / 3) < 1e-12  # 1.01 > 10 * 0.02: start 1, not the guess's
+    assert np.array_equal(X[0], x)
+
+
 # ---------------------------------------------------------------- calibration
 
 
