@@ -572,7 +572,8 @@ def _still_falling(iterations, max_iter: int) -> str:
     if not rms[-1] < rms[-2] * (1.0 - 1e-9):
         return ""
     return (f"; the residual still falls (rms {rms[-2]:.6g} -> {rms[-1]:.6g} in the last "
-            "iteration): a weakly identified direction, more --max-iter may converge")
+            "iteration): more --max-iter may converge (a weakly identified direction "
+            "converges slowly)")
 
 
 def summary(out: dict) -> str:
