@@ -144,6 +144,17 @@ def test_version():
     assert res.returncode == 0 and res.stdout.startswith("mrpgen ")
 
 
+def test_python_dash_m_mrpgen():
+    """``python -m mrpgen`` is the command line too (it used to say the package cannot be
+    executed), with its exit codes."""
+    res = subprocess.run([sys.executable, "-m", "mrpgen", "--version"], capture_output=True,
+                         text=True, timeout=120, cwd=ROOT)
+    assert res.returncode == 0 and res.stdout == mrpgen("--version").stdout
+    bad = subprocess.run([sys.executable, "-m", "mrpgen", "nosuchcommand"],
+                         capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert bad.returncode == 2 and "Traceback" not in bad.stderr
+
+
 def test_iteration_limit_hint_only_while_the_residual_falls():
     """A fit stopped by --max-iter says so, and suggests more iterations only when its last
     iteration still lowered the residual (hexapod7u's weak directions: 146 iterations)."""
