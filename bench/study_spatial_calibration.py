@@ -229,8 +229,7 @@ def held_prediction(pkg, names, cov, dps, dx: float) -> tuple[float, float]:
     calibrated model's prediction of each point's passive reading (g C g^T, g its sensitivity
     row to ``names``, C a design's covariance of them) and the point's own reading noise
     sqrt(v_r / 12). A held-out record is expected to be predicted to sqrt(model^2 + own^2)."""
-    ks = [pkg.SCHEMES[dp.scheme].passive.index(dp.passive) for dp in dps]
-    c = PL.from_design_points(pkg, dps, names, ks)
+    c = PL.from_design_points(pkg, dps, names)
     model = np.einsum("ri,ij,rj->r", c.J, cov, c.J)
     return math.sqrt(float(np.mean(model))) / dx, math.sqrt(float(np.mean(c.v)) / 12.0)
 

@@ -174,9 +174,7 @@ def spatial_candidates(robot, pkg, names=None, dx: float = 1e-4, seed: int = 0,
                                  min_driver_indicator=min_driver_indicator,
                                  tries=SPATIAL_TRIES)
     inner = inner_strokes(robot, pkg)
-    dps = [dp for dp in dps if _inside(dp.theta, inner)]
-    ks = [pkg.SCHEMES[dp.scheme].passive.index(dp.passive) for dp in dps]
-    return from_design_points(pkg, dps, names, ks)
+    return from_design_points(pkg, [dp for dp in dps if _inside(dp.theta, inner)], names)
 
 
 def base_set(c: Candidates, tol: float = 1e-9) -> tuple[list, list]:
@@ -209,9 +207,11 @@ def _names(pkg, names):
 
 def from_design_points(pkg, dps, names=None, ks=None) -> Candidates:
     """Identification rows (identify's generated sensitivities) and noise factors of design
-    points; ``ks``: which passive actuator of each point's scheme (default 0)."""
+    points; ``ks``: which passive actuator of each point's scheme (default: the one each
+    point watches, ``dp.passive``)."""
     names = _names(pkg, names)
-    ks = [0] * len(dps) if ks is None else ks
+    if ks is None:
+        ks = [pkg.SCHEMES[dp.scheme].passive.index(dp.passive) for dp in dps]
     pts = [(dp.scheme, k, dp.theta, dp.pose, j) for j, (dp, k) in enumerate(zip(dps, ks))]
     rec = ident._from_points(pkg, pts, None, "plan candidates")
     if rec.excluded:
