@@ -324,8 +324,30 @@ def _one_line(text: str) -> str:
     return text if len(text) <= 200 else text[:197] + "..."
 
 
+def check_strokes(pkg, theta, where: str, which=None, what: str = "the model MRP") -> None:
+    """One-line MrpgenError at ``where`` when a reading of ``theta`` (only the actuators
+    ``which``, default every one) lies outside its actuator's stroke (closed), naming the
+    first such actuator, its reading and the stroke. Shared by design and plan files."""
+    lo, hi = np.asarray(pkg.STROKES, dtype=float).T
+    names = list(pkg.ACTUATORS)
+    for q in range(len(lo)) if which is None else which:
+        if not lo[q] <= theta[q] <= hi[q]:
+            raise MrpgenError(f"{where}: {what} has {names[q]} = {theta[q]:.6g}, outside its "
+                              f"stroke [{lo[q]:g}, {hi[q]:g}]")
+
+
 def records_from_design(robot, pkg, path, params=None) -> Records:
-    return _from_points(pkg, read_design(robot, pkg, path), params, str(path))
+    """The MRPs of a design file (read_design) at ``params`` (default nominal). A point whose
+    locked readings, or whose model MRP's readings, lie outside the strokes is refused (one
+    line naming the file, the point and the actuator), as ``plan.read`` refuses it."""
+    points = read_design(robot, pkg, path)
+    for s, _, theta, _, j in points:
+        check_strokes(pkg, theta, f"{path}: points[{j}]", pkg.SCHEMES[s].locked,
+                      "the locked reading")
+    rec = _from_points(pkg, points, params, str(path))
+    for j, theta in zip(rec.lines, rec.readings):
+        check_strokes(pkg, theta, f"{path}: points[{j}]")
+    return rec
 
 
 def write_design(pkg, rec: Records, path) -> None:

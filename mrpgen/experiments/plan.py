@@ -610,11 +610,7 @@ def read(robot, pkg, path, key: str = "points") -> tuple[list, list, list]:
         if not np.abs(res.theta[lock] - theta[lock]).max() <= 1e-9:
             raise MrpgenError(f"{where}: no model MRP from the guess (the solver's pose does "
                               "not hold the locked readings)")
-        out = [q for q in range(len(lo)) if not lo[q] <= res.theta[q] <= hi[q]]
-        if out:
-            q = out[0]
-            raise MrpgenError(f"{where}: the model MRP has {names[q]} = {res.theta[q]:.6g}, "
-                              f"outside its stroke [{lo[q]:g}, {hi[q]:g}]")
+        ident.check_strokes(pkg, res.theta, where)
         kappa = D._curvature(pkg, sc, sc.passive[k], res.x, res.theta, p)
         if not math.isfinite(kappa) or kappa == 0:
             raise MrpgenError(f"{where}: no curvature of {names[sc.passive[k]]} at the "
