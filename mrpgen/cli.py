@@ -9,7 +9,7 @@ import os
 import sys
 
 from . import __version__
-from .errors import MrpgenError
+from .errors import MrpgenError, one_line
 
 
 def cmd_build(args) -> int:
@@ -395,7 +395,7 @@ class _Parser(argparse.ArgumentParser):
     """argparse with one-line errors (no usage block): ``mrpgen: error: ...``."""
 
     def error(self, message: str):
-        print(f"mrpgen: error: {self.prog}: {_one_line(message)} (see {self.prog} --help)",
+        print(f"mrpgen: error: {self.prog}: {one_line(message)} (see {self.prog} --help)",
               file=sys.stderr)
         raise SystemExit(2)
 
@@ -425,10 +425,6 @@ def _finite(minimum: float | None = None):
         return value
     parse.__name__ = "number"
     return parse
-
-
-def _one_line(text: str) -> str:
-    return " ".join(str(text).split("\n")).strip()
 
 
 ROBOT_HELP = "robot description (YAML)"
@@ -631,7 +627,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return args.func(args)
     except MrpgenError as exc:
-        print(f"mrpgen: error: {_one_line(exc)}", file=sys.stderr)
+        print(f"mrpgen: error: {one_line(exc)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         return 130
@@ -640,7 +636,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     except OSError as exc:  # a file-system failure the command did not name itself
         where = f"{exc.filename}: " if exc.filename else ""
-        print(f"mrpgen: error: {where}{exc.strerror or _one_line(exc)}", file=sys.stderr)
+        print(f"mrpgen: error: {where}{exc.strerror or one_line(exc)}", file=sys.stderr)
         return 2
     except MemoryError:
         print("mrpgen: error: out of memory", file=sys.stderr)
@@ -648,7 +644,7 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as exc:
         if os.environ.get("MRPGEN_DEBUG"):
             raise
-        print(f"mrpgen: internal error: {type(exc).__name__}: {_one_line(exc)[:300]} "
+        print(f"mrpgen: internal error: {type(exc).__name__}: {one_line(exc)[:300]} "
               "(a bug; MRPGEN_DEBUG=1 shows the traceback)", file=sys.stderr)
         return 3
 

@@ -22,3 +22,9 @@ class NumericalFailure(MrpgenError):
     def __init__(self, status: str, detail: str = ""):
         self.status = status
         super().__init__(f"{status}: {detail}" if detail else status)
+
+
+def one_line(text) -> str:
+    """``text`` (any object, by ``str``) on one line for ``mrpgen: error: ...``: its line
+    breaks replaced by spaces, the ends stripped."""
+    return " ".join(str(text).split("\n")).strip()

@@ -38,7 +38,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from .errors import MrpgenError, NumericalFailure
+from .errors import MrpgenError, NumericalFailure, one_line
 from .model.schemes import with_passive
 
 TIE_TOL = 1e-8  # relative: pivot candidates this close to the largest norm are tied
@@ -294,7 +294,7 @@ def _design_point(robot, pkg, pt, where: str, j: int) -> tuple:
             _, k = scheme_of(robot, [names[q] for q in sc.locked], names[sc.driver],
                              pt["passive"][:200])
         except SchemeError as exc:
-            raise MrpgenError(f"{where}.passive: {_one_line(exc.problem)}") from None
+            raise MrpgenError(f"{where}.passive: {one_line(exc.problem)}") from None
     theta = np.zeros(pkg.M)
     want = {names[q] for q in sc.locked}
     if set(pt["locked"]) != want:
@@ -317,11 +317,6 @@ def _design_point(robot, pkg, pt, where: str, j: int) -> tuple:
                               "not a pose the solver can resolve")
         guess = np.array(vals, dtype=float)
     return s, k, theta, guess, j
-
-
-def _one_line(text: str) -> str:
-    text = " ".join(str(text).split())
-    return text if len(text) <= 200 else text[:197] + "..."
 
 
 def check_strokes(pkg, theta, where: str, which=None, what: str = "the model MRP") -> None:
