@@ -959,9 +959,23 @@ static int mrp_calib_eval(const mrp_model *md, mrp_ws w, int n, const int *schem
     return MRP_OK;
 }
 
+/* The largest |component| of the step -V diag(1 / (sv^2 + lam)) proj / scale (scaled SVD). */
+static double mrp_longest_step(const double *V, const double *proj, const double *sv,
+                               const double *scale, int ncal, double lam)
+{
+    double longest = 0.0;
+    int j, c;
+    for (j = 0; j < ncal; ++j) {
+        double s = 0.0;
+        for (c = 0; c < ncal; ++c) s += V[j * ncal + c] * proj[c] / (sv[c] * sv[c] + lam);
+        if (fabs(-s / scale[j]) > longest) longest = fabs(-s / scale[j]);
+    }
+    return longest;
+}
+
 /* Calibrate the parameters flagged in cal[nparams] from n MRP records (see the robot header):
- * Gauss-Newton with Levenberg-Marquardt fallback from params0. `work` holds
- * mrp_calibrate_work_size(md, n, use_driver) doubles, `cols` nparams ints. */
+ * Gauss-Newton with Levenberg-Marquardt damping (after a rejected step, and on the first step
+ * when that does better) from params0. `work` holds mrp_calibrate_work_size(md, n, use_driver) doubles, `cols` nparams ints. */
 static int mrp_calibrate(const mrp_model *md, double *work, long nwork, int *cols, int n,
     const int *scheme,
     const int *k, const double *readings, const double *weights, const int *cal, int use_driver,
@@ -972,8 +986,8 @@ static int mrp_calibrate(const mrp_model *md, double *work, long nwork, int *col
     const long nmax = (long)n * (1 + (use_driver != 0));
     mrp_ws w;
     double *poses, *poses2, *e, *A, *e2, *A2, *V, *sv, *scale, *trial, *step, *proj;
-    double lam = 0.0, cost, smax, gauss_newton, wmax = 0.0;
-    int ncal = 0, r, c, j, it, status, used = 0, failed = -1;
+    double lam = 0.0, cost, smax, gauss_newton, wmax = 0.0, damped;
+    int ncal = 0, r, c, j, it, status, used = 0, failed = -1, flat, probe;
     int result = MRP_NO_CONVERGENCE;
     long q, nres = 0, nres2 = 0;
     if (!info) return MRP_BAD_ARGUMENT;
@@ -1084,11 +1098,20 @@ static int mrp_calibrate(const mrp_model *md, double *work, long nwork, int *col
             proj[c] = s;
         }
         /* converged when the undamped (Gauss-Newton) step is negligible, not a damped one */
-        gauss_newton = 0.0;
-        for (j = 0; j < ncal; ++j) {
-            double s = 0.0;
-            for (c = 0; c < ncal; ++c) s += V[j * ncal + c] * proj[c] / (sv[c] * sv[c] + 0.0);
-            if (fabs(-s / scale[j]) > gauss_newton) gauss_newton = fabs(-s / scale[j]);
+        gauss_newton = mrp_longest_step(V, proj, sv, scale, ncal, 0.0);
+        /* the first step: the undamped one, unless it is more than MRP_PROBE_RATIO times as
+         * long as the damped one (MRP_LAMBDA_MIN) and the damped one lowers the cost more.
+         * From the nominal parameters an undamped step can throw weakly identified directions
+         * far out (their linear model is poor while the others are still wrong), and the
+         * damped steps then crawl back along a curved valley. The damped step is then tried
+         * first (probe), its cost kept in `damped` */
+        probe = 0;
+        damped = HUGE_VAL;
+        if (it == 1) {
+            const double lam1 = MRP_LAMBDA_MIN * smax * smax;
+            probe = gauss_newton > MRP_PROBE_RATIO * mrp_longest_step(V, proj, sv, scale, ncal,
+                                                                      lam1);
+            if (probe) lam = lam1;
         }
         for (tries = 0; tries < 30; ++tries) {
             for (j = 0; j < nq; ++j) step[j] = 0.0;
@@ -1108,20 +1131,37 @@ static int mrp_calibrate(const mrp_model *md, double *work, long nwork, int *col
             status = mrp_calib_eval(md, w, n, scheme, k, readings, weights, wmax, record_status,
                                     cols, ncal, use_driver, trial, poses2, e2, A2, &nres2,
                                     &failed);
+            if (probe) { /* the damped first step's cost; then the undamped step */
+                probe = 0;
+                if (status == MRP_OK) {
+                    damped = 0.0;
+                    for (q = 0; q < nres2; ++q) damped += e2[q] * e2[q];
+                }
+                lam = 0.0;
+                continue;
+            }
             if (status != MRP_OK) { /* damp: a record lost its model MRP at the trial */
                 info->lost_record = failed;
                 info->lost_status = status;
             } else {
                 cost2 = 0.0;
                 for (q = 0; q < nres2; ++q) cost2 += e2[q] * e2[q];
+                if (lam == 0.0 && damped < cost2) { /* the damped first step does better */
+                    damped = HUGE_VAL;
+                    lam = MRP_LAMBDA_MIN * smax * smax;
+                    continue;
+                }
                 if (biggest <= 1e-13 * size || cost2 <= cost * (1.0 + 1e-9)) {
                     accepted = 1;
                     break;
                 }
             }
-            lam = lam * 10.0 > 1e-6 * smax * smax ? lam * 10.0 : 1e-6 * smax * smax;
+            lam = lam * 10.0 > MRP_LAMBDA_MIN * smax * smax ? lam * 10.0
+                                                            : MRP_LAMBDA_MIN * smax * smax;
         }
         if (!accepted) break;
+        /* an undamped step that no longer lowers the cost: the rounding floor is reached */
+        flat = lam == 0.0 && cost2 >= cost;
         lam = lam > 1e-12 * smax * smax ? lam / 10.0 : 0.0;
         for (j = 0; j < nq; ++j) params[j] = trial[j];
         for (q = 0; q < (long)n * np; ++q) poses[q] = poses2[q];
@@ -1134,7 +1174,8 @@ static int mrp_calibrate(const mrp_model *md, double *work, long nwork, int *col
             for (j = 0; j < nq; ++j) history[(long)it * (nq + 1) + j] = params[j];
             history[(long)it * (nq + 1) + nq] = info->rms_last;
         }
-        if (gauss_newton <= 1e-13 * size || cost == 0.0) {
+        if (gauss_newton <= 1e-13 * size || cost == 0.0
+            || (flat && gauss_newton <= MRP_FLOOR_STEP * size)) {
             result = MRP_OK;
             break;
         }

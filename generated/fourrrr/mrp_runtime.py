@@ -78,6 +78,16 @@ STATUS = {OK: "ok", NO_CONVERGENCE: "no_convergence", SINGULAR: "singular",
 
 FK_MAX_ITER = 50
 MAX_ITER_LIMIT = 1000
+#: calibration: the Levenberg-Marquardt damping after a rejected step (and of the first step,
+#: when it does better than the undamped one) is at least LAMBDA_MIN times the largest squared
+#: singular value of the scaled Jacobian
+LAMBDA_MIN = 1e-6
+#: calibration: the damped first step is tried when the undamped one is more than PROBE_RATIO
+#: times as long (largest component)
+PROBE_RATIO = 2.0
+#: calibration: converged when the undamped step is below 1e-13 of the largest parameter (or 1),
+#: or below FLOOR_STEP of it and it no longer lowers the cost (rounding)
+FLOOR_STEP = 1e-8
 #: rows per numpy batch (records, or records x fit_pose starts): the batch kernels keep every
 #: intermediate of a straight-line program alive, so memory grows with the rows of one batch;
 #: the results do not depend on it (every row is computed by the same elementwise operations)
@@ -1592,10 +1602,11 @@ def calibrate(model, scheme, k, readings, weights=None, cal=None, use_driver=Fal
     """Calibrate the parameters flagged in cal[NPARAMS] (default CALIBRATE) from n MRP records,
     as mrp_calibrate: record r is the MRP of passive actuator SCHEMES[scheme[r]].passive[k[r]]
     with all M readings[r] (weight weights[r], default 1; weights are relative, normalised by
-    the largest used one). Gauss-Newton with Levenberg-Marquardt fallback from params0 (default
-    NOMINAL), at most max_iter (0..1000) iterations, converged when the undamped step is
-    negligible. Records are screened (record_status: screen_records, then the model MRP at
-    params0 from the pose that best fits the readings, its readings inside the strokes).
+    the largest used one). Gauss-Newton with Levenberg-Marquardt damping (after a rejected step,
+    and on the first step when that does better) from params0 (default NOMINAL), at most
+    max_iter (0..1000) iterations, converged when the undamped step is negligible (FLOOR_STEP).
+    Records are screened (record_status: screen_records, then the model MRP at params0 from
+    the pose that best fits the readings, its readings inside the strokes).
     Statuses: OK, NO_CONVERGENCE, RANK_DEFICIENT (null_vector: the unidentified direction),
     NO_RECORDS, BAD_ARGUMENT. lost_record / lost_status: the first record that lost its model
     MRP at the last rejected trial step (-1 / OK if none). batch: lockstep evaluation of the
@@ -1606,6 +1617,19 @@ def calibrate(model, scheme, k, readings, weights=None, cal=None, use_driver=Fal
     with np.errstate(all="ignore"):  # IEEE results, as the C's (nan / inf where it gets them)
         return _calibrate(model, scheme, k, readings, weights, cal, use_driver, params0,
                           max_iter, batch, chunk)
+
+
+def _longest_step(V_l, proj, sv_l, scale_l, ncal: int, lam: float) -> float:
+    """The largest |component| of the step -V diag(1 / (sv^2 + lam)) proj / scale (lists), in
+    the C's order of operations (mrp_longest_step)."""
+    longest = 0.0
+    for j in range(ncal):
+        s = 0.0
+        for c in range(ncal):
+            s += _div(V_l[j][c] * proj[c], sv_l[c] * sv_l[c] + lam)
+        if abs(-s / scale_l[j]) > longest:
+            longest = abs(-s / scale_l[j])
+    return longest
 
 
 def _calibrate(model, scheme, k, readings, weights, cal, use_driver, params0, max_iter, batch,
@@ -1744,13 +1768,21 @@ def _calibrate(model, scheme, k, readings, weights, cal, use_driver, params0, ma
         # proj_c = (A2 column c) . e ... step = -V diag(1 / (sv^2 + lam)) proj
         proj = _seqsum_rows(A2 * e[:, None]).tolist()
         # converged when the undamped (Gauss-Newton) step is negligible, not a damped one
-        gauss_newton = 0.0
-        for j in range(ncal):
-            s = 0.0
-            for c in range(ncal):
-                s += _div(V_l[j][c] * proj[c], sv_l[c] * sv_l[c] + 0.0)
-            if abs(-s / scale_l[j]) > gauss_newton:
-                gauss_newton = abs(-s / scale_l[j])
+        gauss_newton = _longest_step(V_l, proj, sv_l, scale_l, ncal, 0.0)
+        # the first step: the undamped one, unless it is more than PROBE_RATIO times as long as
+        # the damped one (LAMBDA_MIN) and the damped one lowers the cost more. From the nominal
+        # parameters an undamped step can throw weakly identified directions far out (their
+        # linear model is poor while the others are still wrong), and the damped steps then
+        # crawl back along a curved valley. The damped step is then tried first (probe), its
+        # cost kept in `damped`
+        probe = False
+        damped = _INF
+        if it == 1:
+            lam1 = LAMBDA_MIN * smax * smax
+            probe = gauss_newton > PROBE_RATIO * _longest_step(V_l, proj, sv_l, scale_l, ncal,
+                                                               lam1)
+            if probe:
+                lam = lam1
         pl = params.tolist()
         for _tries in range(30):
             step = [0.0] * nq
@@ -1770,23 +1802,37 @@ def _calibrate(model, scheme, k, readings, weights, cal, use_driver, params0, ma
             trial = np.array(trial)
             poses2 = poses.copy()
             status, e2, A2n, failed = evaluate(trial, poses2)
+            if probe:  # the damped first step's cost; then the undamped step
+                probe = False
+                if status == OK:
+                    damped = _seqsum(e2 * e2)
+                lam = 0.0
+                continue
             if status != OK:  # damp: a record lost its model MRP at the trial
                 info["lost_record"], info["lost_status"] = int(recs[failed]), status
             else:
                 cost2 = _seqsum(e2 * e2)
+                if lam == 0.0 and damped < cost2:  # the damped first step does better
+                    damped = _INF
+                    lam = LAMBDA_MIN * smax * smax
+                    continue
                 if biggest <= 1e-13 * size or cost2 <= cost * (1.0 + 1e-9):
                     accepted = True
                     break
-            lam = lam * 10.0 if lam * 10.0 > 1e-6 * smax * smax else 1e-6 * smax * smax
+            lam = (lam * 10.0 if lam * 10.0 > LAMBDA_MIN * smax * smax
+                   else LAMBDA_MIN * smax * smax)
         if not accepted:
             break
+        # an undamped step that no longer lowers the cost: the rounding floor is reached
+        flat = lam == 0.0 and cost2 >= cost
         lam = lam / 10.0 if lam > 1e-12 * smax * smax else 0.0
         params, poses, e, A, cost = trial, poses2, e2, A2n, cost2
         info["iterations"] = it
         info["rms_last"] = math.sqrt(cost / nres)
         history.append(params.tolist() + [info["rms_last"]])
         steps.append([biggest, lam])
-        if gauss_newton <= 1e-13 * size or cost == 0.0:
+        if (gauss_newton <= 1e-13 * size or cost == 0.0
+                or (flat and gauss_newton <= FLOOR_STEP * size)):
             outcome = OK
             break
     if outcome != RANK_DEFICIENT and nres > ncal:

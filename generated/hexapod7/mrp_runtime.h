@@ -37,6 +37,16 @@
 /* numerical rank of the calibration: singular values above MRP_RANK_TOL times the largest */
 #define MRP_RANK_TOL 1e-9
 #define MRP_MAX_ITER_LIMIT 1000
+/* calibration: the Levenberg-Marquardt damping after a rejected step (and of the first step,
+ * when it does better than the undamped one) is at least MRP_LAMBDA_MIN times the largest
+ * squared singular value of the scaled Jacobian */
+#define MRP_LAMBDA_MIN 1e-6
+/* calibration: the damped first step is tried when the undamped one is more than
+ * MRP_PROBE_RATIO times as long (largest component) */
+#define MRP_PROBE_RATIO 2.0
+/* calibration: converged when the undamped step is below 1e-13 of the largest parameter (or
+ * 1), or below MRP_FLOOR_STEP of it and it no longer lowers the cost (rounding) */
+#define MRP_FLOOR_STEP 1e-8
 
 /* Kernel signatures (generated straight-line code). */
 typedef int (*mrp_closure_jacobian_fn)(const double *x, const double *theta,
