@@ -1775,14 +1775,12 @@ def _calibrate(model, scheme, k, readings, weights, cal, use_driver, params0, ma
         # linear model is poor while the others are still wrong), and the damped steps then
         # crawl back along a curved valley. The damped step is then tried first (probe), its
         # cost kept in `damped`
-        probe = False
+        lam_min = LAMBDA_MIN * smax * smax
+        probe = it == 1 and gauss_newton > PROBE_RATIO * _longest_step(V_l, proj, sv_l, scale_l,
+                                                                       ncal, lam_min)
         damped = _INF
-        if it == 1:
-            lam1 = LAMBDA_MIN * smax * smax
-            probe = gauss_newton > PROBE_RATIO * _longest_step(V_l, proj, sv_l, scale_l, ncal,
-                                                               lam1)
-            if probe:
-                lam = lam1
+        if probe:
+            lam = lam_min
         pl = params.tolist()
         for _tries in range(30):
             step = [0.0] * nq
@@ -1814,13 +1812,12 @@ def _calibrate(model, scheme, k, readings, weights, cal, use_driver, params0, ma
                 cost2 = _seqsum(e2 * e2)
                 if lam == 0.0 and damped < cost2:  # the damped first step does better
                     damped = _INF
-                    lam = LAMBDA_MIN * smax * smax
+                    lam = lam_min
                     continue
                 if biggest <= 1e-13 * size or cost2 <= cost * (1.0 + 1e-9):
                     accepted = True
                     break
-            lam = (lam * 10.0 if lam * 10.0 > LAMBDA_MIN * smax * smax
-                   else LAMBDA_MIN * smax * smax)
+            lam = lam * 10.0 if lam * 10.0 > lam_min else lam_min
         if not accepted:
             break
         # an undamped step that no longer lowers the cost: the rounding floor is reached

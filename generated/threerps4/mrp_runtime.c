@@ -975,7 +975,8 @@ static double mrp_longest_step(const double *V, const double *proj, const double
 
 /* Calibrate the parameters flagged in cal[nparams] from n MRP records (see the robot header):
  * Gauss-Newton with Levenberg-Marquardt damping (after a rejected step, and on the first step
- * when that does better) from params0. `work` holds mrp_calibrate_work_size(md, n, use_driver) doubles, `cols` nparams ints. */
+ * when that does better) from params0. `work` holds mrp_calibrate_work_size(md, n, use_driver)
+ * doubles, `cols` nparams ints. */
 static int mrp_calibrate(const mrp_model *md, double *work, long nwork, int *cols, int n,
     const int *scheme,
     const int *k, const double *readings, const double *weights, const int *cal, int use_driver,
@@ -986,7 +987,7 @@ static int mrp_calibrate(const mrp_model *md, double *work, long nwork, int *col
     const long nmax = (long)n * (1 + (use_driver != 0));
     mrp_ws w;
     double *poses, *poses2, *e, *A, *e2, *A2, *V, *sv, *scale, *trial, *step, *proj;
-    double lam = 0.0, cost, smax, gauss_newton, wmax = 0.0, damped;
+    double lam = 0.0, lam_min, cost, smax, gauss_newton, wmax = 0.0, damped;
     int ncal = 0, r, c, j, it, status, used = 0, failed = -1, flat, probe;
     int result = MRP_NO_CONVERGENCE;
     long q, nres = 0, nres2 = 0;
@@ -1105,14 +1106,11 @@ static int mrp_calibrate(const mrp_model *md, double *work, long nwork, int *col
          * far out (their linear model is poor while the others are still wrong), and the
          * damped steps then crawl back along a curved valley. The damped step is then tried
          * first (probe), its cost kept in `damped` */
-        probe = 0;
+        lam_min = MRP_LAMBDA_MIN * smax * smax;
+        probe = it == 1 && gauss_newton > MRP_PROBE_RATIO * mrp_longest_step(V, proj, sv, scale,
+                                                                             ncal, lam_min);
         damped = HUGE_VAL;
-        if (it == 1) {
-            const double lam1 = MRP_LAMBDA_MIN * smax * smax;
-            probe = gauss_newton > MRP_PROBE_RATIO * mrp_longest_step(V, proj, sv, scale, ncal,
-                                                                      lam1);
-            if (probe) lam = lam1;
-        }
+        if (probe) lam = lam_min;
         for (tries = 0; tries < 30; ++tries) {
             for (j = 0; j < nq; ++j) step[j] = 0.0;
             biggest = 0.0;
@@ -1148,7 +1146,7 @@ static int mrp_calibrate(const mrp_model *md, double *work, long nwork, int *col
                 for (q = 0; q < nres2; ++q) cost2 += e2[q] * e2[q];
                 if (lam == 0.0 && damped < cost2) { /* the damped first step does better */
                     damped = HUGE_VAL;
-                    lam = MRP_LAMBDA_MIN * smax * smax;
+                    lam = lam_min;
                     continue;
                 }
                 if (biggest <= 1e-13 * size || cost2 <= cost * (1.0 + 1e-9)) {
@@ -1156,8 +1154,7 @@ static int mrp_calibrate(const mrp_model *md, double *work, long nwork, int *col
                     break;
                 }
             }
-            lam = lam * 10.0 > MRP_LAMBDA_MIN * smax * smax ? lam * 10.0
-                                                            : MRP_LAMBDA_MIN * smax * smax;
+            lam = lam * 10.0 > lam_min ? lam * 10.0 : lam_min;
         }
         if (!accepted) break;
         /* an undamped step that no longer lowers the cost: the rounding floor is reached */
