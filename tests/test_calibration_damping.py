@@ -1,4 +1,5 @@
-"""The calibration's first step is damped (docs/calibration.md, "Calibration driver").
+"""The calibration tries a damped first step where weak directions dominate the undamped one
+(docs/calibration.md, "Calibration driver").
 
 hexapod7u (U joints with an offset between their axes) has weakly identified directions near
 home: the base heights and the offsets trade (planned sigma of a5z about 9 mm at dx = 1e-5).
@@ -58,15 +59,17 @@ def test_weak_directions_converge_within_the_default_iterations(hexa_u):
     meas = read_measurements(str(TRAIN), robot)
     lib = c_library(pkg)
 
+    def at_start(params):
+        """The C driver's screening and cost at params (max_iter = 0)."""
+        return lib.calibrate(meas.schemes, meas.readings, meas.passive, meas.weights,
+                             params0=params, calibrate=names, max_iter=0)
+
     def cost(params):
         """(sum of squared weighted residuals / records, records used) at params."""
-        c = lib.calibrate(meas.schemes, meas.readings, meas.passive, meas.weights,
-                          params0=params, calibrate=names, max_iter=0)
+        c = at_start(params)
         return c["history"][0][-1] ** 2, c["records_used"]
 
-    c = lib.calibrate(meas.schemes, meas.readings, meas.passive, meas.weights, params0=p,
-                      calibrate=names, max_iter=0)
-    ok = np.flatnonzero(np.asarray(c["record_status"]) == 0)
+    ok = np.flatnonzero(np.asarray(at_start(p)["record_status"]) == 0)
     assert len(ok) == out["records_used"]
     meas = C._subset(meas, ok)  # the records of the estimate, at every move
     at, used = cost(p)
