@@ -9,8 +9,8 @@ per path: build time, generated ops and lines, configuration size, C ns/call (na
 bench/harness_bench.c at -O2, median of 15 runs) of residual+Jacobian, all indicators, one
 indicator with its full gradient, all indicators plus one gradient, and the median C time of
 one MRP solve from Python (mrp_many over a batch of design points, per item), and the Python
-runtime's pose fit per record (fit_pose_many: vectorised, and its scalar path in the same run),
-with the ratio chain / distance.
+runtime's pose fit and MRP solve per record (fit_pose_many and mrp_many: vectorised, and their
+scalar paths in the same run), with the ratio chain / distance.
 """
 
 from __future__ import annotations
@@ -65,6 +65,22 @@ def fit_time(pkg, thetas, batch: bool) -> float:
     return t / len(thetas) * 1e3
 
 
+def mrp_python_time(pkg, dps, guesses, batch: bool) -> float:
+    """Median ms per record of the Python runtime's MRP solve (mrp_many over the design points;
+    batch=False: its scalar path, one record at a time, as before chain robots had a batch
+    indicator gradient)."""
+    rt = import_module(pkg.__name__ + ".mrp_runtime")
+    s = [dp.scheme for dp in dps]
+    k = [pkg.SCHEMES[dp.scheme].passive.index(dp.passive) for dp in dps]
+    th = np.array([dp.theta for dp in dps])
+    g = np.array(guesses)
+    res = rt.mrp_many(pkg.MODEL, s, k, th, guesses=g, batch=batch)
+    assert np.all(res.status == 0), res.status
+    t = statistics.median(timeit.repeat(lambda: rt.mrp_many(pkg.MODEL, s, k, th, guesses=g,
+                                                            batch=batch), number=1, repeat=3))
+    return t / len(dps) * 1e3
+
+
 def one(robot_file: str) -> None:
     tmp = Path(tempfile.mkdtemp())
     os.environ["MRPGEN_CACHE"] = str(tmp / "cache")
@@ -82,9 +98,11 @@ def one(robot_file: str) -> None:
     dist, chain = pkgs["distance"], pkgs["chain"]
     pairs = [(s, k) for s in range(len(dist.SCHEMES)) for k in range(len(dist.SCHEMES[s].passive))]
     dps, _ = design.designs_near_home(dist, robot, pairs, 8, seed=0)
-    t_mrp = {"distance": mrp_time(dist, dps, [dp.pose for dp in dps]),
-             "chain": mrp_time(chain, dps, [chain.c_library().fit_pose(dp.theta)[0]
-                                            for dp in dps])}
+    guesses = {"distance": [dp.pose for dp in dps],
+               "chain": [chain.c_library().fit_pose(dp.theta)[0] for dp in dps]}
+    t_mrp = {path: mrp_time(pkgs[path], dps, guesses[path]) for path in pkgs}
+    t_mrp_py = {(path, b): mrp_python_time(pkgs[path], dps, guesses[path], b) for path in pkgs
+                for b in (True, False)}
     th = np.array([dp.theta for dp in dps])
     t_fit = {(path, b): fit_time(pkgs[path], th, b) for path in pkgs for b in (True, False)}
     print(f"\n{robot.name}: m={robot.m} dof={robot.dof} params={len(robot.parameters)} "
@@ -100,12 +118,12 @@ def one(robot_file: str) -> None:
     a, b = t_mrp["distance"], t_mrp["chain"]
     print(f"  {'one MRP solve C us':26s} {a:10.2f} {b:10.2f} {b / a:10.2f}  ({len(dps)} design "
           "points, mrp_many)")
-    for b, label in ((True, "pose fit Python ms"), (False, "  scalar path ms")):
-        a, c = t_fit["distance", b], t_fit["chain", b]
-        print(f"  {label:26s} {a:10.3g} {c:10.3g} {c / a:10.2f}")
-    print(f"  {'  scalar / vectorised':26s} "
-          f"{t_fit['distance', False] / t_fit['distance', True]:10.2f} "
-          f"{t_fit['chain', False] / t_fit['chain', True]:10.2f}")
+    for t, label in ((t_fit, "pose fit Python ms"), (t_mrp_py, "MRP solve Python ms")):
+        for b, row in ((True, label), (False, "  scalar path ms")):
+            a, c = t["distance", b], t["chain", b]
+            print(f"  {row:26s} {a:10.3g} {c:10.3g} {c / a:10.2f}")
+        print(f"  {'  scalar / vectorised':26s} {t['distance', False] / t['distance', True]:10.2f} "
+              f"{t['chain', False] / t['chain', True]:10.2f}")
 
 
 def main(argv: list[str]) -> None:

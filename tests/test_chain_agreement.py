@@ -168,9 +168,9 @@ def test_forward_kinematics_agrees(pair):
 
 
 def test_fit_pose_batch_is_the_single_fit(pair):
-    """The vectorised pose fit (fit_pose_batch: chain robots have no indicator batch kernel
-    but take it too) is the scalar fit bit for bit, and the C's to rounding; its platform
-    pose is the distance path's fit of the same readings."""
+    """The vectorised pose fit (fit_pose_batch, chain robots too) is the scalar fit bit for
+    bit, and the C's to rounding; its platform pose is the distance path's fit of the same
+    readings."""
     robot, dist, chain, dps, p, _ = pair
     cal = import_module(chain.__name__ + ".calibration")
     rt = import_module(chain.__name__ + ".mrp_runtime")
@@ -191,6 +191,32 @@ def test_fit_pose_batch_is_the_single_fit(pair):
         assert np.abs(d - x[:len(d)]).max() < 1e-10
     poses = np.array([r.x for r in found])
     assert np.abs(X[:, :poses.shape[1]] - poses).max() < 1e-10
+
+
+def test_batch_indicator_gradient_and_mrp_are_the_scalar(pair):
+    """Chain robots have a batch indicator gradient (the runtime's batch adjugate): every
+    subset's F, dF/dz and dF/dparams at the design points' configurations, and the Python MRP
+    solve of the records in lockstep, are the scalar path's to the bit."""
+    robot, dist, chain, dps, p, _ = pair
+    cal = import_module(chain.__name__ + ".calibration")
+    rt = import_module(chain.__name__ + ".mrp_runtime")
+    assert rt.has_batch(cal.MODEL)
+    X = np.array([_complete(chain, dp.theta, p) for dp in dps])
+    X = np.vstack([X, X + np.random.default_rng(2).normal(scale=1e-3, size=X.shape)])
+    P = np.asarray(p, dtype=float)[None, :]
+    for s in range(len(chain.SUBSETS)):
+        F, fx, fp = cal.MODEL.indicator_gradient_batch(s, X, P)
+        for r, x in enumerate(X):
+            f, gx, gp = cal.MODEL.indicator_gradient(s, x.tolist(), P[0].tolist())
+            assert F[r, 0] == f[0] and np.array_equal(fx[r], gx) and np.array_equal(fp[r], gp)
+    s = [dp.scheme for dp in dps]
+    k = [dist.SCHEMES[dp.scheme].passive.index(dp.passive) for dp in dps]
+    T = np.array([dp.theta for dp in dps])
+    a = rt.mrp_many(cal.MODEL, s, k, T, p, X[:len(dps)], batch=True)
+    b = rt.mrp_many(cal.MODEL, s, k, T, p, X[:len(dps)], batch=False)
+    assert np.all(a.status == 0) and np.array_equal(a.status, b.status)
+    for f in ("x", "theta", "dtheta_dparams", "iterations"):
+        assert np.array_equal(getattr(a, f), getattr(b, f)), f
 
 
 def test_calibration_agrees(pair):

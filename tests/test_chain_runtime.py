@@ -115,3 +115,77 @@ def test_subsets_of_a_closure_jacobian():
         rows = list(s) + list(range(m, m + npassive))
         F, _ = rt.subset_det_weights(n, m + npassive, rows, J.ravel().tolist())
         assert abs(F - np.linalg.det(J[rows])) < 1e-12
+
+
+def _same(a, b) -> bool:
+    """Equal bit for bit: the same nan positions, and elsewhere equal values of equal sign."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    nan = np.isnan(a)
+    return (a.shape == b.shape and np.array_equal(nan, np.isnan(b))
+            and np.array_equal(a[~nan], b[~nan])
+            and np.array_equal(np.signbit(a[~nan]), np.signbit(b[~nan])))
+
+
+def hard_batches(seed: int = 7):
+    """(n, A (B, n * n)) batches whose rows need different pivots: random, small integers (ties
+    in the pivot search), rank n - 1 and n - 2, all zero, a nan (one at a_00), an inf, near
+    underflow."""
+    rng = np.random.default_rng(seed)
+    for n in (1, 2, 3, 5, 9):
+        rows = []
+        for kind in range(8):
+            for rep in range(3):
+                a = rng.normal(size=(n, n))
+                if kind == 1:
+                    a = rng.integers(-2, 3, size=(n, n)).astype(float)
+                if kind == 2 and n >= 2:
+                    a[-1] = 0.5 * a[0] - a[1 % n]
+                if kind == 3 and n >= 3:
+                    a[-1], a[-2] = a[0], 2.0 * a[1]
+                if kind == 4:
+                    a[:] = 0.0
+                if kind == 5:  # the first on the diagonal: a nan pivot candidate
+                    a[(0, 0) if rep == 0 else (rng.integers(n), rng.integers(n))] = np.nan
+                if kind == 6:
+                    a[rng.integers(n), rng.integers(n)] = -np.inf
+                if kind == 7:
+                    a *= 1e-300
+                rows.append(a.ravel())
+        yield n, np.array(rows)[rng.permutation(len(rows))]
+
+
+def test_batch_adjugate_is_the_scalar_bit_for_bit():
+    """adjugate_batch / subset_det_weights_batch (the chain robots' batch indicator gradient,
+    which the Python MRP solve and calibration run records through) give every row what the
+    scalar functions give it, to the bit, singular and non-finite rows included."""
+    count = 0
+    for n, A in hard_batches():
+        F, adj = rt.adjugate_batch(n, A)
+        for r, a in enumerate(A):
+            f, ad = rt.adjugate(n, a.tolist())
+            assert _same([f], F[r:r + 1]) and _same(ad, adj[r]), (n, r)
+            count += 1
+    assert count == 5 * 24
+    for n, nrows, rows, J in cases(2):
+        Jb = np.stack([J.ravel(), 2.0 * J.ravel(), np.zeros(J.size)])
+        F, W = rt.subset_det_weights_batch(n, nrows, rows, Jb)
+        for r, Jr in enumerate(Jb):
+            f, w = rt.subset_det_weights(n, nrows, rows, Jr.tolist())
+            assert _same([f], F[r:r + 1]) and _same(w, W[r]), (n, r)
+
+
+def test_batch_solve_is_the_scalar_bit_for_bit():
+    """The batch Newton solve (_solve_b, every row below the pivot eliminated at once) against
+    the scalar _solve: the same SINGULAR rows, the same solutions to the bit."""
+    for n, A in hard_batches(8):
+        B = len(A)
+        b = np.random.default_rng(n).normal(size=(B, n, 2))
+        a2, b2 = A.reshape(B, n, n).copy(), b.copy()
+        with np.errstate(all="ignore"):  # as its callers: the zero and non-finite rows
+            ok = rt._solve_b(a2, b2)
+        for r in range(B):
+            x = b[r].ravel().tolist()
+            status = rt._solve(n, A[r].tolist(), x, 2)
+            assert (status == rt.OK) == ok[r], (n, r)
+            if ok[r]:
+                assert _same(x, b2[r].ravel()), (n, r)

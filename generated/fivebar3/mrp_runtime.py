@@ -427,6 +427,87 @@ def adjugate(n, a):
     return sign * det, adj
 
 
+def adjugate_batch(n, a):
+    """adjugate(n, row) of every row of a (B, n * n): (det (B,), adj (B, n * n)), bit for bit.
+    The same operations in the same order, vectorised over the batch: each row picks its own
+    pivots (the first largest |entry| in row-major order; nan never), and every sum runs over
+    the same terms, in the same order, as the scalar loops (a masked term is skipped, not
+    added as a zero)."""
+    a = np.array(a, dtype=float).reshape(-1, n, n)
+    B = a.shape[0]
+    b = np.arange(B)
+    pr = np.tile(np.arange(n), (B, 1))
+    pc = pr.copy()
+    sign = np.ones(B)
+    det = np.ones(B)
+    dead = np.zeros(B, dtype=bool)  # a zero pivot before the last: (0.0, zeros)
+    with np.errstate(all="ignore"):
+        for k in range(n):
+            v = np.abs(a[:, k:, k:]).reshape(B, -1)
+            idx = np.argmax(np.where(np.isnan(v), -1.0, v), axis=1)
+            bi, bj = k + idx // (n - k), k + idx % (n - k)
+            row = a[b, k, :].copy()
+            a[b, k, :] = a[b, bi, :]
+            a[b, bi, :] = row
+            t = pr[b, k].copy()
+            pr[b, k] = pr[b, bi]
+            pr[b, bi] = t
+            col = a[b, :, k].copy()
+            a[b, :, k] = a[b, :, bj]
+            a[b, :, bj] = col
+            t = pc[b, k].copy()
+            pc[b, k] = pc[b, bj]
+            pc[b, bj] = t
+            sign = np.where(bi != k, -sign, sign)
+            sign = np.where(bj != k, -sign, sign)
+            piv = a[:, k, k].copy()
+            det = det * piv
+            if k == n - 1:
+                break
+            dead |= piv == 0.0
+            f = a[:, k + 1:, k] / piv[:, None]
+            a[:, k + 1:, k] = f
+            a[:, k + 1:, k + 1:] -= f[:, :, None] * a[:, k, None, k + 1:]
+        diag = np.diagonal(a, axis1=1, axis2=2).copy()
+        V = np.zeros((B, n, n))
+        for j in range(n):
+            prod = np.ones(B)
+            for k in range(n):
+                if k != j:
+                    prod = prod * diag[:, k]
+            V[:, j, j] = prod
+        for i in range(n - 2, -1, -1):  # V[i, j] for every j > i, from the rows below
+            js = np.arange(i + 1, n)
+            acc = np.zeros((B, n - i - 1))
+            for k in range(i + 1, n):
+                acc = np.where(k <= js, acc + a[:, i, k, None] * V[:, k, i + 1:], acc)
+            V[:, i, i + 1:] = -acc / a[:, i, i, None]
+        W = np.broadcast_to(np.eye(n), (B, n, n)).copy()
+        for i in range(1, n):  # W[i, j] for every j < i, from the rows above
+            js = np.arange(i)
+            acc = np.zeros((B, i))
+            for k in range(i):
+                acc = np.where(k >= js, acc + a[:, i, k, None] * W[:, k, :i], acc)
+            W[:, i, :i] = -acc
+        acc = np.zeros((B, n, n))
+        for k in range(n):
+            acc = acc + V[:, :, k, None] * W[:, None, k, :]
+    adj = np.empty((B, n, n))
+    adj[b[:, None, None], pc[:, :, None], pr[:, None, :]] = sign[:, None, None] * acc
+    adj[dead] = 0.0
+    return np.where(dead, 0.0, sign * det), adj.reshape(B, n * n)
+
+
+def subset_det_weights_batch(n, nrows, rows, J):
+    """subset_det_weights of every row of J (B, nrows * n): (F (B,), W (B, nrows * n))."""
+    J = np.asarray(J, dtype=float)
+    F, adj = adjugate_batch(n, J[:, [rows[i] * n + j for i in range(n) for j in range(n)]])
+    W = np.zeros((J.shape[0], nrows * n))
+    for i in range(n):
+        W[:, rows[i] * n:(rows[i] + 1) * n] = adj[:, i::n]
+    return F, W
+
+
 def subset_det_weights(n, nrows, rows, J):
     """(F, W) as mrp_subset_det_weights: F = det of the rows `rows` of J (nrows x n, flat) and
     the weights W (flat nrows x n, zero off the rows) with W[rows[i]][j] = adj[j][i]."""
@@ -1148,13 +1229,11 @@ def _solve_b(a, b):
     ok &= (scale > 0.0) & np.isfinite(scale)
     rows = np.arange(B)
     for k in range(n):
-        p = np.full(B, k)
-        best = np.abs(a[:, k, k])
-        for i in range(k + 1, n):
-            v = np.abs(a[:, i, k])
-            gt = v > best
-            best = np.where(gt, v, best)
-            p = np.where(gt, i, p)
+        # the first row of the largest |a_ik|, i >= k (nan never beats; a nan a_kk stays)
+        v = np.abs(a[:, k:, k])
+        p = k + np.argmax(np.where(np.isnan(v), -1.0, v), axis=1)
+        p = np.where(np.isnan(v[:, 0]), k, p)
+        best = np.abs(a[rows, p, k])
         ok &= best > 1e-13 * scale
         sw = p != k
         if sw.any():
@@ -1162,10 +1241,10 @@ def _solve_b(a, b):
             a[r, k], a[r, q] = a[r, q].copy(), a[r, k].copy()
             b[r, k], b[r, q] = b[r, q].copy(), b[r, k].copy()
         piv = a[:, k, k].copy()
-        for i in range(k + 1, n):
-            f = (a[:, i, k] / piv)[:, None]
-            a[:, i, k:] -= f * a[:, k, k:]
-            b[:, i, :] -= f * b[:, k, :]
+        # every row below at once: each reads only row k, as the scalar row loop
+        f = (a[:, k + 1:, k] / piv[:, None])[:, :, None]
+        a[:, k + 1:, k:] -= f * a[:, k, None, k:]
+        b[:, k + 1:, :] -= f * b[:, k, None, :]
     for k in range(n - 1, -1, -1):
         s = b[:, k, :].copy()
         for j in range(k + 1, n):
@@ -1454,8 +1533,8 @@ def fit_pose_many(model, thetas, params=None, guess=None, *, batch=None, chunk=N
     T = _rows(thetas, B, d.m, "thetas")
     P = _params_or_nominal(model, params, d.nparams)
     g = _vector(model.HOME if guess is None else guess, d.npose, "guess")
-    # the pose fit needs the closure kernel only: chain robots (no indicator_gradient_batch)
-    # take the vectorised path too
+    # the pose fit needs the closure kernel only (a model without the indicator batch kernel
+    # takes the vectorised path too)
     return _fit_pose_many(model, d, T, P, g,
                           _use_batch(model, batch, ("closure_and_jacobian_batch",)), chunk)
 
