@@ -472,7 +472,7 @@ def parser() -> argparse.ArgumentParser:
                    help="calibration driver: the generated Python module or the compiled C "
                    "(the same estimate; default python)")
     c.add_argument("--max-iter", type=_int_in(0, 1000), default=20,
-                   help="Gauss-Newton iterations at most (0..1000)")
+                   help="Gauss-Newton iterations at most (0..1000, default 20)")
     c.add_argument("--dx", type=_finite(0.0), help="encoder resolution [m]: per-record "
                    "residuals in units of dx (default: metres); without --noise also the "
                    "noise model, sigma = dx/sqrt(12) on every reading")
@@ -530,7 +530,8 @@ def parser() -> argparse.ArgumentParser:
                     "(held-out check points for calibrate --validate: the third of the MRPs "
                     "designed near home whose readings' noise moves the prediction least), "
                     "grid, circle (the paper's 4RPR sets) or a CSV file of points x,y[,z] "
-                    "(default: grid for the 4RPR with its default schemes, else design)")
+                    "(default: grid for the 4RPR with its default schemes and no --mrps, else "
+                    "design)")
     sm.add_argument("--scheme", action="append", help="scheme label or index, repeatable "
                     "(default: the paper's two schemes for the 4RPR, every scheme otherwise)")
     sm.add_argument("--watch", action="append", metavar="NAME", help="measure only this "
@@ -539,7 +540,8 @@ def parser() -> argparse.ArgumentParser:
     sm.add_argument("--mrps", type=_int_in(1, 100_000), help="--points design/check: MRPs "
                     "in all (design: round robin over the schemes and watched actuators; "
                     f"default 4 each; at most {MAX_NEAR_HOME} designed, check: 3 per MRP)")
-    sm.add_argument("--dx", type=_finite(0.0), default=0.0, help="encoder resolution [m]")
+    sm.add_argument("--dx", type=_finite(0.0), default=0.0,
+                    help="encoder resolution [m] (default 0: exact encoders)")
     sm.add_argument("--noise", type=_finite(0.0), default=0.0, help="Gaussian encoder noise sigma")
     sm.add_argument("--offset", action="append", metavar="NAME=VALUE",
                     help="encoder zero offset of an actuator")
@@ -553,7 +555,7 @@ def parser() -> argparse.ArgumentParser:
     sm.add_argument("--check", action="store_true", help="--design: measure the plan's "
                     "check points (`mrpgen plan --check N`) instead of its MRPs")
     sm.add_argument("--method", choices=("sweep", "events"), default="sweep",
-                    help="dense driver sweep, or its exact limit (faster)")
+                    help="dense driver sweep (the default), or its exact limit (faster)")
     sm.add_argument("--seed", type=_int_in(0, 2**32 - 1), default=0, help="seed of the "
                     "plant's signs, the design sampler and the encoder phases")
     sm.add_argument("-o", "--output", required=True, help="measurement CSV (the plant goes "
@@ -572,9 +574,11 @@ def parser() -> argparse.ArgumentParser:
     pl.add_argument("--parameters", metavar="A,B,...", help="parameters to calibrate "
                     "(default: those the robot file marks)")
     pl.add_argument("--dx", type=_finite(0.0), default=1e-4, help="encoder resolution [m] "
-                    "(noise dx/sqrt(12) on every reading; the sweeps must fit at this dx)")
+                    "(default 1e-4; noise dx/sqrt(12) on every reading; the sweeps must fit at "
+                    "this dx)")
     pl.add_argument("--criterion", choices=("D", "A", "E"), default="A",
-                    help="D: log det, A: trace, E: largest eigenvalue of the covariance")
+                    help="D: log det, A: trace (the default), E: largest eigenvalue of the "
+                    "covariance")
     pl.add_argument("--grid", type=_int_in(2, 50), help="candidate points per axis of the "
                     "passive platform point, planar robots (default 21)")
     pl.add_argument("--processes", type=_int_in(1, 1024), help="worker processes for the "
@@ -601,7 +605,7 @@ def parser() -> argparse.ArgumentParser:
     f4.add_argument("--trials", type=_int_in(0, 100_000), default=0, help="random encoder "
                     "phases for the final-error study (0: skip; the docs use 100)")
     f4.add_argument("--dx", type=_finite(0.0), default=1e-4,
-                    help="encoder resolution of the study")
+                    help="encoder resolution of the study [m] (default 1e-4)")
     f4.add_argument("--seed", type=_int_in(0, 2**32 - 1), default=0,
                     help="seed of the study's encoder phases")
     f4.add_argument("-g", "--generated", help="generated folder (default generated/<robot>)")

@@ -36,3 +36,14 @@ def test_build_and_verify_json(tmp_path, capsys):
                      "--samples", "3", "--json"]) == 0
     rep = json.loads(capsys.readouterr().out)
     assert rep["ok"] and rep["errors"]["fk vs pinocchio fk"]["c"] < 1e-10
+
+
+@pytest.mark.parametrize("name", sorted(_subcommands()))
+def test_every_nonzero_default_is_stated_in_the_help(name):
+    """An option whose default is a value other than off / 0 / None says which in its help
+    (`--help` is what a user reads; the docs quote these defaults)."""
+    sub = _subcommands()[name]
+    silent = [a.option_strings for a in sub._actions
+              if a.option_strings and not isinstance(a, argparse._HelpAction)
+              and a.default not in (None, False, 0, 0.0) and "default" not in (a.help or "")]
+    assert not silent, f"{name}: options whose help does not state the default: {silent}"
