@@ -337,7 +337,7 @@ def mobility_rank(robot: RobotDescription, pose, theta, params=None) -> tuple[in
 
 #: A delta-subset of legs whose normalised smallest singular value at the home pose is below
 #: this is reported as nearly singular (docs/robot-format.md §10): its indicator and its forward
-#: kinematics are ill conditioned there (robots/ and tests/data/: >= 0.0128, fivebar3).
+#: kinematics are ill conditioned there (robots/ and tests/data/: >= 0.020, decapod10).
 NEAR_SINGULAR = 0.01
 #: At most this many nearly singular subsets are named one per line; the rest are counted.
 MAX_SUBSET_WARNINGS = 5
