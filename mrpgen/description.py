@@ -357,9 +357,14 @@ def subset_conditioning(robot: RobotDescription, pose=None, theta=None,
     the closure rows with angular columns divided by the characteristic length, each row scaled
     to unit length, smallest singular value of the subset's delta x delta block (1: orthogonal
     rows; 0: singular). A lower-mobility robot's blocks are [rows of S; passive constraint
-    rows], pose dimension square."""
+    rows], pose dimension square. Distance legs only: a robot with chain legs has its indicator
+    det[E_S; Phi_z] and its warnings from chain_subset_warnings."""
     from itertools import combinations
 
+    if robot.chains:
+        raise ValueError(f"subset_conditioning: {robot.name} has chain legs; their subsets' "
+                         "conditioning is chain_subset_warnings(robot, phi_z) (docs/"
+                         "robot-format.md §5.2)")
     pose = robot.home_pose if pose is None else pose
     theta = robot.home_theta if theta is None else theta
     rows = np.vstack([closure_rows(robot, pose, theta, params),

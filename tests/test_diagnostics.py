@@ -9,6 +9,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 from conftest import ROBOT_FILES, ROOT
 from test_verify_engines import _Pkg
 
@@ -32,6 +33,14 @@ def test_library_robots_load_without_warnings():
         assert robot.warnings == (), (path.name, robot.warnings)
         worst = min(s for _, s in D.subset_conditioning(robot))
         assert worst >= D.NEAR_SINGULAR, path.name
+
+
+def test_subset_conditioning_of_a_chain_robot_is_a_clear_error():
+    """Chain legs have no distance rows: a ValueError naming the robot and the chain function,
+    not an AttributeError from inside the expression evaluator."""
+    robot = D.load(ROOT / "tests" / "data" / "hexapod7u.yaml")
+    with pytest.raises(ValueError, match="hexapod7u has chain legs.*chain_subset_warnings"):
+        D.subset_conditioning(robot)
 
 
 def test_nearly_singular_subset_is_warned(tmp_path):
