@@ -627,7 +627,11 @@ def parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Run a command; every failure is one line on stderr: exit 2 for bad input or an
     environment problem (files, compiler), 3 for an internal error (a bug: please report)."""
-    args = parser().parse_args(argv)
+    top = parser()
+    args, extra = top.parse_known_args(argv)
+    if extra:  # named by the subcommand's parser: its usage is the one to read
+        sub = next(a for a in top._actions if isinstance(a, argparse._SubParsersAction))
+        sub.choices[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
     try:
         return args.func(args)
     except MrpgenError as exc:

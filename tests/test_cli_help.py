@@ -47,3 +47,14 @@ def test_every_nonzero_default_is_stated_in_the_help(name):
               if a.option_strings and not isinstance(a, argparse._HelpAction)
               and a.default not in (None, False, 0, 0.0) and "default" not in (a.help or "")]
     assert not silent, f"{name}: options whose help does not state the default: {silent}"
+
+
+def test_an_unknown_option_is_named_with_its_subcommand(capsys):
+    """`mrpgen verify ROBOT --bogus` points at `mrpgen verify --help`, where the options are
+    (argparse's top-level parser alone said `mrpgen: unrecognized arguments`)."""
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["verify", str(ROOT / "robots" / "4rpr.yaml"), "--bogus", "7"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert err == ("mrpgen: error: mrpgen verify: unrecognized arguments: --bogus 7 "
+                   "(see mrpgen verify --help)\n")
