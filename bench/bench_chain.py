@@ -15,6 +15,7 @@ with the ratio chain / distance.
 
 from __future__ import annotations
 
+import argparse
 import os
 import statistics
 import sys
@@ -109,7 +110,11 @@ def one(robot_file: str) -> None:
 
 
 def main(argv: list[str]) -> None:
-    for f in argv or ["robots/4rpr.yaml", "robots/hexapod7.yaml", "robots/3rps4.yaml"]:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("robots", nargs="*", default=["robots/4rpr.yaml", "robots/hexapod7.yaml",
+                                                  "robots/3rps4.yaml"],
+                    help="robot files with distance legs (default: 4RPR, hexapod7, 3rps4)")
+    for f in ap.parse_args(argv).robots:
         one(f)
 
 
