@@ -291,8 +291,10 @@ def verify(robot_path: str, generated: str | None, samples: int, seed: int,
         print(f"mrpgen: warning: {robot.path}: {w}", file=sys.stderr)
     try:
         pkg = load_generated(robot, generated)
-    except MrpgenError as exc:
-        print(exc)
+    except MrpgenError as exc:  # no package to compare (missing or stale): a failed verify
+        print(json.dumps({"robot": robot.name, "samples": samples, "seed": seed,
+                          "error": str(exc), "failures": [str(exc)], "ok": False}, indent=1)
+              if as_json else exc)
         return 1
     rep = compare(robot, pkg, samples, seed)
     fails = rep.failures()

@@ -58,3 +58,13 @@ def test_an_unknown_option_is_named_with_its_subcommand(capsys):
     err = capsys.readouterr().err
     assert err == ("mrpgen: error: mrpgen verify: unrecognized arguments: --bogus 7 "
                    "(see mrpgen verify --help)\n")
+
+
+def test_verify_json_of_a_stale_package_is_json(capsys):
+    """`verify --json` on a package it cannot compare (stale here) still prints JSON: the
+    failure, ok false, exit 1 (the text form prints the one-line reason, as before)."""
+    assert cli.main(["verify", str(ROOT / "robots" / "4rpr.yaml"), "-g",
+                     str(ROOT / "generated" / "hexapod7"), "--samples", "2", "--json"]) == 1
+    rep = json.loads(capsys.readouterr().out)
+    assert rep["ok"] is False and rep["robot"] == "fourrpr"
+    assert "is stale" in rep["error"] and rep["failures"] == [rep["error"]]
