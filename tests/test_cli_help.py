@@ -36,3 +36,35 @@ def test_build_and_verify_json(tmp_path, capsys):
                      "--samples", "3", "--json"]) == 0
     rep = json.loads(capsys.readouterr().out)
     assert rep["ok"] and rep["errors"]["fk vs pinocchio fk"]["c"] < 1e-10
+
+
+@pytest.mark.parametrize("name", sorted(_subcommands()))
+def test_every_nonzero_default_is_stated_in_the_help(name):
+    """An option whose default is a value other than off / 0 / None says which in its help
+    (`--help` is what a user reads; the docs quote these defaults)."""
+    sub = _subcommands()[name]
+    silent = [a.option_strings for a in sub._actions
+              if a.option_strings and not isinstance(a, argparse._HelpAction)
+              and a.default not in (None, False, 0, 0.0) and "default" not in (a.help or "")]
+    assert not silent, f"{name}: options whose help does not state the default: {silent}"
+
+
+def test_an_unknown_option_is_named_with_its_subcommand(capsys):
+    """`mrpgen verify ROBOT --bogus` points at `mrpgen verify --help`, where the options are
+    (argparse's top-level parser alone said `mrpgen: unrecognized arguments`)."""
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["verify", str(ROOT / "robots" / "4rpr.yaml"), "--bogus", "7"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert err == ("mrpgen: error: mrpgen verify: unrecognized arguments: --bogus 7 "
+                   "(see mrpgen verify --help)\n")
+
+
+def test_verify_json_of_a_stale_package_is_json(capsys):
+    """`verify --json` on a package it cannot compare (stale here) still prints JSON: the
+    failure, ok false, exit 1 (the text form prints the one-line reason, as before)."""
+    assert cli.main(["verify", str(ROOT / "robots" / "4rpr.yaml"), "-g",
+                     str(ROOT / "generated" / "hexapod7"), "--samples", "2", "--json"]) == 1
+    rep = json.loads(capsys.readouterr().out)
+    assert rep["ok"] is False and rep["robot"] == "fourrpr"
+    assert "is stale" in rep["error"] and rep["failures"] == [rep["error"]]
