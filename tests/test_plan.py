@@ -10,9 +10,11 @@ import pytest
 from conftest import ROOT
 
 import generated.fourrpr as pkg
+import generated.fourrpr.calibration as cal
 from mrpgen import description
 from mrpgen import identify as ident
 from mrpgen.cli import main
+from mrpgen.experiments import design as D
 from mrpgen.experiments import fig4
 from mrpgen.experiments import plan as PL
 
@@ -46,6 +48,10 @@ def test_plan_is_feasible(robot, planned):
         res = pkg.mrp(s, theta, pt["guess"], pkg.NOMINAL, 0)
         assert res.status == pkg.OK
         assert np.abs(res.theta - theta).max() < 1e-9  # the generated code finds it again
+        x0, status = cal.fit_pose(theta)  # and so does the driver, from the readings alone
+        again = pkg.mrp(s, theta, x0, pkg.NOMINAL, 0)
+        assert status == pkg.OK and again.status == pkg.OK
+        assert np.abs(again.x - res.x).max() < 1e-9
         assert np.all((res.theta >= lo + PL.STROKE_MARGIN) & (res.theta <= hi - PL.STROKE_MARGIN))
         assert pt["driver_indicator"] >= 0.1 and pt["driver"] == pkg.ACTUATORS[sc.driver]
         assert pt["driver_from"] < theta[sc.driver] < pt["driver_to"]
@@ -102,6 +108,29 @@ def test_candidates_do_not_depend_on_the_process_pool(robot):
         [(p.scheme, p.passive, tuple(p.P)) for p in two.points]
     assert np.array_equal(one.J, two.J) and np.array_equal(one.v, two.v)
     assert [p.clearance for p in one.points] == [p.clearance for p in two.points]
+
+
+def test_candidates_are_found_again_from_their_readings(robot):
+    """A design point near the base edge (scheme 2, passive platform point (0.01, 0.466)):
+    every acceptance test passes, but from its readings alone the driver's pose fit from home
+    ends in another minimum (closure residual ~5e-3) and no model MRP is found, so calibration
+    would exclude its record. It is neither a candidate nor a refined point; its neighbour at
+    (0.02, 0.466) is both."""
+    P_bad, P_good = np.array([0.01, 0.466]), np.array([0.02, 0.466])
+    dps = [D.design_point(pkg, robot, 2, P, k=0, dx=DX) for P in (P_bad, P_good)]
+    assert all(dp.ok and PL._inside(dp.theta, PL.inner_strokes(robot, pkg)) for dp in dps)
+    x0, _ = cal.fit_pose(dps[0].theta)
+    assert pkg.mrp(2, dps[0].theta, x0, pkg.NOMINAL, 0).status != pkg.OK
+    PL._PAIR_JOB.update(pkg=pkg, robot=robot, points=[P_bad, P_good], dx=DX,
+                        eta=D.MIN_DRIVER_INDICATOR, strokes=PL.inner_strokes(robot, pkg))
+    try:
+        kept = PL._pair_candidates((2, 0))
+    finally:
+        PL._PAIR_JOB.clear()
+    assert len(kept) == 1 and np.abs(kept[0].pose - dps[1].pose).max() < 1e-12
+    assert PL.redesign(robot, pkg, dps[0], 0, dps[0].pose, DX) is None
+    again = PL.redesign(robot, pkg, dps[1], 0, dps[1].pose, DX)
+    assert again is not None and np.abs(again.pose - dps[1].pose).max() < 1e-9
 
 
 def test_simulate_design_runs_the_plan(planned, tmp_path, capsys):

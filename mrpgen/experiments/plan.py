@@ -2,7 +2,8 @@
 
 1. Candidates: the design points of :mod:`mrpgen.experiments.design` (every acceptance test:
    strokes, driver away from its own reversal and from singular poses, branch, clearance for a
-   sweep at the encoder's dx; readings STROKE_MARGIN inside the strokes) of every scheme and
+   sweep at the encoder's dx; readings STROKE_MARGIN inside the strokes; found again from the
+   readings alone, as the calibration driver locates its model MRP) of every scheme and
    passive actuator; planar robots: the passive platform point on a grid over the inner 96 %
    of the base's bounding box (the (scheme, passive) pairs shared out over a process pool; the
    result does not depend on its size);
@@ -113,13 +114,16 @@ _PAIR_JOB: dict = {}  # what the workers of ``candidates`` share (inherited by f
 
 
 def _pair_candidates(pair: tuple[int, int]) -> list:
-    """The accepted design points of one (scheme, passive) pair over the grid."""
+    """The accepted design points of one (scheme, passive) pair over the grid: inside the
+    inner strokes, and found again from their readings alone (the calibration driver's pose fit
+    from home, then its MRP Newton; near the base edge the fit can end in another minimum)."""
     job, (s, k) = _PAIR_JOB, pair
     out = []
     for P in job["points"]:
         dp = D.design_point(job["pkg"], job["robot"], s, P, k=k, dx=job["dx"],
                             min_driver_indicator=job["eta"])
-        if dp.ok and _inside(dp.theta, job["strokes"]):
+        if (dp.ok and _inside(dp.theta, job["strokes"])
+                and D._found_again(job["pkg"], job["pkg"], dp, k)):
             out.append(dp)
     return out
 
@@ -337,10 +341,9 @@ def _min_driver_indicator(robot) -> float:
 def redesign(robot, pkg, dp, k: int, x, dx: float):
     """The design point of ``dp``'s scheme and passive actuator at the moved pose x, with the
     candidates' acceptance tests (``design.design_point`` at the passive leg's platform point,
-    guess x; spatial robots also found again from the readings alone, as
-    ``design.designs_near_home``), or None when a test fails or the MRP is more than
-    REDESIGN_TOL from x (IPOPT stopped at its iteration limit leaves F_S(x) ~ 1e-6, not 0:
-    the design point is the exact MRP next to x)."""
+    guess x; found again from the readings alone, as the candidates), or None when a test
+    fails or the MRP is more than REDESIGN_TOL from x (IPOPT stopped at its iteration limit
+    leaves F_S(x) ~ 1e-6, not 0: the design point is the exact MRP next to x)."""
     spatial = robot.space == "spatial"
     fast = D.fast_package(pkg) if spatial else pkg
     P = D._platform_point(robot, pkg.SCHEMES[dp.scheme].passive[k], np.asarray(x, float))
@@ -350,7 +353,7 @@ def redesign(robot, pkg, dp, k: int, x, dx: float):
     if not dq.ok or np.abs(dq.pose - x).max() >= REDESIGN_TOL \
             or not _inside(dq.theta, inner_strokes(robot, pkg)):
         return None
-    if spatial and not D._found_again(fast, pkg, dq, k):
+    if not D._found_again(fast, pkg, dq, k):
         return None
     return dq
 
