@@ -85,7 +85,10 @@ def markers(folder: Path) -> list[str]:
 
 def env_for(cache: Path) -> dict[str, str]:
     env = {k: v for k, v in os.environ.items() if not k.startswith(("MRPGEN_", "PYTHON"))}
-    env.update(MRPGEN_CACHE=str(cache), PYTHONDONTWRITEBYTECODE="1", MPLBACKEND="Agg",
+    # PYTHONPATH: the mrpgen of this checkout. A case runs in its own folder, so without it
+    # the venv's editable install is imported, which in a git worktree is another checkout's.
+    env.update(MRPGEN_CACHE=str(cache), PYTHONPATH=str(ROOT), PYTHONDONTWRITEBYTECODE="1",
+               MPLBACKEND="Agg",
                ASAN_OPTIONS="abort_on_error=0:detect_leaks=1:allocator_may_return_null=1:"
                             "hard_rss_limit_mb=3000",
                UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1")
