@@ -20,6 +20,10 @@ RELOCATE_ROUNDS = 3  # at most this many re-runs of the driver from its own esti
 RELOCATE_TOL = 1e-9  # an estimate moved by less (relative, max over parameters) is unchanged
 
 
+#: largest reading noise [m] --noise takes (cli.MAX_NOISE): squares of 1e155 overflow
+MAX_NOISE = 1.0
+
+
 def parse_noise(text: str) -> dict:
     """``--noise``: one standard deviation [m] for every reading (``2e-5``), or ``kind=value``
     items for the kinds locked, driver, passive, comma-separated, optionally with a plain
@@ -36,9 +40,9 @@ def parse_noise(text: str) -> dict:
             v = float(value)
         except ValueError:
             v = float("nan")
-        if not np.isfinite(v) or v < 0:
-            raise MrpgenError(f"--noise: {item[:40]!r}: expected a finite number >= 0 [m] "
-                              "or kind=value")
+        if not 0 <= v <= MAX_NOISE:
+            raise MrpgenError(f"--noise: {item[:40]!r}: expected a number in [0, "
+                              f"{MAX_NOISE:g}] [m] or kind=value")
         if kind is None:
             if default is not None:
                 raise MrpgenError("--noise: more than one plain value")

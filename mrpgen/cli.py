@@ -63,18 +63,35 @@ def cmd_schemes(args) -> int:
     return 0
 
 
+#: largest magnitude of a NAME=VALUE number (a reading, offset or parameter value): the robot
+#: file's literal bound (expr.MAX_LITERAL); beyond it the plant and the solvers overflow
+MAX_ASSIGNED = 1e15
+
+
 def _assignments(items: list[str], what: str, allowed: tuple[str, ...]) -> dict[str, float]:
+    """``--lock/--param/--offset/--true NAME=VALUE`` items: each NAME once, finite values."""
     out = {}
     for item in items or []:
         name, sep, value = item.partition("=")
         if not sep or name not in allowed:
             raise MrpgenError(f"{what} {item!r}: expected NAME=VALUE with NAME one of "
                               f"{', '.join(allowed)}")
+        if name in out:
+            raise MrpgenError(f"{what} {item!r}: {name} given twice")
         try:
-            out[name] = float(value)
+            v = float(value)
         except ValueError:
             raise MrpgenError(f"{what} {item!r}: {value!r} is not a number") from None
+        if not abs(v) <= MAX_ASSIGNED:
+            raise MrpgenError(f"{what} {item!r}: expected a finite number of magnitude at "
+                              f"most {MAX_ASSIGNED:g}")
+        out[name] = v
     return out
+
+
+def _names(text: str | None) -> list[str] | None:
+    """``--parameters A,B``: the names in order, each once (as ``calibrate --calibrate``)."""
+    return list(dict.fromkeys(text.split(","))) if text else None
 
 
 def _generated(robot, folder: str | None):
@@ -187,7 +204,7 @@ def cmd_identify(args) -> int:
         rec = ident.candidate_records(robot, pkg, args.per_scheme, args.seed)
     if args.save_design:
         ident.write_design(pkg, rec, args.save_design)
-    names = args.parameters.split(",") if args.parameters else None
+    names = _names(args.parameters)
     out = ident.analyse(robot, pkg, rec, names, args.noise, args.dx, args.rank_tol)
     if args.plot:
         ident.plot(out, args.plot)
@@ -291,7 +308,7 @@ def cmd_plan(args) -> int:
 
     robot = load(args.robot)
     pkg = _generated(robot, args.generated)
-    names = args.parameters.split(",") if args.parameters else None
+    names = _names(args.parameters)
     _plan_bounds(args, robot, pkg)
     log = None if args.json else (lambda text: print(f"  {text}", file=sys.stderr))
     out = plan.plan(robot, pkg, args.mrps, names, args.dx, args.criterion, args.seed,
@@ -413,18 +430,77 @@ def _int_in(lo: int, hi: int):
     return parse
 
 
-def _finite(minimum: float | None = None):
+def _finite(minimum: float | None = None, maximum: float | None = None):
     def parse(text: str) -> float:
         try:
             value = float(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{text[:40]!r} is not a number") from None
         if not math.isfinite(value) or (minimum is not None and value < minimum):
-            bound = "" if minimum is None else f" number >= {minimum:g}"
-            raise argparse.ArgumentTypeError(f"{text[:40]!r} is not a finite{bound}")
+            bound = "" if minimum is None else f" >= {minimum:g}"
+            raise argparse.ArgumentTypeError(f"{text[:40]!r} is not a finite number{bound}")
+        if maximum is not None and value > maximum:
+            raise argparse.ArgumentTypeError(f"{text[:40]!r} is larger than {maximum:g}")
         return value
     parse.__name__ = "number"
     return parse
+
+
+#: largest encoder resolution or reading noise [m] an option takes (calibrate.MAX_NOISE): no
+#: encoder is that coarse, and squares of 1e155 overflow
+MAX_NOISE = 1.0
+_noise = _finite(0.0, MAX_NOISE)
+
+
+def _figure(text: str) -> str:
+    """``--plot/--map FILE``: a file name whose suffix names a figure format Matplotlib writes
+    (it would append .png to any other name, or to a folder's), in a folder that exists;
+    checked before the work that draws it."""
+    from pathlib import Path
+
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    formats = sorted(FigureCanvasBase.get_supported_filetypes())
+    path = Path(text)
+    if not text or path.is_dir() or text.endswith(("/", os.sep)):
+        raise argparse.ArgumentTypeError(f"{text[:80]!r}: expected a file name, e.g. plot.png")
+    if path.suffix.lower().lstrip(".") not in formats:
+        raise argparse.ArgumentTypeError(f"{text[:80]!r}: expected a file name ending in a "
+                                         f"figure format ({', '.join(formats)})")
+    if not path.resolve().parent.is_dir():
+        raise argparse.ArgumentTypeError(f"{text[:80]!r}: no folder {str(path.parent)[:80]!r}")
+    return text
+
+
+#: options naming files a command reads, and files it writes (folders are the build's and
+#: fig4's own business: build refuses a folder it did not generate)
+INPUT_OPTIONS = ("robot", "data", "validate", "design", "points", "closures")
+OUTPUT_OPTIONS = ("output", "plot", "map", "save_design")
+
+
+def _outputs_are_not_inputs(args) -> None:
+    """Refuse a command whose output file is one of its input files (``simulate -o
+    robot.yaml`` replaced the robot file by a CSV)."""
+    if args.command in ("build", "fig4"):
+        return
+    inputs = {}
+    for opt in INPUT_OPTIONS:
+        value = getattr(args, opt, None)
+        if isinstance(value, str) and value and os.path.isfile(value):
+            inputs.setdefault(os.path.realpath(value), (opt, value))
+    outputs = [(opt, getattr(args, opt, None)) for opt in OUTPUT_OPTIONS]
+    if args.command == "simulate" and args.output:
+        outputs.append(("output", f"{args.output}.plant.json"))
+    for opt, value in outputs:
+        if value is not None and (not value or os.path.isdir(value)):
+            raise MrpgenError(f"--{opt.replace('_', '-')} {value!r}: expected a file name "
+                              f"({'a folder' if value else 'empty'})")
+        if isinstance(value, str) and os.path.realpath(value) in inputs:
+            what, name = inputs[os.path.realpath(value)]
+            flag = {"robot": "the robot file", "data": "the measurement file"}.get(
+                what, f"--{what.replace('_', '-')}")
+            raise MrpgenError(f"{value}: is {flag} {name!r} too: writing it would destroy "
+                              "an input; choose another output file")
 
 
 ROBOT_HELP = "robot description (YAML)"
@@ -473,7 +549,7 @@ def parser() -> argparse.ArgumentParser:
                    "(the same estimate; default python)")
     c.add_argument("--max-iter", type=_int_in(0, 1000), default=20,
                    help="Gauss-Newton iterations at most (0..1000, default 20)")
-    c.add_argument("--dx", type=_finite(0.0), help="encoder resolution [m]: per-record "
+    c.add_argument("--dx", type=_noise, help="encoder resolution [m]: per-record "
                    "residuals in units of dx (default: metres); without --noise also the "
                    "noise model, sigma = dx/sqrt(12) on every reading")
     c.add_argument("--noise", metavar="SIGMA|KIND=SIGMA,...", help="reading noise [m]: one "
@@ -489,8 +565,8 @@ def parser() -> argparse.ArgumentParser:
                    "every record with the estimate, per-record and rms errors")
     c.add_argument("--no-gauge-fix", action="store_true", help="on a rank-deficient set stop "
                    "(no estimate) instead of holding the parameters outside the base set")
-    c.add_argument("--plot", metavar="PNG", help="plot of the per-iteration parameter "
-                   "changes and the per-record residuals")
+    c.add_argument("--plot", metavar="PNG", type=_figure, help="plot of the per-iteration "
+                   "parameter changes and the per-record residuals")
     c.add_argument("-g", "--generated", help="generated folder (default generated/<robot>)")
     c.add_argument("--json", action="store_true", help="print the estimate, sigma, rank, "
                    "per-record residuals and flags as JSON")
@@ -507,19 +583,19 @@ def parser() -> argparse.ArgumentParser:
     i.add_argument("--parameters", metavar="NAME,NAME", help="parameters to identify "
                    "(default: those the robot file marks)")
     noise = i.add_mutually_exclusive_group()
-    noise.add_argument("--noise", type=_finite(0.0), help="standard deviation of every "
+    noise.add_argument("--noise", type=_noise, help="standard deviation of every "
                        "reading [m] (passive and locked)")
-    noise.add_argument("--dx", type=_finite(0.0), help="quantisation step of every encoder "
+    noise.add_argument("--dx", type=_noise, help="quantisation step of every encoder "
                        "[m]: sigma = dx/sqrt(12)")
     i.add_argument("--param", action="append", metavar="NAME=VALUE", help="a parameter "
                    "value other than nominal where J is taken (e.g. the calibrated estimate)")
-    i.add_argument("--rank-tol", type=_finite(0.0), help="relative singular-value tolerance "
+    i.add_argument("--rank-tol", type=_finite(0.0, 1.0), help="relative singular-value tolerance "
                    "of the rank (default: the calibration driver's, 1e-9)")
     i.add_argument("--per-scheme", type=_int_in(1, 1000), help="candidate MRPs per scheme "
                    "at most (default: every accepted grid point; spatial robots 4)")
     i.add_argument("--seed", type=_int_in(0, 2**32 - 1), default=0,
                    help="seed of the spatial candidate sampler")
-    i.add_argument("--plot", metavar="PNG", help="plot of the singular values")
+    i.add_argument("--plot", metavar="PNG", type=_figure, help="plot of the singular values")
     i.add_argument("-g", "--generated", help="generated folder (default generated/<robot>)")
     i.add_argument("--json", action="store_true", help="print the analysis as JSON")
     i.set_defaults(func=cmd_identify)
@@ -540,9 +616,9 @@ def parser() -> argparse.ArgumentParser:
     sm.add_argument("--mrps", type=_int_in(1, 100_000), help="--points design/check: MRPs "
                     "in all (design: round robin over the schemes and watched actuators; "
                     f"default 4 each; at most {MAX_NEAR_HOME} designed, check: 3 per MRP)")
-    sm.add_argument("--dx", type=_finite(0.0), default=0.0,
+    sm.add_argument("--dx", type=_noise, default=0.0,
                     help="encoder resolution [m] (default 0: exact encoders)")
-    sm.add_argument("--noise", type=_finite(0.0), default=0.0, help="Gaussian encoder noise sigma")
+    sm.add_argument("--noise", type=_noise, default=0.0, help="Gaussian encoder noise sigma")
     sm.add_argument("--offset", action="append", metavar="NAME=VALUE",
                     help="encoder zero offset of an actuator")
     sm.add_argument("--random-phase", action="store_true",
@@ -573,7 +649,7 @@ def parser() -> argparse.ArgumentParser:
                     "near home)")
     pl.add_argument("--parameters", metavar="A,B,...", help="parameters to calibrate "
                     "(default: those the robot file marks)")
-    pl.add_argument("--dx", type=_finite(0.0), default=1e-4, help="encoder resolution [m] "
+    pl.add_argument("--dx", type=_noise, default=1e-4, help="encoder resolution [m] "
                     "(default 1e-4; noise dx/sqrt(12) on every reading; the sweeps must fit at "
                     "this dx)")
     pl.add_argument("--criterion", choices=("D", "A", "E"), default="A",
@@ -594,8 +670,8 @@ def parser() -> argparse.ArgumentParser:
     pl.add_argument("-o", "--output", required=True, help="plan file (JSON)")
     pl.add_argument("-g", "--generated", help="generated folder (default generated/<robot>)")
     pl.add_argument("--json", action="store_true", help="print the summary as JSON")
-    pl.add_argument("--map", metavar="PNG", help="write a workspace / MRP map of the plan "
-                    "(base, platform at home, the 1-DOF curves, MRPs by scheme)")
+    pl.add_argument("--map", metavar="PNG", type=_figure, help="write a workspace / MRP map "
+                    "of the plan (base, platform at home, the 1-DOF curves, MRPs by scheme)")
     pl.set_defaults(func=cmd_plan)
     f4 = sub.add_parser("fig4", help="the paper's experiment (Fig. 4) and the offset study")
     f4.add_argument("robot", help="the 4RPR description (robots/4rpr.yaml)")
@@ -604,7 +680,7 @@ def parser() -> argparse.ArgumentParser:
                     help="calibration iterations shown per curve (default 5)")
     f4.add_argument("--trials", type=_int_in(0, 100_000), default=0, help="random encoder "
                     "phases for the final-error study (0: skip; the docs use 100)")
-    f4.add_argument("--dx", type=_finite(0.0), default=1e-4,
+    f4.add_argument("--dx", type=_noise, default=1e-4,
                     help="encoder resolution of the study [m] (default 1e-4)")
     f4.add_argument("--seed", type=_int_in(0, 2**32 - 1), default=0,
                     help="seed of the study's encoder phases")
@@ -633,6 +709,7 @@ def main(argv: list[str] | None = None) -> int:
         sub = next(a for a in top._actions if isinstance(a, argparse._SubParsersAction))
         sub.choices[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
     try:
+        _outputs_are_not_inputs(args)
         return args.func(args)
     except MrpgenError as exc:
         print(f"mrpgen: error: {one_line(exc)}", file=sys.stderr)
@@ -643,7 +720,7 @@ def main(argv: list[str] | None = None) -> int:
         sys.stderr.close()
         return 0
     except OSError as exc:  # a file-system failure the command did not name itself
-        where = f"{exc.filename}: " if exc.filename else ""
+        where = "" if exc.filename is None else f"{exc.filename or repr('')}: "
         print(f"mrpgen: error: {where}{exc.strerror or one_line(exc)}", file=sys.stderr)
         return 2
     except MemoryError:

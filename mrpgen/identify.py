@@ -618,7 +618,8 @@ def analyse(robot, pkg, rec: Records, names=None, noise: float | None = None,
     readings: correlated, not modelled here)."""
     cal = _calibration(pkg)
     allp = list(pkg.PARAMETERS)
-    names = [q for q, c in zip(allp, pkg.CALIBRATE) if c] if names is None else list(names)
+    names = ([q for q, c in zip(allp, pkg.CALIBRATE) if c] if names is None
+             else list(dict.fromkeys(names)))  # each once, as calibrate's names
     unknown = [q for q in names if q not in allp]
     if unknown:
         raise MrpgenError(f"--parameters: unknown parameter(s) {', '.join(unknown)} "
