@@ -17,6 +17,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import os
+import re
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
@@ -32,6 +33,11 @@ from .yamlsource import Source, read, read_text
 
 MAX_URDF_BYTES = 1_000_000
 MAX_URDF_JOINTS = 200
+#: <joint> elements (fixed ones too) at most, counted in the text before Pinocchio parses it:
+#: its reader walks the tree recursively and overflows the C stack (a segfault) on a chain of
+#: some 3500 joints
+MAX_URDF_JOINT_ELEMENTS = 1000
+JOINT_TAG = re.compile(r"<joint[\s/>]")
 #: URDF numbers this close to 0 (or entries of a rotation this close to 0 or +-1) are exact
 #: (CAD exports write 2.7e-17 for 0); a bound expression must match the URDF to this tolerance.
 SNAP = 1e-12
@@ -73,12 +79,16 @@ def read_urdf(path: str):
                              "allowed in a URDF read by mrpgen")
     if not text.lstrip().startswith("<"):
         raise RobotFileError(path, "", "not XML: expected a URDF (<robot ...>)")
+    elements = len(JOINT_TAG.findall(text))
+    if elements > MAX_URDF_JOINT_ELEMENTS:
+        raise RobotFileError(path, "", f"{elements} <joint> elements: mrpgen reads at most "
+                             f"{MAX_URDF_JOINT_ELEMENTS} (fixed joints included)")
     with tempfile.TemporaryFile() as log:  # urdfdom reports on fd 2; keep it for the message
         saved = os.dup(2)
         try:
             os.dup2(log.fileno(), 2)
             try:
-                model = pin.buildModelFromXML(text)
+                model = pin.buildModelFromXML(text, mimic=True)  # mimic joints refused
                 problem = None
             except (ValueError, RuntimeError) as exc:
                 model, problem = None, str(exc).splitlines()[0] if str(exc) else "invalid"
@@ -186,17 +196,21 @@ class _Tree:
         return rot, pos
 
     def placement(self, f: int) -> tuple[sp.Matrix, sp.Matrix]:
-        if f in self.memo:
-            return self.memo[f]
-        fr = self.model.frames[f]
-        if f == 0 or fr.parentFrame == f:
-            out = (sp.eye(3), sp.zeros(3, 1))
-        else:
-            prot, ppos = self.placement(fr.parentFrame)
-            rot, pos = self.local(f)
-            out = (prot * rot, ppos + prot * pos)
-        self.memo[f] = out
-        return out
+        """Placement of frame f in the root frame; iterative (a URDF may hang thousands of
+        fixed frames one below the other, deeper than Python's recursion limit)."""
+        path = []
+        while f not in self.memo:
+            fr = self.model.frames[f]
+            if f == 0 or fr.parentFrame == f:
+                self.memo[f] = (sp.eye(3), sp.zeros(3, 1))
+                break
+            path.append(f)
+            f = fr.parentFrame
+        for g in reversed(path):
+            prot, ppos = self.memo[self.model.frames[g].parentFrame]
+            rot, pos = self.local(g)
+            self.memo[g] = (prot * rot, ppos + prot * pos)
+        return self.memo[path[0] if path else f]
 
     def relative(self, f: int, to: int) -> tuple[sp.Matrix, sp.Matrix]:
         """Placement of frame f in frame ``to``, composed along the path from their common
@@ -228,7 +242,10 @@ class _Tree:
         f = model.getFrameId(name, _frame_type("JOINT"))
         rot, pos = self.placement(f)
         s = np.asarray(self.data.joints[j].S).reshape(6, -1)
-        if s.shape[1] != 1 or short.startswith("JointModelMimic"):
+        if short.startswith("JointModelMimic"):
+            raise ValueError("a <mimic> joint: mrpgen reads revolute, continuous, prismatic "
+                             "and fixed joints, each with its own coordinate")
+        if s.shape[1] != 1:
             raise ValueError(f"type {short}: mrpgen reads revolute, continuous, prismatic "
                              "and fixed joints")
         if short.startswith("JointModelR"):
@@ -238,7 +255,11 @@ class _Tree:
         else:
             raise ValueError(f"type {short}: mrpgen reads revolute, continuous, prismatic "
                              "and fixed joints")
-        axis = rot * sp.Matrix([_snap(v / np.linalg.norm(local)) for v in local])
+        norm = float(np.linalg.norm(local))
+        if not abs(norm - 1) < 1e-9:  # Pinocchio normalises an axis; it cannot a zero one
+            raise ValueError("its <axis> has no direction (zero, or too small or too large "
+                             "to normalise)")
+        axis = rot * sp.Matrix([_snap(v / norm) for v in local])
         return _Joint(j, name, letter, pos, axis.applyfunc(_chop), rot)
 
 
