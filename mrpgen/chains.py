@@ -262,6 +262,20 @@ JOINT_KEYS = {"name": False, "type": True, "axis": False, "origin": False, "rota
 CLOSURES = ("point", "frame")
 
 
+def clashing_coordinate(chains) -> tuple[int, int, str, str] | None:
+    """(chain index, joint index, name, what has it already) of the first configuration
+    coordinate whose name ``<leg>_<joint>`` is another chain joint's too: leg ``a`` joint
+    ``b_q1`` and leg ``a_b`` joint ``q1`` would be one coordinate of the model."""
+    seen: dict[str, str] = {}
+    for i, c in enumerate(chains):
+        for j, joint in enumerate(c.joints):
+            full = f"{c.leg}_{joint.name}"
+            if full in seen:
+                return i, j, full, seen[full]
+            seen[full] = f"joint {joint.name!r} of leg {c.leg!r}"
+    return None
+
+
 def read_chain(ld, spec: dict, place: str, name: str, base: str, platform: str, space: str,
                ptype: str, env: Mapping[str, float]) -> Chain:
     """A chain leg's ``chain``, ``closure``, ``tip`` and ``tip_rotation`` (``ld``: the

@@ -731,6 +731,12 @@ class _Loader:
             joints = tuple(j.type for j in chain.joints)
             out.append(Leg(name, b, p, joints, chain.actuated, actuator, offset, stroke,
                            "chain"))
+        clash = ch.clashing_coordinate(chains)
+        if clash is not None:
+            i, j, full, other = clash
+            raise self.err(f"legs[{i + 1}].chain[{j + 1}].name", f"configuration coordinate "
+                           f"{full!r} (leg and joint name) is also that of {other}: rename "
+                           "the joint or the leg")
         if not out:
             raise self.err("legs", "no leg has an actuated joint (mark one per actuated leg "
                            "with `actuated: true`)")

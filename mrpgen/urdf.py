@@ -419,9 +419,10 @@ class _Sidecar(desc._Loader):
         """Every leg as a chain leg (docs/robot-format.md §5.2, §14.5): its URDF joints with
         their origins (sidecar-bound ones as parameter expressions), axes and the cut, nothing
         eliminated; the checks are the YAML loader's (assembly at home, mobility)."""
-        base_pts, plat_pts, legs, chains = {}, {}, [], []
+        base_pts, plat_pts, legs, chains, aplaces = {}, {}, [], [], []
         for k, (j_act, (joints, cut, kind3, place)) in enumerate(actuated):
             leg_name, actuator, offset, stroke, aplace = self.actuator(specs[k], k, taken)
+            aplaces.append(aplace)
             a_name, b_name = f"{leg_name}_A", f"{leg_name}_B"
             chain, b = self.urdf_chain(space, ptype, leg_name, joints, cut, kind3, j_act,
                                        place, plat_f)
@@ -432,6 +433,11 @@ class _Sidecar(desc._Loader):
             legs.append(desc.Leg(leg_name, a_name, b_name,
                                  tuple(j.type for j in chains[-1].joints),
                                  chains[-1].actuated, actuator, offset, stroke, "chain"))
+        clash = ch.clashing_coordinate(chains)
+        if clash is not None:
+            i, _, full, other = clash
+            raise self.err(f"{aplaces[i]}.leg", f"configuration coordinate {full!r} (leg and "
+                           f"URDF joint name) is also that of {other}: rename the leg")
         legs_t = tuple(legs)
         self.check_size(space, dof, legs_t, params)
         home, pose_v, digest = self.home_pose(doc, space, ptype)

@@ -81,6 +81,12 @@ CASES = [
     (lambda d: d.update(passive_legs=[{"name": "p", "base": "A1", "platform": "C",
                                        "joints": ["S", "S"], "length": 1}]),
      "passive_legs", "lists its passive chains among its legs"),
+    # leg a joint b_q1 and leg a_b joint q1: one coordinate a_b_q1 (was "architectural
+    # singularity ... identically zero" at build)
+    (lambda d: (_leg(d, 0).update(name="a"), _leg(d, 0)["chain"][0].update(name="b_q1"),
+                _leg(d, 1).update(name="a_b")), "legs[2].chain[1].name",
+     "configuration coordinate 'a_b_q1' (leg and joint name) is also that of joint 'b_q1' "
+     "of leg 'a'"),
 ]
 
 
@@ -171,3 +177,41 @@ def test_fuzz_chain_legs(base_doc, tmp_path):
             assert "\n" not in str(err) and str(path) in str(err)
         assert time.perf_counter() - start < 5.0
     assert time.perf_counter() - t0 < 120.0
+
+
+def test_fuzz_chain_names(base_doc, tmp_path):
+    """40 seeded renames: leg s, joint t_u and leg s_t, joint u (one coordinate ``s_t_u``)
+    or names built of each other's parts at random. Each loads with distinct configuration
+    coordinates (``<leg>_<joint>``) or fails with one line naming the file, the clash as such
+    (it built one coordinate for two joints, then failed as an "architectural singularity")."""
+    rng = np.random.default_rng(20261225)
+    parts = ["a", "b", "leg1", "q1", "q2", "r"]
+    loaded = refused = clashes = 0
+    for _ in range(40):
+        doc = copy.deepcopy(base_doc)
+        i, j = (int(v) for v in rng.choice(len(doc["legs"]), 2, replace=False))
+        s_, t, u = (parts[int(v)] for v in rng.integers(len(parts), size=3))
+        a, b = doc["legs"][i], doc["legs"][j]
+        if rng.random() < 0.7:  # the recipe of a clash
+            a["name"], b["name"] = s_, f"{s_}_{t}"
+            a["chain"][int(rng.integers(len(a["chain"])))]["name"] = f"{t}_{u}"
+            b["chain"][int(rng.integers(len(b["chain"])))]["name"] = u
+        else:
+            a["name"], b["chain"][0]["name"] = f"{s_}_{t}", f"{t}_{u}"
+        names = [leg["name"] for leg in doc["legs"]]
+        joint_names = [[j.get("name", f"q{i + 1}") for i, j in enumerate(leg["chain"])]
+                       for leg in doc["legs"]]
+        coords = [f"{n}_{j}" for n, js in zip(names, joint_names) for j in js]
+        clash = (len(set(names)) == len(names) and len(set(coords)) < len(coords)
+                 and all(len(set(js)) == len(js) for js in joint_names))
+        clashes += clash
+        try:
+            robot = _load(doc, tmp_path)
+        except RobotFileError as err:
+            assert "\n" not in str(err) and str(tmp_path / "robot.yaml") in str(err)
+            assert not clash or "configuration coordinate" in str(err), (coords, str(err))
+            refused += 1
+            continue
+        loaded += 1
+        assert not clash and len(set(robot.pose_names)) == len(robot.pose_names), coords
+    assert loaded and refused and clashes >= 10

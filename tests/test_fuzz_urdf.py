@@ -184,3 +184,22 @@ def test_urdf_random(text, tmp_path):
     if out.rc == 2:
         assert out.stderr.startswith(("mrpgen: error: robot.urdf", "mrpgen: error: robot.yaml")
                                      ), out.describe()
+
+
+def test_chain_coordinate_clash_is_named(tmp_path):
+    """``chains: true``: leg w's URDF joint leg1_P and leg w_leg1's joint P are both the
+    coordinate w_leg1_P (it built one coordinate for two joints, then refused the robot as an
+    "architectural singularity")."""
+    from mrpgen.errors import RobotFileError
+
+    (tmp_path / "u.urdf").write_text(URDF.replace('name="A2"', 'name="P"'))
+    loops = (ROOT / "robots" / "4rpr.loops.yml").read_text()
+    for old, new in (("  A2: {xyz", "  P: {xyz"), ("leg: leg1,", "leg: w,"),
+                     ("leg: leg2,", "leg: w_leg1,")):
+        assert loops.count(old) == 1, old
+        loops = loops.replace(old, new)
+    (tmp_path / "u.yml").write_text(loops + "chains: true\n")
+    with pytest.raises(RobotFileError) as err:
+        load(tmp_path / "u.urdf", tmp_path / "u.yml")
+    assert ": actuators.leg2_P.leg: configuration coordinate 'w_leg1_P' (leg and URDF joint " \
+        "name) is also that of joint 'leg1_P' of leg 'w'" in str(err.value), str(err.value)
