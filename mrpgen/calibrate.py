@@ -40,9 +40,9 @@ def parse_noise(text: str) -> dict:
             v = float(value)
         except ValueError:
             v = float("nan")
-        if not 0 <= v <= MAX_NOISE:
-            raise MrpgenError(f"--noise: {item[:40]!r}: expected a number in [0, "
-                              f"{MAX_NOISE:g}] [m] or kind=value")
+        if not np.isfinite(v) or v < 0:
+            raise MrpgenError(f"--noise: {item[:40]!r}: expected a finite number >= 0 [m] "
+                              "or kind=value")
         if kind is None:
             if default is not None:
                 raise MrpgenError("--noise: more than one plain value")
@@ -51,6 +51,8 @@ def parse_noise(text: str) -> dict:
             raise MrpgenError(f"--noise: {kind} given twice")
         else:
             out[kind] = v
+        if v > MAX_NOISE:
+            raise MrpgenError(f"--noise: {item[:40]!r}: larger than {MAX_NOISE:g} [m]")
     return {k: out.get(k, default) for k in KINDS}
 
 

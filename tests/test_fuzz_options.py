@@ -50,9 +50,9 @@ def case(cid: str, command: str, extra: list[str], needle: str, base: list[str] 
 REGRESSION = [
     # --- numbers: the solvers overflowed (internal errors), hung, or wrote NaN readings ---
     case("calibrate-noise-1e308", "calibrate", ["--noise", "1e308"],
-         "--noise: '1e308': expected a number in [0, 1] [m]"),  # OverflowError
+         "--noise: '1e308': larger than 1 [m]"),  # OverflowError
     case("calibrate-noise-kind-1e308", "calibrate", ["--noise", "1e-4,passive=1e308"],
-         "'passive=1e308': expected a number in [0, 1]"),
+         "'passive=1e308': larger than 1 [m]"),
     case("calibrate-dx-1e308", "calibrate", ["--dx", "1e308"],
          "argument --dx: '1e308' is larger than 1"),  # RuntimeWarnings, sigma NaN, exit 0
     case("identify-noise-1e308", "identify", ["--noise", "1e308"],
