@@ -152,3 +152,31 @@ def test_fuzz_program_and_readers(tmp_path):
     assert counts["accepted"] >= 20 and counts["rejected"] >= 100, counts
     assert min(counts["argv"].values()) >= 5, counts
     print(f"fuzz: {len(jobs)} runs: {counts}")
+
+
+def test_extreme_weight_ratios(tmp_path):
+    """Seeded weights of 10^-300 .. 10^300 on the 32 grid MRPs, both engines: the same status
+    and estimate, and a converged one with every per-record residual finite. A relative weight
+    sqrt(w / wmax) underflowed to 0 beyond a ratio of 1e308: the C engine reported converged
+    with NaN residuals, the Python one no_convergence ("no step decreased the residual")."""
+    import math
+
+    from mrpgen import calibrate as cal
+    from mrpgen.package import load_package
+
+    pkg = load_package(ROOT / "generated" / "fourrpr")
+    lines = (ROOT / "tests" / "fuzz" / "mrp_grid.csv").read_text().strip().split("\n")
+    rng = random.Random(SEED)
+    for case in range(3):
+        exps = [300, -300] + [rng.choice([-300, -200, 0, 200, 300]) for _ in lines[3:]]
+        path = tmp_path / f"w{case}.csv"
+        path.write_text("\n".join([lines[0] + ",weight"] + [
+            f"{ln},1e{e}" for ln, e in zip(lines[1:], exps)]) + "\n")
+        out = {e: cal.run(ROBOT, pkg, str(path), engine=e, max_iter=10) for e in ("python", "c")}
+        py, c = out["python"], out["c"]
+        assert py["status"] == c["status"] == "converged", (case, py["status"], c["status"])
+        for res in (py, c):
+            bad = [r for r in res["record_residuals"] if not math.isfinite(r["residual"])]
+            assert not bad, (case, res["engine"], bad[:2])
+        for name, value in py["parameters"].items():
+            assert abs(value - c["parameters"][name]) <= 1e-12, (case, name)

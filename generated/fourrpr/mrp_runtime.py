@@ -1676,6 +1676,14 @@ def _scaled(A):
     return scale, A / scale
 
 
+def _relative_weights(W: np.ndarray, wmax: float) -> np.ndarray:
+    """sqrt(W / wmax); where W / wmax underflows to 0 (1e-300 beside 1e300) sqrt(W) /
+    sqrt(wmax) instead, > 0 for every weight > 0, so the residuals e / wr stay finite (C
+    mrp_relative_weight)."""
+    wr = np.sqrt(W / wmax)
+    return np.where(wr > 0.0, wr, np.sqrt(W) / math.sqrt(wmax))
+
+
 def calibrate(model, scheme, k, readings, weights=None, cal=None, use_driver=False,
               params0=None, max_iter=20, *, batch=None, chunk=None) -> Calibration:
     """Calibrate the parameters flagged in cal[NPARAMS] (default CALIBRATE) from n MRP records,
@@ -1793,7 +1801,7 @@ def _calibrate(model, scheme, k, readings, weights, cal, use_driver, params0, ma
         for r in recs.tolist():
             if W[r] > wmax:
                 wmax = float(W[r])
-    wr = np.ones(len(recs)) if W is None else np.sqrt(W[recs] / wmax)
+    wr = np.ones(len(recs)) if W is None else _relative_weights(W[recs], wmax)
     tab = _tables(model, d)
     legs = tab.passive[scheme[recs], k[recs]][:, None]
     if ud:

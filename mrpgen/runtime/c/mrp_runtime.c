@@ -920,6 +920,15 @@ static const char *mrp_record_reason(int code)
     }
 }
 
+/* sqrt(weight / wmax), a record's weight relative to the largest; where weight / wmax underflows
+ * to 0 (1e-300 beside 1e300) sqrt(weight) / sqrt(wmax) instead, > 0 for every weight > 0, so its
+ * residual (e / wr) stays finite. mrp_runtime.py _relative_weights. */
+static double mrp_relative_weight(double weight, double wmax)
+{
+    const double wr = sqrt(weight / wmax);
+    return wr > 0.0 ? wr : sqrt(weight) / sqrt(wmax);
+}
+
 /* Residuals e[nres] and scaled Jacobian A[nres x ncal] (columns cols) of the used records at p;
  * poses are the Newton starts (updated). Returns OK or, for the first failing record (*failed),
  * the status of its mrp or MRP_RECORD_MODEL_OUTSIDE_STROKE + actuator. */
@@ -935,7 +944,7 @@ static int mrp_calib_eval(const mrp_model *md, mrp_ws w, int n, const int *schem
     long row = 0;
     for (r = 0; r < n; ++r) {
         const double *t = readings + (long)r * m;
-        const double wr = weights ? sqrt(weights[r] / wmax) : 1.0;
+        const double wr = weights ? mrp_relative_weight(weights[r], wmax) : 1.0;
         int q;
         if (record_status[r] != MRP_OK) continue;
         status = mrp_mrp(md, w, scheme[r], k[r], t, p, poses + (long)r * np, 0.25, x, th, sens,
@@ -1190,7 +1199,7 @@ static int mrp_calibrate(const mrp_model *md, double *work, long nwork, int *col
     if (residuals) {
         long row = 0;
         for (r = 0; r < n; ++r) {
-            const double wr = weights ? sqrt(weights[r] / wmax) : 1.0;
+            const double wr = weights ? mrp_relative_weight(weights[r], wmax) : 1.0;
             for (c = 0; c <= (use_driver != 0); ++c) {
                 residuals[(long)r * (1 + (use_driver != 0)) + c] =
                     record_status[r] == MRP_OK ? e[row++] / wr : NAN;
