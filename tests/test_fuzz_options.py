@@ -110,17 +110,31 @@ REGRESSION = [
          "file name (a folder)"),
     case("identify-save-design-empty", "identify", ["--save-design", ""],
          "--save-design ''"),  # silently ignored
+    # --- simulate --points FILE ---
+    case("simulate-points-z-for-planar", "simulate", ["--points", "pz.csv"],
+         "pz.csv:1: the points of a planar robot are rows (x, y)"),  # no file named
+    case("simulate-points-column-twice", "simulate", ["--points", "pdup.csv"],
+         "pdup.csv:1: the header names column 'x' twice"),  # the first x used silently
+    case("simulate-points-5001", "simulate", ["--points", "pmany.csv"],
+         "more than 5000 points"),  # hours of plant sweeps
+    case("simulate-points-times-pairs", "simulate", ["--points", "phalf.csv"],
+         "2501 points x 2 (scheme, watched) pairs = 5002 MRPs, at most 5000"),
 ]
 
 
 @pytest.fixture
 def folder(tmp_path) -> Path:
-    """A case folder: r.yaml, d.csv, pts.csv, r.plant.json (the robot file again, under the
-    name ``simulate -o r`` writes its plant to) and an empty out/."""
+    """A case folder: r.yaml, d.csv, point files (pts.csv: one point; pz, pdup, pmany, phalf:
+    bad ones), r.plant.json (the robot file again, under the name ``simulate -o r`` writes its
+    plant to) and an empty out/."""
     shutil.copy(ROOT / "robots" / "4rpr.yaml", tmp_path / "r.yaml")
     shutil.copy(ROOT / "robots" / "4rpr.yaml", tmp_path / "r.plant.json")
     shutil.copy(ROOT / "tests" / "fuzz" / "mrp_grid.csv", tmp_path / "d.csv")
     (tmp_path / "pts.csv").write_text("x,y\n0.36,0.35\n")
+    (tmp_path / "pz.csv").write_text("x,y,z\n0.36,0.35,0\n")
+    (tmp_path / "pdup.csv").write_text("x,y,x\n0.36,0.35,0.1\n")
+    (tmp_path / "pmany.csv").write_text("x,y\n" + "0.36,0.35\n" * 5001)
+    (tmp_path / "phalf.csv").write_text("x,y\n" + "0.36,0.35\n" * 2501)
     (tmp_path / "out").mkdir()
     return tmp_path
 
@@ -159,6 +173,8 @@ OPTIONS = {
     "-o": (("simulate", "plan"), ["", "out", "r.yaml", "./r.yaml", "out/x", "nodir/x"]),
     "--parameters": (("identify", "plan"), ["", ",", "k,k", "L1,zz", "k\nL1", "LH,LV,LH"]),
     "--seed": (("identify", "simulate", "plan"), ["-1", "4294967296", "1e3", "x", "7"]),
+    "--points": (("simulate",), ["pts.csv", "pz.csv", "pdup.csv", "pmany.csv", "phalf.csv",
+                                 "d.csv", "r.yaml", "nodir/p.csv", "out", ""]),
 }
 
 

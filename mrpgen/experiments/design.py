@@ -191,18 +191,29 @@ def paper_points(kind: str, passive: str = "theta2") -> np.ndarray:
     raise ValueError(f"kind must be 'grid' or 'circle', got {kind!r}")
 
 
-def read_points(path: str | Path) -> np.ndarray:
+#: points of a ``--points`` CSV file at most: each is designed and measured on the plant for
+#: every (scheme, watched) pair, ~0.5 s a record, so minutes, not hours (cli.MAX_NEAR_HOME)
+MAX_POINTS = 5000
+
+
+def read_points(path: str | Path, dim: int | None = None) -> np.ndarray:
     """Points from a CSV file with a header naming columns ``x`` and ``y``, and ``z`` for the
-    points of a spatial robot (other columns are ignored): rows (x, y) or (x, y, z). Every
+    points of a spatial robot (other columns are ignored): rows (x, y) or (x, y, z); ``dim``
+    (2 or 3), when given, the coordinates a point must have. At most MAX_POINTS points. Every
     problem is a one-line :class:`MrpgenError` naming the file and line."""
     try:
         with open(path, newline="") as fh:
-            rows = list(csv.reader(fh))
+            rows = []  # (line, fields) of the non-blank rows
+            for n, row in enumerate(csv.reader(fh), 1):
+                if any(c.strip() for c in row):
+                    rows.append((n, row))
+                if len(rows) > MAX_POINTS + 1:
+                    raise MrpgenError(f"{path}: more than {MAX_POINTS} points: at most "
+                                      f"{MAX_POINTS} in one run")
     except OSError as exc:
         raise MrpgenError(f"{path}: cannot read points: {exc.strerror or exc}") from None
     except (UnicodeDecodeError, csv.Error) as exc:
         raise MrpgenError(f"{path}: not a CSV text file: {exc}") from None
-    rows = [(n, r) for n, r in enumerate(rows, 1) if any(c.strip() for c in r)]
     if not rows:
         raise MrpgenError(f"{path}: empty file (expected a header 'x,y' and one point a line)")
     line, header = rows[0]
@@ -210,7 +221,14 @@ def read_points(path: str | Path) -> np.ndarray:
     if "x" not in names or "y" not in names:
         raise MrpgenError(f"{path}:{line}: the header must name columns 'x' and 'y', got "
                           f"{','.join(header)!r}")
+    twice = [c for c in ("x", "y", "z") if names.count(c) > 1]
+    if twice:
+        raise MrpgenError(f"{path}:{line}: the header names column {twice[0]!r} twice")
     cols = [names.index(c) for c in ("x", "y", "z") if c in names]
+    if dim is not None and len(cols) != dim:
+        raise MrpgenError(f"{path}:{line}: the points of a {'planar' if dim == 2 else 'spatial'}"
+                          f" robot are rows ({', '.join('xyz'[:dim])}); the header names "
+                          f"{', '.join('xyz'[:len(cols)])}")
     what = "x and y" if len(cols) == 2 else "x, y and z"
     out = []
     for line, row in rows[1:]:

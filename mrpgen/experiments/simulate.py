@@ -164,7 +164,11 @@ def run(robot: d.RobotDescription, pkg: ModuleType, params: np.ndarray, points: 
         designs, res.notes = near(pkg, robot, todo, n, seed, dx=enc.dx)
         _add(res, *design.measure_designs(robot, pkg, params, designs, enc, method=method))
         return res
-    pts = design.read_points(points)  # one-line MrpgenError on bad files
+    pts = design.read_points(points, robot.dim)  # one-line MrpgenError on bad files
+    if len(pts) * len(todo) > design.MAX_POINTS:
+        raise MrpgenError(f"--points {points}: {len(pts)} points x {len(todo)} (scheme, "
+                          f"watched) pairs = {len(pts) * len(todo)} MRPs, at most "
+                          f"{design.MAX_POINTS} in one run (give fewer points or --scheme)")
     for s, k in todo:
         _add(res, *design.simulate_dataset(robot, pkg, params, pts, s, enc, method=method,
                                            k=k))
