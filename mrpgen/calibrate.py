@@ -20,8 +20,9 @@ RELOCATE_ROUNDS = 3  # at most this many re-runs of the driver from its own esti
 RELOCATE_TOL = 1e-9  # an estimate moved by less (relative, max over parameters) is unchanged
 
 
-#: largest reading noise [m] --noise takes (cli.MAX_NOISE): squares of 1e155 overflow
-MAX_NOISE = 1.0
+#: largest and smallest non-zero reading noise [m] --noise takes (cli.MAX_NOISE, MIN_NOISE):
+#: squares of 1e155 overflow, residuals normalised by 1e-320 are infinite
+MAX_NOISE, MIN_NOISE = 1.0, 1e-12
 
 
 def parse_noise(text: str) -> dict:
@@ -53,6 +54,9 @@ def parse_noise(text: str) -> dict:
             out[kind] = v
         if v > MAX_NOISE:
             raise MrpgenError(f"--noise: {item[:40]!r}: larger than {MAX_NOISE:g} [m]")
+        if 0.0 < v < MIN_NOISE:
+            raise MrpgenError(f"--noise: {item[:40]!r}: neither 0 nor at least "
+                              f"{MIN_NOISE:g} [m]")
     return {k: out.get(k, default) for k in KINDS}
 
 

@@ -446,10 +446,21 @@ def _finite(minimum: float | None = None, maximum: float | None = None):
     return parse
 
 
-#: largest encoder resolution or reading noise [m] an option takes (calibrate.MAX_NOISE): no
-#: encoder is that coarse, and squares of 1e155 overflow
-MAX_NOISE = 1.0
-_noise = _finite(0.0, MAX_NOISE)
+#: largest and smallest non-zero encoder resolution or reading noise [m] an option takes
+#: (calibrate.MAX_NOISE, MIN_NOISE): no encoder is that coarse, squares of 1e155 overflow;
+#: readings in counts of a subnormal dx (1e-320) or residuals in its units are infinite
+MAX_NOISE, MIN_NOISE = 1.0, 1e-12
+
+
+def _noise(text: str) -> float:
+    value = _finite(0.0, MAX_NOISE)(text)
+    if 0.0 < value < MIN_NOISE:
+        raise argparse.ArgumentTypeError(f"{text[:40]!r} is neither 0 nor at least "
+                                         f"{MIN_NOISE:g}")
+    return value
+
+
+_noise.__name__ = "number"
 
 
 def _figure(text: str) -> str:

@@ -77,6 +77,13 @@ REGRESSION = [
          "'nan' is not a finite number (see"),  # was "is not a finite (see"
     case("identify-param-twice", "identify", ["--param", "k=0.15", "--param", "k=0.2"],
          "k given twice"),
+    case("simulate-dx-subnormal", "simulate", ["--dx", "1e-320"],
+         "argument --dx: '1e-320' is neither 0 nor at least 1e-12"),  # OverflowError
+    case("calibrate-dx-subnormal", "calibrate", ["--dx", "1e-320"],
+         "argument --dx: '1e-320'"),  # converged, residuals in units of dx infinite
+    case("calibrate-noise-subnormal", "calibrate", ["--noise", "1e-320"],
+         "--noise: '1e-320': neither 0 nor at least 1e-12 [m]"),
+    case("identify-noise-subnormal", "identify", ["--noise", "5e-324"], "argument --noise"),
     case("plan-dx-1e308", "plan", ["--dx", "1e308"], "argument --dx"),
     case("fig4-dx-1e308", "fig4", ["--dx", "1e308"], "argument --dx"),  # LinAlgError after 60 s
     # --- figure files: Matplotlib appends .png to a name without a known suffix ---
