@@ -514,6 +514,18 @@ class _Loader:
             raise self.err(place, f"{what} {value!r} is a reserved word")
         return value
 
+    def robot_name(self, value, place: str = "name") -> str:
+        """The robot name: an identifier outside the runtime's namespace. The package's files
+        and C identifiers are prefixed by it (``<name>.c``, ``<name>_ik``, ``<NAME>_OK``)
+        beside the runtime's (``mrp_runtime.c``, ``mrp_csv.c``, ``mrp_mrp``, ``MRP_OK``): a
+        robot ``mrp_csv`` replaced the runtime's CSV reader, ``mrp`` did not compile."""
+        name = self.ident(value, place, "robot name")
+        if name.lower() == "mrp" or name.lower().startswith("mrp_"):
+            raise self.err(place, f"robot name {name!r}: mrp and mrp_... (any case) are the "
+                           "generated runtime's names (mrp_runtime.c, mrp_csv.c, mrp_*(), "
+                           "MRP_*): choose another")
+        return name
+
     def integer(self, value, place: str) -> int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise self.err(place, f"expected an integer, got {_kind(value)}")
@@ -593,7 +605,7 @@ class _Loader:
         if version != FORMAT_VERSION:
             raise self.err("mrpgen", f"unsupported format version {version} (this mrpgen "
                            f"reads version {FORMAT_VERSION})")
-        name = self.ident(doc["name"], "name", "robot name")
+        name = self.robot_name(doc["name"])
         title = self.line(doc.get("title", name), "title")
         space = doc["space"]
         if not isinstance(space, str) or space not in SPACES:

@@ -327,7 +327,7 @@ class _Sidecar(desc._Loader):
         if version != desc.FORMAT_VERSION:
             raise self.err("mrpgen", f"unsupported format version {version} (this mrpgen "
                            f"reads version {desc.FORMAT_VERSION})")
-        name = self.ident(doc["name"], "name", "robot name")
+        name = self.robot_name(doc["name"])
         title = self.line(doc.get("title", name), "title")
         space = doc["space"]
         if not isinstance(space, str) or space not in desc.SPACES:

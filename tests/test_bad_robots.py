@@ -64,6 +64,11 @@ CASES = [
     ("reserved_word.yaml", "parameters.lambda", "parameter name 'lambda' is a reserved word"),
     ("reserved_word_c.yaml", "legs[4].actuator", "actuator name 'double' is a reserved word"),
     ("reserved_word_function.yaml", "parameters.sqrt", "'sqrt' is a reserved word"),
+    # the runtime's namespace: mrp_csv replaced mrp_csv.c, mrp and Mrp_runtime did not compile
+    ("robot_name_mrp_csv.yaml", "name", "robot name 'mrp_csv': mrp and mrp_... (any case) "
+     "are the generated runtime's names"),
+    ("robot_name_mrp.yaml", "name", "robot name 'mrp': mrp and mrp_..."),
+    ("robot_name_mrp_runtime.yaml", "name", "robot name 'Mrp_runtime'"),
     # expressions
     ("undefined_parameter.yaml", "platform.D[2]", "undefined parameter 'kk'"),
     ("nominal_uses_parameter.yaml", "parameters.k.nominal",

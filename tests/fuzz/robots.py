@@ -130,6 +130,10 @@ def regression_cases() -> list[RobotCase]:
         c("robot-name-64-chars", edit((NAME, "name: " + "r" * 64))),
         c("robot-name-main", edit((NAME, "name: main"))),
         c("robot-name-NAN", edit((NAME, "name: NAN"))),
+        c("robot-name-mrp-csv", edit((NAME, "name: mrp_csv")), reject=True),  # replaced the
+        c("robot-name-mrp", edit((NAME, "name: mrp")), reject=True),  # runtime's mrp_csv.c
+        c("robot-name-MRP-runtime", edit((NAME, "name: MRP_runtime")), reject=True),
+        c("robot-name-mrpx", edit((NAME, "name: mrpx"))),
         c("parameter-name-python-builtin", edit(("k:  {nominal", "print:  {nominal"),
                                                 (B, "B: [print, 0]"),
                                                 ("D: [k/2, sqrt(3)/2*k]",
