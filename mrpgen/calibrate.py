@@ -10,6 +10,7 @@ import numpy as np
 
 from .data import read_measurements
 from .errors import MrpgenError
+from .limits import MAX_NOISE, MIN_NOISE
 from .package import c_library
 
 KINDS = ("locked", "driver", "passive")
@@ -20,9 +21,6 @@ RELOCATE_ROUNDS = 3  # at most this many re-runs of the driver from its own esti
 RELOCATE_TOL = 1e-9  # an estimate moved by less (relative, max over parameters) is unchanged
 
 
-#: largest and smallest non-zero reading noise [m] --noise takes (cli.MAX_NOISE, MIN_NOISE):
-#: squares of 1e155 overflow, residuals normalised by 1e-320 are infinite
-MAX_NOISE, MIN_NOISE = 1.0, 1e-12
 
 
 def parse_noise(text: str) -> dict:

@@ -10,6 +10,8 @@ import sys
 
 from . import __version__
 from .errors import MrpgenError, one_line
+from .expr import MAX_LITERAL
+from .limits import MAX_NOISE, MIN_NOISE
 
 
 def cmd_build(args) -> int:
@@ -65,7 +67,7 @@ def cmd_schemes(args) -> int:
 
 #: largest magnitude of a NAME=VALUE number (a reading, offset or parameter value): the robot
 #: file's literal bound (expr.MAX_LITERAL); beyond it the plant and the solvers overflow
-MAX_ASSIGNED = 1e15
+MAX_ASSIGNED = MAX_LITERAL
 
 
 def _assignments(items: list[str], what: str, allowed: tuple[str, ...]) -> dict[str, float]:
@@ -446,10 +448,6 @@ def _finite(minimum: float | None = None, maximum: float | None = None):
     return parse
 
 
-#: largest and smallest non-zero encoder resolution or reading noise [m] an option takes
-#: (calibrate.MAX_NOISE, MIN_NOISE): no encoder is that coarse, squares of 1e155 overflow;
-#: readings in counts of a subnormal dx (1e-320) or residuals in its units are infinite
-MAX_NOISE, MIN_NOISE = 1.0, 1e-12
 
 
 def _noise(text: str) -> float:

@@ -1,0 +1,6 @@
+"""Bounds on numbers the command line and the measurement tools take, in one place."""
+
+#: largest and smallest non-zero encoder resolution or reading noise [m]: no encoder is that
+#: coarse and squares of 1e155 overflow; readings in counts of a subnormal dx (1e-320), or
+#: residuals normalised by it, are infinite
+MAX_NOISE, MIN_NOISE = 1.0, 1e-12
