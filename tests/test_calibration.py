@@ -236,10 +236,11 @@ def CAL_HEXA(pkg):  # noqa: N802
     return __import__(pkg.__name__ + ".calibration", fromlist=["calibrate"])
 
 
-def test_batch_solvers_match_scalar(shipped):
+def test_batch_solvers_match_scalar(shipped, monkeypatch):
     """mrp_batch (numpy-vectorised) gives the scalar results and statuses of mrp."""
     robot, pkg = shipped
     cal = CAL_HEXA(pkg)
+    monkeypatch.setattr(cal.MODEL, "BATCH_MIN_ROWS", 1, raising=False)  # vectorised at 7 rows
     rng = np.random.default_rng(4)
     for s in range(0, len(pkg.SCHEMES), max(1, len(pkg.SCHEMES) // 4)):
         sc = pkg.SCHEMES[s]
@@ -286,13 +287,14 @@ def test_result_does_not_depend_on_record_count_or_chunks(monkeypatch):
     assert np.array_equal(small.residuals, rep.residuals)
 
 
-def test_fit_pose_recovers_the_pose_of_exact_readings(shipped):
+def test_fit_pose_recovers_the_pose_of_exact_readings(shipped, monkeypatch):
     """fit_pose (Python, batch and C) on the readings the Pinocchio reference gives at a known
     pose, at perturbed parameters: the pose itself (the m readings fix it on the branch)."""
     from mrpgen.reference.pinocchio_ref import PinocchioReference
 
     robot, pkg = shipped
     cal = CAL_HEXA(pkg)
+    monkeypatch.setattr(cal.MODEL, "BATCH_MIN_ROWS", 1, raising=False)  # vectorised at 8 rows
     lib = pkg.c_library()
     rng = np.random.default_rng(6)
     poses = PinocchioReference(robot).random_configurations(8, rng)

@@ -180,6 +180,8 @@ def test_fit_pose_batch_is_the_single_fit(pair):
     assert all(r.ok for r in found)
     T = np.array([r.theta for r in found])  # consistent readings at p: one pose fits them
     X = cal.fit_pose_batch(T, params=p)
+    # the vectorised path itself, whatever the row count (batch=None loops below BATCH_MIN_ROWS)
+    assert np.array_equal(rt.fit_pose_many(cal.MODEL, T, p, batch=True)[0], X)
     lib = chain.c_library()
     for th, x in zip(T, X, strict=True):
         one, status = cal.fit_pose(th, params=p)

@@ -500,3 +500,47 @@ def test_calibrate_cost_is_linear_in_records():
     assert res.status == rt.OK and res.records_used == n and near(res.params, TRUTH, 1e-6)
     assert res.rms_last < 3e-5
     assert elapsed < 30.0, elapsed
+
+
+def test_batch_none_loops_below_the_row_threshold():
+    """batch=None vectorises from BATCH_MIN_ROWS rows on (the model's own value first): below
+    it the loop runs (numpy's per-call overhead is larger), with the same bits either way."""
+    calls = []
+
+    def counting(x, theta, p):
+        calls.append(len(x))
+        return toy.closure_and_jacobian_batch(x, theta, p)
+
+    model = toy.model(batch=True, BATCH_MIN_ROWS=rt.BATCH_MIN_ROWS,
+                      closure_and_jacobian_batch=counting)
+    assert rt.BATCH_MIN_ROWS == 32
+    rng = np.random.default_rng(12)
+    truth = [0.52, 0.37]
+    for n in (rt.BATCH_MIN_ROWS - 1, rt.BATCH_MIN_ROWS):
+        r = rng.uniform(0.6, 1.0, n)
+        T = np.stack([r, r - truth[0], np.hypot(r, truth[1])], 1) + rng.normal(0, 1e-4, (n, 3))
+        G = np.stack([r, np.zeros(n)], 1)
+        calls.clear()
+        default = rt.mrp_many(model, [0] * n, [0] * n, T, P, G, 0.25)
+        assert bool(calls) == (n >= rt.BATCH_MIN_ROWS), n
+        for batch in (True, False):
+            other = rt.mrp_many(model, [0] * n, [0] * n, T, P, G, 0.25, batch=batch)
+            for a, b in zip(default, other, strict=True):
+                assert np.array_equal(a, b), (n, batch)
+        calls.clear()
+        rt.calibrate(model, [0] * n, [0] * n, T.tolist(), None, None, False, toy.NOMINAL, 3)
+        assert bool(calls) == (n >= rt.BATCH_MIN_ROWS), n
+    # the pose fit counts records x starts (the toy has one start): 32 records
+    calls.clear()
+    rt.fit_pose_many(model, T[:31], P)
+    assert not calls
+    rt.fit_pose_many(model, T, P)
+    assert calls
+    # the model's own threshold, and batch=True whatever the count
+    calls.clear()
+    rt.mrp_many(toy.model(batch=True, BATCH_MIN_ROWS=2, closure_and_jacobian_batch=counting),
+                [0, 0], [0, 0], T[:2], P, G[:2], 0.25)
+    assert calls
+    calls.clear()
+    rt.mrp_many(model, [0], [0], T[:1], P, G[:1], 0.25, batch=True)
+    assert calls

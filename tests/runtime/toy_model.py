@@ -153,6 +153,8 @@ def model(batch=True, **overrides):
     """The toy robot as a namespace (with or without the batch kernels), fields overridable."""
     names = _FIELDS + (_BATCH if batch else ())
     fields = {name: globals()[name] for name in names}
+    if batch:  # batch=None takes the batch kernels on every call, however few its rows
+        fields["BATCH_MIN_ROWS"] = 1
     fields.update(overrides)
     return types.SimpleNamespace(**fields)
 

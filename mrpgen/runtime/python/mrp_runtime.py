@@ -1076,12 +1076,22 @@ def has_batch(model) -> bool:
     return all(callable(getattr(model, name, None)) for name in _BATCH_KERNELS)
 
 
-def _use_batch(model, batch, kernels=_BATCH_KERNELS):
+#: batch=None takes the vectorised path from this many rows (records, or records x starts of
+#: the pose fit) on: below it numpy's per-call overhead costs more than the loop saves
+#: (bench/bench_batch_rows.py prints the crossover: about 30 rows on the 4RPR and hexapod7). Both
+#: paths give the same results bit for bit, so the choice is one of speed only. A model may
+#: set its own BATCH_MIN_ROWS.
+BATCH_MIN_ROWS = 32
+
+
+def _use_batch(model, batch, kernels=_BATCH_KERNELS, rows=None):
     """Whether to take the vectorised path: ``batch`` (None: when the model has every one of
-    ``kernels``)."""
+    ``kernels`` and the call has at least the model's BATCH_MIN_ROWS ``rows``, default the
+    module's; rows None: any count)."""
     lacks = [name for name in kernels if not callable(getattr(model, name, None))]
     if batch is None:
-        return not lacks
+        least = getattr(model, "BATCH_MIN_ROWS", BATCH_MIN_ROWS)
+        return not lacks and (rows is None or rows >= least)
     if batch and lacks:
         raise ValueError("batch=True but the model lacks " + ", ".join(lacks))
     return bool(batch)
@@ -1507,9 +1517,9 @@ def _rows(v, n, width, what):
 def mrp_many(model, scheme, k, thetas, params=None, guesses=None, radius=0.25, *,
              batch=None, chunk=None) -> MRPBatch:
     """mrp of many records at once: record r is mrp(model, scheme[r], k[r], thetas[r], params,
-    guesses[r], radius). With the model's `_batch` kernels (batch None: when it has them) the
-    records run in lockstep (CHUNK records at a time, or `chunk`: memory stays bounded), with
-    the same results and statuses as the loop."""
+    guesses[r], radius). With the model's `_batch` kernels (batch None: when it has them and
+    B >= BATCH_MIN_ROWS) the records run in lockstep (CHUNK records at a time, or `chunk`:
+    memory stays bounded), with the same results and statuses as the loop."""
     d = _dims(model)
     thetas = np.asarray(thetas, dtype=float)
     B = len(thetas)
@@ -1520,8 +1530,8 @@ def mrp_many(model, scheme, k, thetas, params=None, guesses=None, radius=0.25, *
     scheme, k = list(scheme), list(k)
     if len(scheme) != B or len(k) != B:
         raise ValueError(f"scheme and k: expected {B} entries each")
-    return _mrp_many(model, d, scheme, k, T, P, G, float(radius), _use_batch(model, batch),
-                     chunk)
+    return _mrp_many(model, d, scheme, k, T, P, G, float(radius),
+                     _use_batch(model, batch, rows=B), chunk)
 
 
 def fit_pose_many(model, thetas, params=None, guess=None, *, batch=None, chunk=None):
@@ -1536,7 +1546,8 @@ def fit_pose_many(model, thetas, params=None, guess=None, *, batch=None, chunk=N
     # the pose fit needs the closure kernel only (a model without the indicator batch kernel
     # takes the vectorised path too)
     return _fit_pose_many(model, d, T, P, g,
-                          _use_batch(model, batch, ("closure_and_jacobian_batch",)), chunk)
+                          _use_batch(model, batch, ("closure_and_jacobian_batch",),
+                                     B * _n_starts(d)[0]), chunk)
 
 
 def _fit_pose_many(model, d, T, P, guess, batch, chunk=None):
@@ -1643,7 +1654,7 @@ def screen_records(model, scheme, k, readings, weights=None, params=None, *, bat
     T = _rows(T, n, d.m, "readings")
     W = None if weights is None else np.asarray(weights, dtype=float).reshape(n)
     return _screen(model, d, _indices(list(scheme), n), _indices(list(k), n), T, W,
-                   _params_or_nominal(model, params, d.nparams), _use_batch(model, batch))
+                   _params_or_nominal(model, params, d.nparams), _use_batch(model, batch, rows=n))
 
 
 def _calib_eval(model, d, used, cols, p, poses, batch, chunk):
@@ -1697,7 +1708,8 @@ def calibrate(model, scheme, k, readings, weights=None, cal=None, use_driver=Fal
     Statuses: OK, NO_CONVERGENCE, RANK_DEFICIENT (null_vector: the unidentified direction),
     NO_RECORDS, BAD_ARGUMENT. lost_record / lost_status: the first record that lost its model
     MRP at the last rejected trial step (-1 / OK if none). batch: lockstep evaluation of the
-    records with the model's `_batch` kernels (None: when it has them), CHUNK records (or
+    records with the model's `_batch` kernels (None: when it has them and the rows reach
+    BATCH_MIN_ROWS), CHUNK records (or
     `chunk`) at a time; the same results either way. Beyond the C's outputs: null_space (all
     unidentified directions, the first is null_vector) and steps (per history row the largest
     |step| taken and the damping after it)."""
@@ -1742,7 +1754,9 @@ def _calibrate(model, scheme, k, readings, weights, cal, use_driver, params0, ma
     if p0.shape != (nq,):
         raise ValueError(f"params0: expected {nq} values, got shape {p0.shape}")
     ud = 1 if use_driver else 0
-    batch = _use_batch(model, batch)
+    # the pose fit runs records x starts rows, the rest one row per record
+    fit_batch = _use_batch(model, batch, rows=n * _n_starts(d)[0])
+    batch = _use_batch(model, batch, rows=n)
     max_iter_i = _index(max_iter)
 
     params = p0.copy()
@@ -1781,7 +1795,7 @@ def _calibrate(model, scheme, k, readings, weights, cal, use_driver, params0, ma
     cand = np.flatnonzero(record_status == OK)
     if cand.size:
         fits, _ = _fit_pose_many(model, d, T[cand], p0.tolist(),
-                                 _vector(model.HOME, np_, "HOME"), batch, chunk)
+                                 _vector(model.HOME, np_, "HOME"), fit_batch, chunk)
         scr = _mrp_many(model, d, scheme[cand], k[cand], T[cand], p0.tolist(), fits, 0.25,
                         batch, chunk)
         st = scr.status.copy()
