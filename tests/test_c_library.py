@@ -181,3 +181,40 @@ def test_sanitizers(shipped, tmp_path):
     exe = build(robot, tmp_path, STRICT + SANITIZE)
     cases = random_cases(robot, pkg, 5, np.random.default_rng(4)) + singular_cases(robot, pkg)
     run(exe, cases)
+
+
+NULL_HARNESS = ROOT / "tests" / "c" / "check_null.c"
+#: every public function taking arrays, and how many it takes
+ARRAYS = {"closure": 4, "jacobian_pose": 4, "jacobian_theta": 4, "jacobian_params": 4,
+          "closure_and_jacobian": 5, "ik": 3, "indicators": 3, "indicator_gradient": 5,
+          "indicators_gradient": 5, "fk": 6, "mrp": 7, "trace": 5, "fit_pose": 4, "scheme": 5,
+          "subset": 1}
+
+
+def test_null_arrays_are_bad_arguments(shipped, tmp_path):
+    """Every single-item function with one array null returns BAD_ARGUMENT and writes nothing
+    through it (the run is under AddressSanitizer + UBSan); with all arrays it does not; the
+    void nominal/home/strokes ignore a null array."""
+    robot, pkg = shipped
+    folder = ROOT / "generated" / robot.name
+    exe = tmp_path / f"null_{robot.name}"
+    res = subprocess.run([CC, *STRICT, *SANITIZE, f'-DROBOT_HEADER="{robot.name}.h"',
+                          f"-DPREFIX={robot.name}", f"-DPREFIX_UPPER={robot.name.upper()}",
+                          f"-I{folder}", str(NULL_HARNESS), str(folder / f"{robot.name}.c"),
+                          "-lm", "-o", str(exe)], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    res = subprocess.run([str(exe)], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr[-3000:]
+    got: dict[tuple[str, int], str] = {}
+    for line in res.stdout.splitlines():
+        name, nul, status = line.split()
+        got[name, int(nul)] = status
+    bad = str(pkg.BAD_ARGUMENT)
+    for name, count in ARRAYS.items():
+        assert got.pop((name, -1)) != bad, name
+        for i in range(count):
+            assert got.pop((name, i)) == bad, (name, i)
+    for name, count in (("nominal", 1), ("home", 1), ("strokes", 2)):
+        for i in range(-1, count):
+            assert got.pop((name, i)) == "done"
+    assert not got
