@@ -70,6 +70,7 @@ from mrpgen import calibrate, description  # noqa: E402
 from mrpgen.experiments import design, simulate  # noqa: E402
 from mrpgen.experiments import plan as PL  # noqa: E402
 from mrpgen.experiments.plant import Encoder, in_gauge, perturbed_params, write_csv  # noqa: E402
+from mrpgen.limits import MAX_ITER  # noqa: E402
 from mrpgen.package import load_package  # noqa: E402
 
 FOLDERS = {"hexapod7": "hexapod7", "octapod8": "octapod8", "3rps4": "threerps4"}
@@ -103,7 +104,8 @@ def measure(robot, pkg, setup: Setup, true, enc) -> tuple[list, list | None, lis
     return train, w, held
 
 
-def trial(robot, pkg, setup: Setup, t: int, dx: float, folder: Path) -> dict:
+def trial(robot, pkg, setup: Setup, t: int, dx: float, folder: Path,
+          max_iter: int = MAX_ITER) -> dict:
     """Measure the set-up on plant t, calibrate the training records, predict the others."""
     true = perturbed_params(robot, simulate.PLANT_SCALE, t)
     rng = np.random.default_rng([t, 7])
@@ -115,7 +117,8 @@ def trial(robot, pkg, setup: Setup, t: int, dx: float, folder: Path) -> dict:
     else:
         PL.write_csv(recs, weights, train, robot)
     write_csv(held_recs, held, robot)
-    out = calibrate.run(robot, pkg, str(train), engine="c", dx=dx or None, validate=str(held))
+    out = calibrate.run(robot, pkg, str(train), engine="c", dx=dx or None, validate=str(held),
+                        max_iter=max_iter)
     out["_true"], out["_all"] = true, recs + held_recs
     if dx:
         out["_fit"] = training_fit(robot, pkg, train, out, true, dx)
@@ -304,6 +307,10 @@ def main() -> None:
     ap.add_argument("--trials", type=int, default=30)
     ap.add_argument("--mrps", type=int, default=120, help="near-home MRPs (default mode)")
     ap.add_argument("--dx", type=float, default=1e-5)
+    ap.add_argument("--max-iter", type=int, default=MAX_ITER,
+                    help=f"calibrate's iteration limit in every trial (default {MAX_ITER}, "
+                    "calibrate's; the hexapod7u run in docs/calibration.md used 20, the "
+                    "default then)")
     ap.add_argument("--plan", type=int, help="train on a plan of N MRPs made in-process")
     ap.add_argument("--design", help="train on this plan file (mrpgen plan -o)")
     ap.add_argument("--save", help="--plan: write the plan here")
@@ -376,7 +383,7 @@ def _trial_row(t: int) -> tuple[str, str, dict | None]:
     row or None when it did not converge)."""
     job = _TRIALS
     robot, names = job["robot"], job["names"]
-    out = trial(robot, job["pkg"], job["setup"], t, job["dx"], job["tmp"])
+    out = trial(robot, job["pkg"], job["setup"], t, job["dx"], job["tmp"], job["max_iter"])
     fit = out.get("_fit", {})
     line = (f"  trial {t}: {out['status']}, {out.get('records_used')} of {out.get('records')}"
             f" used, {len(out.get('outliers') or [])} outlier(s); the used records at the "
@@ -404,12 +411,13 @@ def study(robot, pkg, setup: Setup, a, names, tmp: Path) -> None:
     """The exact-data run and the quantised trials (module docstring); with ``--json`` the
     trials' rows are appended to that file."""
     tmp.mkdir(parents=True, exist_ok=True)
-    ex0 = trial(robot, pkg, setup, 0, 0.0, tmp)
+    ex0 = trial(robot, pkg, setup, 0, 0.0, tmp, a.max_iter)
     v = ex0["validation"]
     print(f"exact data: {ex0['status']}, {ex0['records_used']} MRPs, rank {ex0['rank']}; "
           f"{len(v['records'])} held out predicted to max {v['max']:.2e} m")
     rows, status = [], []
-    _TRIALS.update(robot=robot, pkg=pkg, setup=setup, dx=a.dx, names=names, tmp=tmp)
+    _TRIALS.update(robot=robot, pkg=pkg, setup=setup, dx=a.dx, names=names, tmp=tmp,
+                   max_iter=a.max_iter)
     n = min(a.processes, a.trials)
     try:
         if n > 1:  # a fork pool; imap keeps the trials' order: the same output for any n

@@ -10,7 +10,7 @@ import numpy as np
 
 from .data import read_measurements
 from .errors import MrpgenError
-from .limits import MAX_NOISE, MIN_NOISE
+from .limits import MAX_ITER, MAX_NOISE, MIN_NOISE
 from .package import c_library
 
 KINDS = ("locked", "driver", "passive")
@@ -91,7 +91,7 @@ def _subset(meas, idx):
 
 
 def run(robot, pkg, csv_path: str, use_driver: bool = False, names: list[str] | None = None,
-        engine: str = "python", max_iter: int = 20, dx: float | None = None,
+        engine: str = "python", max_iter: int = MAX_ITER, dx: float | None = None,
         gauge_fix: bool = True, noise=None, outlier_threshold: float | None = None,
         outlier_test: bool = True, validate: str | None = None) -> dict:
     """Calibrate from a measurement file; the result as a JSON-ready dict.

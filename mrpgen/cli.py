@@ -11,7 +11,7 @@ import sys
 from . import __version__
 from .errors import MrpgenError, one_line
 from .expr import MAX_LITERAL
-from .limits import MAX_NOISE, MIN_NOISE
+from .limits import MAX_ITER, MAX_NOISE, MIN_NOISE
 
 
 def cmd_build(args) -> int:
@@ -556,8 +556,8 @@ def parser() -> argparse.ArgumentParser:
     c.add_argument("--engine", choices=("python", "c"), default="python",
                    help="calibration driver: the generated Python module or the compiled C "
                    "(the same estimate; default python)")
-    c.add_argument("--max-iter", type=_int_in(0, 1000), default=20,
-                   help="Gauss-Newton iterations at most (0..1000, default 20)")
+    c.add_argument("--max-iter", type=_int_in(0, 1000), default=MAX_ITER,
+                   help=f"Gauss-Newton iterations at most (0..1000, default {MAX_ITER})")
     c.add_argument("--dx", type=_noise, help="encoder resolution [m]: per-record "
                    "residuals in units of dx (default: metres); without --noise also the "
                    "noise model, sigma = dx/sqrt(12) on every reading")

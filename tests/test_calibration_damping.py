@@ -47,7 +47,7 @@ def test_weak_directions_converge_within_the_default_iterations(hexa_u):
     robot, pkg = hexa_u
     out = C.run(robot, pkg, str(TRAIN), engine="c", dx=DX)
     assert out["status"] == "converged", out["message"]
-    assert len(out["iterations"]) <= 21  # the default max_iter = 20 (and its start)
+    assert len(out["iterations"]) <= 21  # 20 iterations (and the start), below the default 50
     assert out["rank"] == 46 and out["records_used"] >= 88
     names = list(out["sigma"])
     p = np.array([out["parameters"][q] for q in pkg.PARAMETERS])

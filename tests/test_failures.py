@@ -167,3 +167,26 @@ def test_iteration_limit_hint_only_while_the_residual_falls():
     assert _still_falling(flat, 2) == ""  # stuck: more iterations would not help
     assert _still_falling(its, 5) == ""  # stopped before the limit: another reason
     assert _still_falling(its[:1], 0) == ""
+
+
+def test_one_iteration_limit_default_everywhere():
+    """`mrpgen calibrate`, calibrate.run, both Python drivers of a generated package and the
+    standalone C program share one default iteration limit, limits.MAX_ITER."""
+    import inspect
+    from importlib import import_module
+
+    from mrpgen import calibrate
+    from mrpgen.cli import parser
+    from mrpgen.limits import MAX_ITER
+    from mrpgen.package import load_package
+
+    assert MAX_ITER == 50
+    args = parser().parse_args(["calibrate", "robots/4rpr.yaml", "x.csv"])
+    assert args.max_iter == MAX_ITER
+    pkg = load_package(ROOT / "generated" / "fourrpr")
+    rt = import_module(pkg.__name__ + ".mrp_runtime")
+    cal = import_module(pkg.__name__ + ".calibration")
+    for fn in (calibrate.run, rt.calibrate, cal.calibrate, pkg.c_library().calibrate):
+        assert inspect.signature(fn).parameters["max_iter"].default == MAX_ITER, fn
+    for folder in ("mrpgen/runtime/c", "generated/fourrpr"):
+        assert f"o->max_iter = {MAX_ITER};" in (ROOT / folder / "mrp_calibrate_main.c").read_text()
