@@ -431,3 +431,73 @@ def test_no_records_is_a_numerical_failure():
     assert rec.excluded and rec.excluded[0][0] == 2
     with pytest.raises(I.NumericalFailure, match="no_records"):
         I.analyse(robot, pkg, rec)
+
+
+# ----------------------------------------------------------------- closed forms (mutation audit)
+
+
+def _passive_rows(pkg, rec, names):
+    pas = [pkg.SCHEMES[s].passive[k] for s, k in zip(rec.schemes, rec.passive)]
+    cols = [list(pkg.PARAMETERS).index(q) for q in names]
+    return rec.sens[np.arange(len(pas)), pas][:, cols]
+
+
+def test_observability_indices_are_the_closed_forms(rpr):
+    """O1..O4 and the condition number against an SVD of the column-normalised J written
+    here: O1 = (s_1 ... s_r)^(1/r) / sqrt(n), O2 = s_r / s_1, O3 = s_r, O4 = s_r^2 / s_1."""
+    robot, pkg, rec = rpr
+    out = I.analyse(robot, pkg, rec)
+    J = _passive_rows(pkg, rec, out["parameters"])
+    s = np.linalg.svd(J / np.linalg.norm(J, axis=0), compute_uv=False)
+    assert len(J) > 20 and out["rank"] == len(s) == 5
+    o = out["observability"]
+    assert o["O1"] == pytest.approx(np.prod(s) ** (1 / len(s)) / np.sqrt(len(J)), rel=1e-10)
+    assert o["O2"] == pytest.approx(s[-1] / s[0], rel=1e-10)
+    assert o["O3"] == pytest.approx(s[-1], rel=1e-10)
+    assert o["O4"] == pytest.approx(s[-1] ** 2 / s[0], rel=1e-10)
+    assert out["condition"] == pytest.approx(s[0] / s[-1], rel=1e-10)
+
+
+@pytest.mark.parametrize("factor", [1e-10, 1e10])
+def test_rank_and_sigma_do_not_depend_on_the_unit_of_a_parameter(rpr, factor):
+    """One parameter in another unit (its column of J times ``factor``): the column-scaled
+    rank, base set and singular values are the same and its sigma is divided by the factor
+    (a change of unit), the others unchanged. Without the column scaling in the rank
+    tolerance the 1e10 spread would read as rank 4."""
+    robot, pkg, rec = rpr
+    ref = I.analyse(robot, pkg, rec, noise=NOISE)
+    first = ref["parameters"][0]
+    j = list(pkg.PARAMETERS).index(first)
+    other = I.subset(rec, range(len(rec.schemes)))
+    other.sens = rec.sens.copy()
+    other.sens[:, :, j] *= factor
+    out = I.analyse(robot, pkg, other, noise=NOISE)
+    assert out["rank"] == ref["rank"] == 5 and out["base"] == ref["base"]
+    assert out["singular_values"] == pytest.approx(ref["singular_values"], rel=1e-9)
+    for q, s in ref["sigma"].items():
+        assert out["sigma"][q] == pytest.approx(s / (factor if q == first else 1.0), rel=1e-9)
+
+
+def test_locked_sensitivity_is_taken_where_the_records_are_located(rpr):
+    """Records located at parameters 5 mm off nominal: d theta0_i / d theta_l (default:
+    at the records' parameters) against central differences of MRPs re-located there."""
+    robot, pkg, rec = rpr
+    p = pkg.NOMINAL + 5e-3 * np.random.default_rng(8).uniform(-1, 1, pkg.NPARAMS)
+    there = I.records_from_measurements(robot, pkg, _measurements(rec, rec.readings), params=p)
+    assert len(there.schemes) >= 0.8 * len(rec.schemes)
+    dl = I.locked_sensitivity(pkg, there)
+    nominal = I.locked_sensitivity(pkg, there, params=pkg.NOMINAL)
+    worst = 0.0
+    for r in range(0, len(there.schemes), 3):
+        s, k, x, th = there.schemes[r], there.passive[r], there.poses[r], there.readings[r]
+        sc = pkg.SCHEMES[s]
+        i = sc.passive[k]
+        for lk in sc.locked:
+            h = 1e-6
+            up, dn = th.copy(), th.copy()
+            up[lk] += h
+            dn[lk] -= h
+            fd = (pkg.mrp(s, up, x, p, k).theta[i] - pkg.mrp(s, dn, x, p, k).theta[i]) / (2 * h)
+            assert abs(fd - dl[r, lk]) < 1e-6 * max(1.0, abs(fd)), (r, lk, fd, dl[r, lk])
+            worst = max(worst, abs(fd - nominal[r, lk]))
+    assert worst > 1e-4  # the check has teeth: the nominal model's figures differ
