@@ -337,3 +337,51 @@ def test_plan_fewer_mrps_than_parameters(capsys, tmp_path):
     doc = json.loads((tmp_path / "p.json").read_text())
     rand = doc["random_designs_predicted_p95"]
     assert rand is None or 1 <= rand["designs"] <= PL.RANDOM_DESIGNS
+
+
+def test_criteria_are_their_closed_forms():
+    """D, A, E of an information matrix in scaled coordinates (rows J / scale) against the
+    definitions written here on the unscaled J: D = -log det M = -log det(J^T J) +
+    2 sum log scale, A = trace((J^T J)^-1) (the sum of the parameter variances in parameter
+    units), E = the largest eigenvalue of M^-1; a stack of matrices gives one value each."""
+    rng = np.random.default_rng(4)
+    J = rng.standard_normal((12, 4)) * np.array([1.0, 10.0, 0.1, 3.0])
+    scale = np.array([0.5, 2.0, 0.01, 4.0])
+    A = J / scale
+    M = A.T @ A
+    info = J.T @ J
+    expect = {"D": -np.log(np.linalg.det(info)) + 2 * np.sum(np.log(scale)),
+              "A": np.trace(np.linalg.inv(info)),
+              "E": np.linalg.eigvalsh(np.linalg.inv(M)).max()}
+    for kind, value in expect.items():
+        assert float(PL.criterion(M, kind, scale)) == pytest.approx(value, rel=1e-9), kind
+        stack = PL.criterion(np.array([M, 4.0 * M]), kind, scale)
+        shrink = {"D": value - 4 * np.log(4.0), "A": value / 4, "E": value / 4}[kind]
+        assert stack == pytest.approx([value, shrink], rel=1e-9), kind
+    singular = np.outer(A[0], A[0])
+    assert all(PL.criterion(singular, k, scale) == np.inf for k in PL.CRITERIA)
+
+
+def test_selection_rows_are_whitened_by_the_locked_readings_noise(robot):
+    """The plan's rows a_r = J_r / (scale sqrt(v_r)) with v_r = 1 + sum_l (d theta0_i /
+    d theta_l)^2 from central differences of MRPs re-located with a locked reading moved
+    (the variance factor of the residual when every reading has the same noise)."""
+    dps = fig4.all_scheme_designs(robot, pkg, per_scheme=2, dx=DX, n=3)
+    c = PL.from_design_points(pkg, dps)
+    A, scale = PL._rows(c)
+    assert len(A) >= 12
+    h = 1e-6
+    spread = []
+    for r in range(0, len(A), 2):
+        s, k, x, th = c.rec.schemes[r], c.rec.passive[r], c.rec.poses[r], c.rec.readings[r]
+        sc = pkg.SCHEMES[s]
+        i, v = sc.passive[k], 1.0
+        for lk in sc.locked:
+            up, dn = th.copy(), th.copy()
+            up[lk] += h
+            dn[lk] -= h
+            v += ((pkg.mrp(s, up, x, None, k).theta[i] - pkg.mrp(s, dn, x, None, k).theta[i])
+                  / (2 * h)) ** 2
+        spread.append(v)
+        assert np.abs(A[r] * scale * np.sqrt(v) - c.J[r]).max() < 1e-6 * np.abs(c.J[r]).max()
+    assert max(spread) > 1.5  # the check has teeth: the locked readings' noise matters
