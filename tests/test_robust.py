@@ -342,3 +342,39 @@ def test_cli_table_and_json(grid_csv, tmp_path):
     assert t.returncode == 0, t.stderr
     assert "outlier test (|normalised residual| > 4, re-fit): 1 record(s) excluded" in t.stdout
     assert "    line      5  residual +0.00497" in t.stdout
+
+
+def test_held_out_figure_of_an_outlier_is_its_validation_error_over_its_expected_sd(
+        rpr, grid_csv, tmp_path):
+    """The held-out normalised error of an excluded record, e / sqrt(var(e) + J C J^T), is
+    the record's --validate prediction error over its expected sd (the figure the Monte Carlo
+    of test_expected_validation_error_matches_a_monte_carlo checks); the J C J^T term (the
+    estimate's own uncertainty) is not negligible here."""
+    robot, pkg = rpr
+    bad = tmp_path / "bad.csv"
+    _corrupt(grid_csv, bad, [5], [8 * DX])
+    text = bad.read_text().splitlines()
+    val = tmp_path / "val.csv"
+    val.write_text(text[0] + "\n" + text[4] + "\n")  # line 5 alone
+    out = C.run(robot, pkg, str(bad), engine="c", dx=DX, validate=str(val))
+    assert [f["line"] for f in out["outliers"]] == [5]
+    v = out["validation"]["records"][0]
+    sd = v["expected_sd"] * DX
+    held = out["outliers"][0]["held_out"]
+    assert held == pytest.approx(v["error"] / v["expected_sd"], rel=1e-9)
+    # the reading noise alone, var(e) = s^2 (1 + sum_l (d theta0_i / d theta_l)^2), from
+    # central differences of the MRP at the estimate: the estimate's uncertainty adds to it
+    est = np.array([out["parameters"][q] for q in pkg.PARAMETERS])
+    rec = I.records_from_csv(robot, pkg, val, params=est)
+    s, k, x, th = rec.schemes[0], rec.passive[0], rec.poses[0], rec.readings[0]
+    sc = pkg.SCHEMES[s]
+    var = 1.0
+    for lk in sc.locked:
+        up, dn = th.copy(), th.copy()
+        up[lk] += 1e-6
+        dn[lk] -= 1e-6
+        var += ((pkg.mrp(s, up, x, est, k).theta[sc.passive[k]]
+                 - pkg.mrp(s, dn, x, est, k).theta[sc.passive[k]]) / 2e-6) ** 2
+    var *= DX**2 / 12
+    assert sd**2 > 1.02 * var, (sd**2, var)
+    assert held == pytest.approx(v["error"] * DX / sd, rel=1e-9)
