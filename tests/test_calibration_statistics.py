@@ -153,3 +153,31 @@ def test_condition_number_matches_the_reference_svd(exact, jacobian, engine):
     sv = np.linalg.svd(scaled, compute_uv=False)
     assert condition == pytest.approx(sv[0] / sv[-1], rel=1e-6)
     assert condition > 10  # a non-trivial figure: the paper's schemes leave a weak direction
+
+
+@pytest.mark.parametrize("engine", ["python", "c"])
+def test_weighted_estimate_solves_the_weighted_normal_equations(exact, engine):
+    """Relative weights w_r (0.2 .. 5) on noisy records: at the estimate the weighted normal
+    equations J^T W e = 0 hold (J from central differences on the Pinocchio reference, e the
+    reported unweighted residuals), and sigma_a = s sqrt((J^T W J)^-1_aa) with
+    s^2 = sum w_r e_r^2 / (n - p) (a weight is an inverse relative variance)."""
+    schemes, readings, poses, passive = exact
+    rng = np.random.default_rng(12)
+    noisy = readings.copy()
+    noisy[np.arange(len(schemes)), passive] += 1e-6 * rng.standard_normal(len(schemes))
+    w = rng.uniform(0.2, 5.0, len(schemes))
+    if engine == "python":
+        res = CAL.calibrate(schemes, noisy, weights=w)
+        ok, p = res.status == "converged", np.array(list(res.parameters.values()))
+        sigma, e = np.array(list(res.sigma.values())), res.residuals[:, 0]
+    else:
+        c = PKG.c_library().calibrate(schemes, noisy, weights=w)
+        ok, p, sigma, e = c["status"] == "ok", c["parameters"], c["sigma"], c["residuals"][:, 0]
+    assert ok
+    J = reference_jacobian((schemes, noisy, poses, passive), p)
+    # e = measured - model: d e / d pi = -J; the gradient of sum w e^2 / 2 is -J^T W e
+    grad = J.T @ (w * e)
+    assert np.all(np.abs(grad) < 1e-7 * (np.abs(J).T @ np.abs(w * e))), grad
+    s = np.sqrt(np.sum(w * e**2) / (len(e) - len(p)))
+    expected = s * np.sqrt(np.diag(np.linalg.inv(J.T @ (w[:, None] * J))))
+    assert np.abs(sigma / expected - 1).max() < 1e-5, sigma / expected
