@@ -378,3 +378,40 @@ def test_held_out_figure_of_an_outlier_is_its_validation_error_over_its_expected
     var *= DX**2 / 12
     assert sd**2 > 1.02 * var, (sd**2, var)
     assert held == pytest.approx(v["error"] * DX / sd, rel=1e-9)
+
+
+def test_propagated_sigma_of_a_weighted_fit_matches_a_monte_carlo(rpr, tmp_path):
+    """A weight column (1e-3 .. 1, log-uniform, unrelated to the noise): the propagated sigma is the
+    weighted estimate's, (J^T W J)^-1 J^T W V W J (J^T W J)^-1, against calibrations of
+    noisy copies with the same weights (C driver); the unweighted figure differs."""
+    robot, pkg = rpr
+    rec = I.random_candidates(robot, pkg, per_scheme=6, seed=0)
+    true = pkg.NOMINAL + 1e-3 * np.random.default_rng(5).uniform(-1, 1, pkg.NPARAMS)
+    rec, exact = _exact_records(pkg, rec, true)
+    w = 10.0 ** np.random.default_rng(6).uniform(-3, 0, len(exact))
+    path = tmp_path / "weighted.csv"
+    write_measurements(path, robot, rec.schemes, rec.passive, exact, weights=w)
+    out = C.run(robot, pkg, str(path), engine="c", noise=SIG)
+    assert out["status"] == "converged" and out["records_used"] == len(exact)
+    names = list(out["sigma"])
+    lib = pkg.c_library()
+    rng = np.random.default_rng(13)
+    cols = [list(pkg.PARAMETERS).index(q) for q in names]
+    s = np.zeros_like(exact)
+    for r, j in enumerate(rec.schemes):
+        sc = pkg.SCHEMES[j]
+        s[r, list(sc.locked)] = SIG["locked"]
+        s[r, sc.passive[rec.passive[r]]] = SIG["passive"]
+    est = []
+    for _ in range(200):
+        c = lib.calibrate(rec.schemes, exact + s * rng.standard_normal(exact.shape),
+                          rec.passive, weights=w)
+        assert c["status"] == "ok"
+        est.append(c["parameters"][cols])
+    spread = np.array(est).std(axis=0, ddof=1)
+    ratio = np.array([out["sigma"][q] for q in names]) / spread
+    assert np.all((ratio > 0.8) & (ratio < 1.25)), dict(zip(names, ratio.round(3)))
+    plain = tmp_path / "plain.csv"
+    write_measurements(plain, robot, rec.schemes, rec.passive, exact)
+    unweighted = C.run(robot, pkg, str(plain), engine="c", noise=SIG)["sigma"]
+    assert max(abs(unweighted[q] / out["sigma"][q] - 1) for q in names) > 0.3
