@@ -177,3 +177,38 @@ def test_program_arguments_in_range_are_accepted(program, tmp_path):
         assert "parameter,estimate" in res.stdout or "calibration failed" in res.stderr
     res = run_program(program, "--help")
     assert res.returncode == 0 and res.stdout.startswith("usage: fourrpr_calibrate ")
+
+
+def _estimate(program, path):
+    res = run_program(program, str(path))
+    check_clean(res, "weights")
+    assert res.returncode == 0, res.stderr
+    return np.array([float(line.split(",")[1]) for line in res.stdout.strip().splitlines()[1:]])
+
+
+def test_program_weight_is_a_repeated_record(program, tmp_path):
+    """Least squares: an integer weight w on a record is that record given w times. The
+    program on noisy records with a weight column (1..3) against the program on the same
+    records repeated, without one; the unweighted estimate differs."""
+    schemes, readings = exact_records(TRUE)
+    rng = np.random.default_rng(21)
+    readings = readings + 1e-5 * rng.standard_normal(readings.shape)
+    w = rng.integers(1, 4, len(schemes))
+    names = PKG.ACTUATORS
+
+    def row(s, t):
+        sc = PKG.SCHEMES[s]
+        return (f"{'+'.join(names[i] for i in sc.locked)},{names[sc.driver]},"
+                f"{names[sc.passive[0]]}," + ",".join(repr(float(v)) for v in t))
+
+    head = "locked,driver,passive," + ",".join(names)
+    weighted, repeated = tmp_path / "weighted.csv", tmp_path / "repeated.csv"
+    weighted.write_text(head + ",weight\n" + "".join(
+        f"{row(s, t)},{int(c)}\n" for s, t, c in zip(schemes, readings, w)))
+    repeated.write_text(head + "\n" + "".join(
+        f"{row(s, t)}\n" * int(c) for s, t, c in zip(schemes, readings, w)))
+    write_csv(tmp_path / "plain.csv", schemes, readings)
+    a, b = _estimate(program, weighted), _estimate(program, repeated)
+    plain = _estimate(program, tmp_path / "plain.csv")
+    assert np.abs(a - b).max() < 1e-10, a - b
+    assert np.abs(a - plain).max() > 1e-7  # the check has teeth: the weights matter
