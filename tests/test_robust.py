@@ -415,3 +415,18 @@ def test_propagated_sigma_of_a_weighted_fit_matches_a_monte_carlo(rpr, tmp_path)
     write_measurements(plain, robot, rec.schemes, rec.passive, exact)
     unweighted = C.run(robot, pkg, str(plain), engine="c", noise=SIG)["sigma"]
     assert max(abs(unweighted[q] / out["sigma"][q] - 1) for q in names) > 0.3
+
+
+def test_at_most_a_quarter_of_the_records_are_excluded(rpr, grid_csv, tmp_path):
+    """docs/calibration.md: at most 25 % of the records are excluded as outliers. Ten of the
+    32 records off by +-50 dx: eight flagged (all of them corrupted ones), then it stops and
+    says so."""
+    robot, pkg = rpr
+    lines = list(range(3, 23, 2))
+    path = tmp_path / "bad.csv"
+    _corrupt(grid_csv, path, lines, [(-1) ** j * 50 * DX for j in range(len(lines))])
+    out = C.run(robot, pkg, str(path), engine="c", dx=DX)
+    flagged = [f["line"] for f in out["outliers"]]
+    assert len(flagged) == 8 == 32 // 4 and set(flagged) <= set(lines), flagged
+    assert out["outlier_message"].startswith("stopped after 8 outliers (at most 25% of the "
+                                             "records)"), out["outlier_message"]
