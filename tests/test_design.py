@@ -96,6 +96,31 @@ def test_clearance_matches_closed_form(designs):
             assert abs(r.clearance - min(t - (rho - K), rho + K - t)) < 1e-12
 
 
+def test_curvature_matches_closed_form(designs):
+    """kappa = d2 theta_passive / d theta_driver^2 at the MRP against the closed form: legs
+    1, 4 locked fix C, the platform turns by phi about C, leg 2 reaches B = C + k e(phi), leg 3
+    D = C + k e(phi + pi/3); theta(phi) = |P - A|, theta' = (P - A).P' / theta, theta'' =
+    (|P'|^2 + (P - A).P'' - theta'^2) / theta, kappa = (t_i'' t_j' - t_i' t_j'') / t_j'^3."""
+    e = lambda a: np.array([math.cos(a), math.sin(a)])  # noqa: E731
+
+    def derivatives(c, phi, shift, base):
+        P, d1, d2 = c + K * e(phi + shift), K * e(phi + shift + math.pi / 2), -K * e(phi + shift)
+        t = np.linalg.norm(P - base)
+        t1 = (P - base) @ d1 / t
+        return t1, (d1 @ d1 + (P - base) @ d2 - t1**2) / t
+
+    legs = {"theta2": (0.0, A2), "theta3": (math.pi / 3, A3)}
+    for passive, other in (("theta2", "theta3"), ("theta3", "theta2")):
+        for r in designs[passive]["grid"]:
+            assert r.ok, r.reason
+            c, phi = r.pose[:2], r.pose[2]
+            ti1, ti2 = derivatives(c, phi, *legs[passive])
+            tj1, tj2 = derivatives(c, phi, *legs[other])
+            kappa = (ti2 * tj1 - ti1 * tj2) / tj1**3
+            assert abs(ti1) < 1e-6 * abs(tj1)  # an MRP: the passive reading is stationary
+            assert r.curvature == pytest.approx(kappa, rel=1e-5), (passive, r.curvature, kappa)
+
+
 @pytest.mark.parametrize("P, words", [
     ((0.6, 0.25), "outside the base polygon"),           # beyond the right edge
     ((0.2, 0.2), "theta3"),                               # MRPs of 2 and 3 (nearly) coincide
