@@ -385,3 +385,27 @@ def test_selection_rows_are_whitened_by_the_locked_readings_noise(robot):
         spread.append(v)
         assert np.abs(A[r] * scale * np.sqrt(v) - c.J[r]).max() < 1e-6 * np.abs(c.J[r]).max()
     assert max(spread) > 1.5  # the check has teeth: the locked readings' noise matters
+
+
+@pytest.mark.parametrize("kind", ["A", "D"])
+def test_refinement_objective_is_the_criterion_at_the_start(robot, kind, monkeypatch):
+    """The casadi objective IPOPT minimises, at the selected candidates' poses, is the plan's
+    criterion of those rows (checked against its closed forms above), so the refinement
+    optimises what the selection did."""
+    ca = pytest.importorskip("casadi")
+    dps = fig4.all_scheme_designs(robot, pkg, per_scheme=2, dx=DX, n=3)
+    c = PL.from_design_points(pkg, dps)
+    idx = PL.select(c, 12, kind)
+    A, scale = PL._rows(c)
+    seen = {}
+    real = ca.nlpsol
+
+    def spy(name, solver, nlp, opts):
+        seen.update(nlp)
+        return real(name, solver, nlp, opts)
+
+    monkeypatch.setattr(ca, "nlpsol", spy)
+    PL.refine(robot, pkg, c, idx, kind, DX, max_iter=1)
+    x0 = np.concatenate([c.points[j].pose for j in idx])
+    f0 = float(ca.Function("f", [seen["x"]], [seen["f"]])(x0))
+    assert f0 == pytest.approx(float(PL.criterion(A[idx].T @ A[idx], kind, scale)), rel=1e-8)
