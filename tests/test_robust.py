@@ -342,3 +342,91 @@ def test_cli_table_and_json(grid_csv, tmp_path):
     assert t.returncode == 0, t.stderr
     assert "outlier test (|normalised residual| > 4, re-fit): 1 record(s) excluded" in t.stdout
     assert "    line      5  residual +0.00497" in t.stdout
+
+
+def test_held_out_figure_of_an_outlier_is_its_validation_error_over_its_expected_sd(
+        rpr, grid_csv, tmp_path):
+    """The held-out normalised error of an excluded record, e / sqrt(var(e) + J C J^T), is
+    the record's --validate prediction error over its expected sd (the figure the Monte Carlo
+    of test_expected_validation_error_matches_a_monte_carlo checks); the J C J^T term (the
+    estimate's own uncertainty) is not negligible here."""
+    robot, pkg = rpr
+    bad = tmp_path / "bad.csv"
+    _corrupt(grid_csv, bad, [5], [8 * DX])
+    text = bad.read_text().splitlines()
+    val = tmp_path / "val.csv"
+    val.write_text(text[0] + "\n" + text[4] + "\n")  # line 5 alone
+    out = C.run(robot, pkg, str(bad), engine="c", dx=DX, validate=str(val))
+    assert [f["line"] for f in out["outliers"]] == [5]
+    v = out["validation"]["records"][0]
+    sd = v["expected_sd"] * DX
+    held = out["outliers"][0]["held_out"]
+    assert held == pytest.approx(v["error"] / v["expected_sd"], rel=1e-9)
+    # the reading noise alone, var(e) = s^2 (1 + sum_l (d theta0_i / d theta_l)^2), from
+    # central differences of the MRP at the estimate: the estimate's uncertainty adds to it
+    est = np.array([out["parameters"][q] for q in pkg.PARAMETERS])
+    rec = I.records_from_csv(robot, pkg, val, params=est)
+    s, k, x, th = rec.schemes[0], rec.passive[0], rec.poses[0], rec.readings[0]
+    sc = pkg.SCHEMES[s]
+    var = 1.0
+    for lk in sc.locked:
+        up, dn = th.copy(), th.copy()
+        up[lk] += 1e-6
+        dn[lk] -= 1e-6
+        var += ((pkg.mrp(s, up, x, est, k).theta[sc.passive[k]]
+                 - pkg.mrp(s, dn, x, est, k).theta[sc.passive[k]]) / 2e-6) ** 2
+    var *= DX**2 / 12
+    assert sd**2 > 1.02 * var, (sd**2, var)
+    assert held == pytest.approx(v["error"] * DX / sd, rel=1e-9)
+
+
+def test_propagated_sigma_of_a_weighted_fit_matches_a_monte_carlo(rpr, tmp_path):
+    """A weight column (1e-3 .. 1, log-uniform, unrelated to the noise): the propagated sigma is the
+    weighted estimate's, (J^T W J)^-1 J^T W V W J (J^T W J)^-1, against calibrations of
+    noisy copies with the same weights (C driver); the unweighted figure differs."""
+    robot, pkg = rpr
+    rec = I.random_candidates(robot, pkg, per_scheme=6, seed=0)
+    true = pkg.NOMINAL + 1e-3 * np.random.default_rng(5).uniform(-1, 1, pkg.NPARAMS)
+    rec, exact = _exact_records(pkg, rec, true)
+    w = 10.0 ** np.random.default_rng(6).uniform(-3, 0, len(exact))
+    path = tmp_path / "weighted.csv"
+    write_measurements(path, robot, rec.schemes, rec.passive, exact, weights=w)
+    out = C.run(robot, pkg, str(path), engine="c", noise=SIG)
+    assert out["status"] == "converged" and out["records_used"] == len(exact)
+    names = list(out["sigma"])
+    lib = pkg.c_library()
+    rng = np.random.default_rng(13)
+    cols = [list(pkg.PARAMETERS).index(q) for q in names]
+    s = np.zeros_like(exact)
+    for r, j in enumerate(rec.schemes):
+        sc = pkg.SCHEMES[j]
+        s[r, list(sc.locked)] = SIG["locked"]
+        s[r, sc.passive[rec.passive[r]]] = SIG["passive"]
+    est = []
+    for _ in range(200):
+        c = lib.calibrate(rec.schemes, exact + s * rng.standard_normal(exact.shape),
+                          rec.passive, weights=w)
+        assert c["status"] == "ok"
+        est.append(c["parameters"][cols])
+    spread = np.array(est).std(axis=0, ddof=1)
+    ratio = np.array([out["sigma"][q] for q in names]) / spread
+    assert np.all((ratio > 0.8) & (ratio < 1.25)), dict(zip(names, ratio.round(3)))
+    plain = tmp_path / "plain.csv"
+    write_measurements(plain, robot, rec.schemes, rec.passive, exact)
+    unweighted = C.run(robot, pkg, str(plain), engine="c", noise=SIG)["sigma"]
+    assert max(abs(unweighted[q] / out["sigma"][q] - 1) for q in names) > 0.3
+
+
+def test_at_most_a_quarter_of_the_records_are_excluded(rpr, grid_csv, tmp_path):
+    """docs/calibration.md: at most 25 % of the records are excluded as outliers. Ten of the
+    32 records off by +-50 dx: eight flagged (all of them corrupted ones), then it stops and
+    says so."""
+    robot, pkg = rpr
+    lines = list(range(3, 23, 2))
+    path = tmp_path / "bad.csv"
+    _corrupt(grid_csv, path, lines, [(-1) ** j * 50 * DX for j in range(len(lines))])
+    out = C.run(robot, pkg, str(path), engine="c", dx=DX)
+    flagged = [f["line"] for f in out["outliers"]]
+    assert len(flagged) == 8 == 32 // 4 and set(flagged) <= set(lines), flagged
+    assert out["outlier_message"].startswith("stopped after 8 outliers (at most 25% of the "
+                                             "records)"), out["outlier_message"]
