@@ -439,7 +439,7 @@ static int parse_args(int argc, char **argv, options *o)
     int options_end = 0;
     o->path = 0;
     o->use_driver = o->check = 0;
-    o->max_iter = 20;
+    o->max_iter = 50;
     for (j = 0; j < MRP_ROBOT_C(NPARAMS); ++j) o->cal[j] = MRP_ROBOT(calibrated)(j);
     for (a = 1; a < argc; ++a) {
         const char *arg = argv[a], *eq = strchr(arg, '='), *value = 0;

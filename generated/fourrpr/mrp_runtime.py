@@ -1696,7 +1696,7 @@ def _relative_weights(W: np.ndarray, wmax: float) -> np.ndarray:
 
 
 def calibrate(model, scheme, k, readings, weights=None, cal=None, use_driver=False,
-              params0=None, max_iter=20, *, batch=None, chunk=None) -> Calibration:
+              params0=None, max_iter=50, *, batch=None, chunk=None) -> Calibration:
     """Calibrate the parameters flagged in cal[NPARAMS] (default CALIBRATE) from n MRP records,
     as mrp_calibrate: record r is the MRP of passive actuator SCHEMES[scheme[r]].passive[k[r]]
     with all M readings[r] (weight weights[r], default 1; weights are relative, normalised by

@@ -6,15 +6,7 @@
 #include <stdio.h>
 #include ROBOT_HEADER
 
-#define CAT2(a, b) a##_##b
-#define CAT(a, b) CAT2(a, b)
-#define ROBOT(n) CAT(PREFIX, n)
-#define NP CAT(PREFIX_UPPER, NPOSE)
-#define M CAT(PREFIX_UPPER, M)
-#define NPAR CAT(PREFIX_UPPER, NPARAMS)
-#define NSUB CAT(PREFIX_UPPER, NSUBSETS)
-#define DOF CAT(PREFIX_UPPER, DOF)
-#define ROWS (M + CAT(PREFIX_UPPER, NPASSIVE)) /* closure rows: legs, then passive constraints */
+#include "robot_macros.h"
 
 static void put(const char *name, int status, const double *v, int n)
 {

@@ -20,17 +20,7 @@
 #include <string.h>
 #include ROBOT_HEADER
 
-#define CAT2(a, b) a##_##b
-#define CAT(a, b) CAT2(a, b)
-#define ROBOT(n) CAT(PREFIX, n)
-#define NP CAT(PREFIX_UPPER, NPOSE)
-#define M CAT(PREFIX_UPPER, M)
-#define NPAR CAT(PREFIX_UPPER, NPARAMS)
-#define NSUB CAT(PREFIX_UPPER, NSUBSETS)
-#define NSCH CAT(PREFIX_UPPER, NSCHEMES)
-#define DOF CAT(PREFIX_UPPER, DOF)
-#define ROWS (M + CAT(PREFIX_UPPER, NPASSIVE)) /* closure rows: legs, then passive constraints */
-#define MAXP CAT(PREFIX_UPPER, MAX_PASSIVE)
+#include "../c/robot_macros.h"
 #define ST_OK CAT(PREFIX_UPPER, OK)
 #define ST_LAST CAT(PREFIX_UPPER, UNREACHABLE)
 
