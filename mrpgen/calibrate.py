@@ -10,7 +10,7 @@ import numpy as np
 
 from .data import read_measurements
 from .errors import MrpgenError
-from .limits import MAX_NOISE, MIN_NOISE
+from .limits import MAX_NOISE, MIN_NOISE, parse_number
 from .package import c_library
 
 KINDS = ("locked", "driver", "passive")
@@ -28,15 +28,15 @@ def parse_noise(text: str) -> dict:
     items for the kinds locked, driver, passive, comma-separated, optionally with a plain
     value as the default of the kinds not named (``1e-5,passive=3e-5``)."""
     out, default = {}, None
-    for item in (t.strip() for t in str(text).split(",")):
+    for item in (t.strip(" \t") for t in str(text).split(",")):
         kind, eq, value = item.partition("=")
         kind = kind.strip() if eq else None
         value = value if eq else item
         if kind is not None and kind not in KINDS:
             raise MrpgenError(f"--noise: unknown reading kind {kind[:40]!r} "
                               f"(kinds: {', '.join(KINDS)})")
-        try:
-            v = float(value)
+        try:  # plain ASCII decimal only (float() takes '1_0', ' 3', '\u0663', 'infinity')
+            v = parse_number(value.strip(" \t"))
         except ValueError:
             v = float("nan")
         if not np.isfinite(v) or v < 0:

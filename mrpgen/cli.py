@@ -11,7 +11,7 @@ import sys
 from . import __version__
 from .errors import MrpgenError, one_line
 from .expr import MAX_LITERAL
-from .limits import MAX_NOISE, MIN_NOISE
+from .limits import MAX_NOISE, MIN_NOISE, NotFinite, parse_integer, parse_number
 
 
 def cmd_build(args) -> int:
@@ -81,9 +81,12 @@ def _assignments(items: list[str], what: str, allowed: tuple[str, ...]) -> dict[
         if name in out:
             raise MrpgenError(f"{what} {item!r}: {name} given twice")
         try:
-            v = float(value)
+            v = parse_number(value)
+        except NotFinite:
+            v = math.inf  # nan, inf, 1e999: refused below
         except ValueError:
-            raise MrpgenError(f"{what} {item!r}: {value!r} is not a number") from None
+            raise MrpgenError(f"{what} {item[:80]!r}: {value[:40]!r} is not a number (plain "
+                              "ASCII decimal, e.g. 0.25 or 2.5e-1)") from None
         if not abs(v) <= MAX_ASSIGNED:
             raise MrpgenError(f"{what} {item!r}: expected a finite number of magnitude at "
                               f"most {MAX_ASSIGNED:g}")
@@ -334,6 +337,16 @@ def cmd_plan(args) -> int:
 MAX_NEAR_HOME = 5000
 
 
+#: work bounds of the count options, each measured on the shipped robots on this 2-core
+#: machine (docs/cli.md, "Work bounds"): a run at the bound takes minutes, not hours
+MAX_SAMPLES = 1000  # verify: 0.2 s a sample on octapod8 (2000: 395 s), 0.04 s on hexapod7
+MAX_TRIALS = 100  # fig4: 7-30 s a trial (the docs' 100: ~12 min on 2 processes)
+MAX_PER_SCHEME = 20  # identify (spatial): ~12 s per candidate per scheme on octapod8
+MAX_PLAN_MRPS = 1000  # plan: the greedy choice of 1000 from 10584 candidates costs < 10 s
+MAX_PROCESSES = 64  # plan: worker processes (each loads the package)
+MAX_ITER = 1000  # calibrate: Gauss-Newton steps (a step is one pass over the records)
+
+
 def _near_home(option: str, n: int, designs: int, what: str = "asks") -> None:
     """Refuse ``option`` ``n`` at once when it asks for more than MAX_NEAR_HOME designs."""
     if designs > MAX_NEAR_HOME:
@@ -359,6 +372,9 @@ def _plan_bounds(args, robot, pkg) -> None:
     elif args.mrps > plan.SPATIAL_MAX_CANDIDATES:
         raise MrpgenError(f"--mrps {args.mrps}: a spatial plan chooses from at most "
                           f"{plan.SPATIAL_MAX_CANDIDATES} candidate MRPs designed near home")
+    if args.mrps > MAX_PLAN_MRPS:
+        raise MrpgenError(f"--mrps {args.mrps}: at most {MAX_PLAN_MRPS} MRPs per plan "
+                          "(a bound on the work of one run)")
     _near_home("--check", args.check, design.CHECK_POOL * args.check)
 
 
@@ -419,12 +435,18 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(2)
 
 
-def _int_in(lo: int, hi: int):
+def _int_in(lo: int, hi: int, bound: str | None = None):
+    """An integer option in lo..hi; ``bound``: the option whose upper end bounds the work of
+    a run (its message says so)."""
     def parse(text: str) -> int:
         try:
-            value = int(text)
+            value = parse_integer(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{text[:40]!r} is not an integer") from None
+            raise argparse.ArgumentTypeError(f"{text[:40]!r} is not an integer (plain ASCII "
+                                             "digits)") from None
+        if bound and value > hi:
+            raise argparse.ArgumentTypeError(f"{bound} {value}: more than {hi}, the bound "
+                                             f"on the work of one run ({lo}..{hi})")
         if not lo <= value <= hi:
             raise argparse.ArgumentTypeError(f"{value} outside {lo}..{hi}")
         return value
@@ -435,9 +457,12 @@ def _int_in(lo: int, hi: int):
 def _finite(minimum: float | None = None, maximum: float | None = None):
     def parse(text: str) -> float:
         try:
-            value = float(text)
+            value = parse_number(text)
+        except NotFinite:
+            value = math.inf  # nan, inf, 1e999: refused as not finite below
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{text[:40]!r} is not a number") from None
+            raise argparse.ArgumentTypeError(f"{text[:40]!r} is not a number (plain ASCII "
+                                             "decimal, e.g. 0.25 or 2.5e-1)") from None
         if not math.isfinite(value) or (minimum is not None and value < minimum):
             bound = "" if minimum is None else f" >= {minimum:g}"
             raise argparse.ArgumentTypeError(f"{text[:40]!r} is not a finite number{bound}")
@@ -510,6 +535,9 @@ def _outputs_are_not_inputs(args) -> None:
                 what, f"--{what.replace('_', '-')}")
             raise MrpgenError(f"{value}: is {flag} {name!r} too: writing it would destroy "
                               "an input; choose another output file")
+        if isinstance(value, str) and not os.path.isdir(os.path.dirname(value) or "."):
+            raise MrpgenError(f"--{opt.replace('_', '-')} {value!r}: no folder "
+                              f"{os.path.dirname(value)!r} (checked before the work)")
 
 
 ROBOT_HELP = "robot description (YAML)"
@@ -556,8 +584,9 @@ def parser() -> argparse.ArgumentParser:
     c.add_argument("--engine", choices=("python", "c"), default="python",
                    help="calibration driver: the generated Python module or the compiled C "
                    "(the same estimate; default python)")
-    c.add_argument("--max-iter", type=_int_in(0, 1000), default=20,
-                   help="Gauss-Newton iterations at most (0..1000, default 20)")
+    c.add_argument("--max-iter", type=_int_in(0, MAX_ITER, "--max-iter"), default=20,
+                   help=f"Gauss-Newton iterations at most (0..{MAX_ITER}, default 20; 0: "
+                   "evaluate at the start parameters, no step)")
     c.add_argument("--dx", type=_noise, help="encoder resolution [m]: per-record "
                    "residuals in units of dx (default: metres); without --noise also the "
                    "noise model, sigma = dx/sqrt(12) on every reading")
@@ -600,8 +629,9 @@ def parser() -> argparse.ArgumentParser:
                    "value other than nominal where J is taken (e.g. the calibrated estimate)")
     i.add_argument("--rank-tol", type=_finite(0.0, 1.0), help="relative singular-value tolerance "
                    "of the rank (default: the calibration driver's, 1e-9)")
-    i.add_argument("--per-scheme", type=_int_in(1, 1000), help="candidate MRPs per scheme "
-                   "at most (default: every accepted grid point; spatial robots 4)")
+    i.add_argument("--per-scheme", type=_int_in(1, MAX_PER_SCHEME, "--per-scheme"),
+                   help="candidate MRPs per scheme at most (default: every accepted grid "
+                   f"point; spatial robots 4; at most {MAX_PER_SCHEME})")
     i.add_argument("--seed", type=_int_in(0, 2**32 - 1), default=0,
                    help="seed of the spatial candidate sampler")
     i.add_argument("--plot", metavar="PNG", type=_figure, help="plot of the singular values")
@@ -622,8 +652,9 @@ def parser() -> argparse.ArgumentParser:
     sm.add_argument("--watch", action="append", metavar="NAME", help="measure only this "
                     "watched actuator of each scheme, repeatable (default: every watched one, "
                     "one record each)")
-    sm.add_argument("--mrps", type=_int_in(1, 100_000), help="--points design/check: MRPs "
-                    "in all (design: round robin over the schemes and watched actuators; "
+    sm.add_argument("--mrps", type=_int_in(1, MAX_NEAR_HOME, "--mrps"),
+                    help="--points design/check: MRPs in all (design: round robin over the "
+                    "schemes and watched actuators; "
                     f"default 4 each; at most {MAX_NEAR_HOME} designed, check: 3 per MRP)")
     sm.add_argument("--dx", type=_noise, default=0.0,
                     help="encoder resolution [m] (default 0: exact encoders)")
@@ -655,7 +686,7 @@ def parser() -> argparse.ArgumentParser:
     pl.add_argument("--mrps", type=_int_in(1, 100_000), required=True,
                     help="number of MRPs to plan (at most the candidates: planar robots "
                     "grid^2 x the (scheme, watched) pairs; spatial ones 2500 candidates "
-                    "near home)")
+                    f"near home; and at most {MAX_PLAN_MRPS})")
     pl.add_argument("--parameters", metavar="A,B,...", help="parameters to calibrate "
                     "(default: those the robot file marks)")
     pl.add_argument("--dx", type=_noise, default=1e-4, help="encoder resolution [m] "
@@ -665,9 +696,10 @@ def parser() -> argparse.ArgumentParser:
                     help="D: log det, A: trace (the default), E: largest eigenvalue of the "
                     "covariance")
     pl.add_argument("--grid", type=_int_in(2, 50), help="candidate points per axis of the "
-                    "passive platform point, planar robots (default 21)")
-    pl.add_argument("--processes", type=_int_in(1, 1024), help="worker processes for the "
-                    "planar candidates (default: every core; the plan does not depend on it)")
+                    "passive platform point, planar robots (default 21, 2..50)")
+    pl.add_argument("--processes", type=_int_in(1, MAX_PROCESSES, "--processes"),
+                    help="worker processes for the planar candidates (default: every core; "
+                    f"at most {MAX_PROCESSES}; the plan does not depend on it)")
     pl.add_argument("--no-refine", action="store_true", help="skip the casadi/IPOPT "
                     "refinement of the chosen points")
     pl.add_argument("--seed", type=_int_in(0, 2**32 - 1), default=0,
@@ -686,9 +718,10 @@ def parser() -> argparse.ArgumentParser:
     f4.add_argument("robot", help="the 4RPR description (robots/4rpr.yaml)")
     f4.add_argument("-o", "--output", default="out", help="output folder (default out/)")
     f4.add_argument("--iterations", type=_int_in(1, 100), default=5,
-                    help="calibration iterations shown per curve (default 5)")
-    f4.add_argument("--trials", type=_int_in(0, 100_000), default=0, help="random encoder "
-                    "phases for the final-error study (0: skip; the docs use 100)")
+                    help="calibration iterations shown per curve (default 5, at most 100)")
+    f4.add_argument("--trials", type=_int_in(0, MAX_TRIALS, "--trials"), default=0,
+                    help="random encoder phases for the final-error study (default 0: skip; "
+                    f"the docs use 100; at most {MAX_TRIALS}, ~12 min on 2 cores)")
     f4.add_argument("--dx", type=_noise, default=1e-4,
                     help="encoder resolution of the study [m] (default 1e-4)")
     f4.add_argument("--seed", type=_int_in(0, 2**32 - 1), default=0,
@@ -700,8 +733,9 @@ def parser() -> argparse.ArgumentParser:
     v = sub.add_parser("verify", help="check generated C and Python against Pinocchio")
     v.add_argument("robot", help=ROBOT_HELP)
     v.add_argument("-g", "--generated", help="generated folder (default generated/<robot>)")
-    v.add_argument("--samples", type=_int_in(1, 100_000), default=100,
-                   help="random configurations with perturbed parameters (default 100)")
+    v.add_argument("--samples", type=_int_in(1, MAX_SAMPLES, "--samples"), default=100,
+                   help="random configurations with perturbed parameters (default 100, at "
+                   f"most {MAX_SAMPLES}: ~3 min on octapod8)")
     v.add_argument("--seed", type=_int_in(0, 2**32 - 1), default=0,
                    help="seed of the configurations and perturbations")
     v.add_argument("--json", action="store_true", help="print the errors as JSON")

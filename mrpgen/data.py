@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import csv
 import math
-import re
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,6 +18,7 @@ import numpy as np
 
 from .description import RobotDescription
 from .errors import MrpgenError
+from .limits import NONFINITE, NUMBER
 from .model.schemes import Scheme, enumerate_schemes
 
 SCHEME_COLUMNS = ("locked", "driver", "passive")
@@ -31,8 +31,7 @@ MAX_RECORDS = 100_000  # data records
 _SHOW = 64  # characters of file text quoted in a message; longer text is cut, followed by "..."
 _WS = " \t"  # the only whitespace stripped around fields (not Unicode spaces)
 #: a plain decimal number: ASCII digits only (no Unicode digits, underscores, hex, nan or inf)
-_NUMBER = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
-_NONFINITE = re.compile(r"[+-]?(?:nan|inf|infinity)", re.ASCII | re.IGNORECASE)
+_NUMBER, _NONFINITE = NUMBER, NONFINITE
 _ESCAPES = {"\\": "\\\\", "'": "\\'", "\t": "\\t", "\n": "\\n", "\r": "\\r"}
 
 

@@ -40,6 +40,7 @@ BASE = {
              "--processes", "1", "--json", "-o", "out/p.json"],  # --json: no progress lines
     "mrp": ["mrp", "r.yaml", "-g", GEN, *LOCKS],
     "fig4": ["fig4", "r.yaml", "-g", GEN, "-o", "out/f4", "--iterations", "1"],
+    "verify": ["verify", "r.yaml", "-g", GEN, "--json"],
 }
 
 
@@ -126,6 +127,58 @@ REGRESSION = [
          "more than 5000 points"),  # hours of plant sweeps
     case("simulate-points-times-pairs", "simulate", ["--points", "phalf.csv"],
          "2501 points x 2 (scheme, watched) pairs = 5002 MRPs, at most 5000"),
+    # --- work bounds: counts that were accepted and ran for hours ---
+    case("verify-samples-100000", "verify", ["--samples", "100000"],
+         "argument --samples: --samples 100000: more than 1000, the bound on the work"),
+    case("fig4-trials-100000", "fig4", ["--trials", "100000"],
+         "argument --trials: --trials 100000: more than 100"),  # ~30 s a trial
+    case("identify-per-scheme-1000", "identify", ["--per-scheme", "1000"],
+         "--per-scheme 1000: more than 20"),
+    case("plan-processes-1024", "plan", ["--processes", "1024"],
+         "--processes 1024: more than 64"),  # 1024 forked workers on 2 cores
+    case("plan-mrps-5000", "plan", [], "--mrps 5000: at most 1000 MRPs per plan",
+         base=["plan", "r.yaml", "-g", GEN, "--mrps", "5000", "--no-refine", "--json",
+               "-o", "out/p.json"]),  # 10584 candidates at grid 21: accepted
+    case("simulate-mrps-100000", "simulate", ["--points", "design", "--mrps", "100000"],
+         "argument --mrps: --mrps 100000: more than 5000"),
+    # --- numbers: float()/int() took underscores, spaces, Unicode digits, 'infinity' ---
+    case("verify-samples-underscore", "verify", ["--samples", "1_0"],
+         "argument --samples: '1_0' is not an integer"),  # ran 10 samples
+    case("verify-samples-arabic-digit", "verify", ["--samples", "\u0663"],
+         "'\u0663' is not an integer"),  # ran 3 samples
+    case("verify-samples-space", "verify", ["--samples", " 3"], "' 3' is not an integer"),
+    case("mrp-lock-underscore", "mrp", ["--lock", "theta2=0.3_0"],
+         "--lock 'theta2=0.3_0': '0.3_0' is not a number"),
+    case("mrp-guess-arabic-digit", "mrp", ["--guess", "\u0660", "0", "0"],
+         "argument --guess: '\u0660' is not a number"),
+    case("simulate-true-infinity", "simulate", ["--true", "k=infinity"],
+         "--true 'k=infinity': expected a finite number"),
+    case("simulate-seed-underscore", "simulate", ["--seed", "1_000"], "'1_000' is not an"),
+    case("calibrate-noise-underscore", "calibrate", ["--noise", "1_0e-5"],
+         "--noise: '1_0e-5': expected a finite number"),  # sigma 1e-4 (not 1e-5)
+    case("calibrate-noise-kind-arabic", "calibrate", ["--noise", "passive=\u0661e-5"],
+         "--noise: 'passive=\u0661e-5'"),
+    case("calibrate-outlier-threshold-underscore", "calibrate", ["--outlier-threshold", "1_0"],
+         "argument --outlier-threshold: '1_0' is not a number"),
+    case("identify-rank-tol-space", "identify", ["--rank-tol", "1e-9 "], "is not a number"),
+    case("simulate-scheme-arabic-digit", "simulate", ["--scheme", "\u0663"],
+         "--scheme '\u0663': no scheme"),  # was scheme 3
+    case("simulate-points-underscore", "simulate", ["--points", "pund.csv"],
+         "pund.csv:2: column x: x and y must be plain decimal numbers, got '0.3_6'"),
+    case("simulate-points-arabic", "simulate", ["--points", "parab.csv"],
+         "parab.csv:2: column y:"),
+    case("simulate-points-infinity", "simulate", ["--points", "pinf.csv"],
+         "pinf.csv:2: column x: x and y must be finite, got 'Infinity'"),
+    # --- outputs in a folder that does not exist: refused after the work ---
+    case("simulate-output-no-folder", "simulate", ["-o", "nodir/m.csv"],
+         "--output 'nodir/m.csv': no folder 'nodir' (checked before the work)"),
+    case("plan-output-no-folder", "plan", ["-o", "nodir/p.json"], "no folder 'nodir'"),
+    case("identify-save-design-no-folder", "identify", ["--save-design", "nodir/d.json"],
+         "--save-design 'nodir/d.json': no folder"),
+    # --- plan: progress lines on stderr before the one-line error of a bad --mrps ---
+    case("plan-mrps-too-few-no-progress", "plan", [], "a plan needs at least 5 MRPs",
+         base=["plan", "r.yaml", "-g", GEN, "--mrps", "2", "--grid", "3", "--no-refine",
+               "--processes", "1", "-o", "out/p.json"]),  # no --json: progress on
 ]
 
 
@@ -142,6 +195,9 @@ def folder(tmp_path) -> Path:
     (tmp_path / "pdup.csv").write_text("x,y,x\n0.36,0.35,0.1\n")
     (tmp_path / "pmany.csv").write_text("x,y\n" + "0.36,0.35\n" * 5001)
     (tmp_path / "phalf.csv").write_text("x,y\n" + "0.36,0.35\n" * 2501)
+    (tmp_path / "pund.csv").write_text("x,y\n0.3_6,0.35\n")
+    (tmp_path / "parab.csv").write_text("x,y\n0.36,\u0660.35\n")
+    (tmp_path / "pinf.csv").write_text("x,y\nInfinity,0.35\n")
     (tmp_path / "out").mkdir()
     return tmp_path
 

@@ -96,6 +96,7 @@ from mrpgen import description as d
 from mrpgen import expr as ex
 from mrpgen.errors import MrpgenError
 from mrpgen.experiments.plant import Encoder, MrpRecord, Plant
+from mrpgen.limits import NotFinite, parse_number
 from mrpgen.model.schemes import with_passive
 
 #: Defaults of the acceptance tests (see the module docstring).
@@ -202,7 +203,7 @@ def read_points(path: str | Path, dim: int | None = None) -> np.ndarray:
     (2 or 3), when given, the coordinates a point must have. At most MAX_POINTS points. Every
     problem is a one-line :class:`MrpgenError` naming the file and line."""
     try:
-        with open(path, newline="") as fh:
+        with open(path, newline="", encoding="utf-8-sig") as fh:  # a byte-order mark allowed
             rows = []  # (line, fields) of the non-blank rows
             for n, row in enumerate(csv.reader(fh), 1):
                 if any(c.strip() for c in row):
@@ -234,15 +235,18 @@ def read_points(path: str | Path, dim: int | None = None) -> np.ndarray:
     for line, row in rows[1:]:
         if len(row) != len(header):
             raise MrpgenError(f"{path}:{line}: {len(row)} fields, the header has {len(header)}")
-        try:
-            p = tuple(float(row[i]) for i in cols)
-        except ValueError:
-            raise MrpgenError(f"{path}:{line}: {what} must be numbers, got "
-                              f"{', '.join(repr(row[i].strip()) for i in cols)}") from None
-        if not all(map(math.isfinite, p)):
-            raise MrpgenError(f"{path}:{line}: {what} must be finite, got "
-                              f"{', '.join(str(v) for v in p)}")
-        out.append(p)
+        p = []
+        for i in cols:  # spaces and tabs around a field stripped, as in a measurement CSV
+            try:
+                p.append(parse_number(row[i].strip(" \t")))
+            except NotFinite:
+                raise MrpgenError(f"{path}:{line}: column {'xyz'[cols.index(i)]}: {what} must "
+                                  f"be finite, got {row[i].strip()[:40]!r}") from None
+            except ValueError:
+                raise MrpgenError(f"{path}:{line}: column {'xyz'[cols.index(i)]}: {what} must "
+                                  f"be plain decimal numbers, got {row[i].strip()[:40]!r}"
+                                  ) from None
+        out.append(tuple(p))
     if not out:
         raise MrpgenError(f"{path}: no points after the header")
     return np.array(out)

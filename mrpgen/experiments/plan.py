@@ -484,17 +484,12 @@ def plan(robot, pkg, n_mrps: int, names=None, dx: float = 1e-4, kind: str = "A",
         robot, pkg, names, dx, GRID if grid is None else grid, seed=seed,
         processes=processes, per_pair=per_pair)
     t_cand = time.perf_counter() - t0
-    if log:
-        log(f"{len(c.J)} feasible candidate MRPs "
-            f"({'given' if given is not None else f'{t_cand:.1f} s'})")
     if not len(c.J):
         raise MrpgenError(f"--mrps {n_mrps}: no feasible candidate MRP")
+    n_cand = len(c.J)
     base, held = base_set(c)
     if held:
         c = restrict(c, base)
-        if log:
-            log(f"planning the {len(base)} identifiable parameters; held (not identifiable "
-                f"from any candidate): {', '.join(held)}")
     p = len(c.names)
     if n_mrps < p:
         raise MrpgenError(f"--mrps {n_mrps}: {robot.name} has {p} identifiable parameters "
@@ -503,6 +498,12 @@ def plan(robot, pkg, n_mrps: int, names=None, dx: float = 1e-4, kind: str = "A",
     if not _full_rank(c, idx):
         raise MrpgenError(f"--mrps {n_mrps}: no selection of {n_mrps} of the {len(c.J)} "
                           f"candidates identifies the {p} parameters; plan more MRPs")
+    if log:  # only now: a bad --mrps is one error line, no progress before it
+        log(f"{n_cand} feasible candidate MRPs "
+            f"({'given' if given is not None else f'{t_cand:.1f} s'})")
+        if held:
+            log(f"planning the {len(base)} identifiable parameters; held (not identifiable "
+                f"from any candidate): {', '.join(held)}")
     A, scale = _rows(c)
     M = A[idx].T @ A[idx]
     crit_discrete = float(criterion(M, kind, scale))

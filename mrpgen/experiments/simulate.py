@@ -39,6 +39,7 @@ from mrpgen.experiments.plant import (
     perturbed_params,
     write_csv,
 )
+from mrpgen.limits import INTEGER
 
 PAPER_ROBOT = "fourrpr"
 PLANT_SCALE = 1e-3  # 1 mm / 1 mrad
@@ -98,8 +99,8 @@ def write_plant(robot: d.RobotDescription, pkg: ModuleType, pl: Plant, path: str
 def scheme_of(pkg: ModuleType, text: str) -> int:
     """A scheme by index (``0``) or label, as a one-line MrpgenError when there is none."""
     try:
-        return design.scheme_index(pkg, int(text) if text.strip().lstrip("-").isdigit()
-                                   else text)
+        return design.scheme_index(pkg, int(text) if INTEGER.fullmatch(text.strip(" \t"))
+                                   and len(text) < 20 else text)
     except (ValueError, IndexError) as exc:
         raise MrpgenError(f"--scheme {text!r}: {exc} (see `mrpgen schemes`)") from None
 
