@@ -111,21 +111,19 @@ NAMES = "L1, L4, LH, LV, k"
 @pytest.mark.parametrize("args,message", [
     ([], "usage: fourrpr_calibrate measurements.csv [--use-driver] [--calibrate NAME,...] "
          "[--max-iter N] [--check]"),
-    (["--max-iter", "2147483647"], "fourrpr_calibrate: --max-iter: expected an integer from 1 "
+    (["--max-iter", "2147483647"], "fourrpr_calibrate: --max-iter: expected an integer from 0 "
                                    "to 1000, got '2147483647'"),
-    (["--max-iter", "-1"], "fourrpr_calibrate: --max-iter: expected an integer from 1 to 1000, "
+    (["--max-iter", "-1"], "fourrpr_calibrate: --max-iter: expected an integer from 0 to 1000, "
                            "got '-1'"),
-    (["--max-iter", "0"], "fourrpr_calibrate: --max-iter: expected an integer from 1 to 1000, "
-                          "got '0'"),
-    (["--max-iter", "1001"], "fourrpr_calibrate: --max-iter: expected an integer from 1 to "
+    (["--max-iter", "1001"], "fourrpr_calibrate: --max-iter: expected an integer from 0 to "
                              "1000, got '1001'"),
     (["--max-iter", "99999999999999999999999"], "fourrpr_calibrate: --max-iter: expected an "
-     "integer from 1 to 1000, got '99999999999999999999999'"),
-    (["--max-iter", "5x"], "fourrpr_calibrate: --max-iter: expected an integer from 1 to 1000, "
+     "integer from 0 to 1000, got '99999999999999999999999'"),
+    (["--max-iter", "5x"], "fourrpr_calibrate: --max-iter: expected an integer from 0 to 1000, "
                            "got '5x'"),
-    (["--max-iter", " 5"], "fourrpr_calibrate: --max-iter: expected an integer from 1 to 1000, "
+    (["--max-iter", " 5"], "fourrpr_calibrate: --max-iter: expected an integer from 0 to 1000, "
                            "got ' 5'"),
-    (["--max-iter="], "fourrpr_calibrate: --max-iter: expected an integer from 1 to 1000, "
+    (["--max-iter="], "fourrpr_calibrate: --max-iter: expected an integer from 0 to 1000, "
                       "got ''"),
     (["--max-iter"], "fourrpr_calibrate: option --max-iter needs a value"),
     (["--calibrate"], "fourrpr_calibrate: option --calibrate needs a value"),
@@ -177,3 +175,24 @@ def test_program_arguments_in_range_are_accepted(program, tmp_path):
         assert "parameter,estimate" in res.stdout or "calibration failed" in res.stderr
     res = run_program(program, "--help")
     assert res.returncode == 0 and res.stdout.startswith("usage: fourrpr_calibrate ")
+
+
+def test_program_max_iter_0_is_the_python_drivers(program, tmp_path):
+    """``--max-iter 0`` (refused by the program, accepted by ``mrpgen calibrate``): both
+    evaluate at the start parameters without a step and end not converged, exit 1."""
+    import json
+
+    from test_cli import mrpgen
+
+    schemes, readings = exact_records(TRUE, 2)
+    write_csv(tmp_path / "m.csv", schemes, readings)
+    res = run_program(program, str(tmp_path / "m.csv"), "--max-iter", "0")
+    check_clean(res, "--max-iter 0")
+    assert res.returncode == 1 and res.stdout == "", res.stderr
+    assert res.stderr == f"{tmp_path / 'm.csv'}: calibration failed: no_convergence\n"
+    py = mrpgen("calibrate", "robots/4rpr.yaml", str(tmp_path / "m.csv"), "--max-iter", "0",
+                "--json", "--no-outlier-test")
+    out = json.loads(py.stdout)
+    assert py.returncode == 1 and out["status"] == "no_convergence", py.stderr
+    assert [h["iteration"] for h in out["iterations"]] == [0]
+    assert out["parameters"] == dict(zip(PKG.PARAMETERS, map(float, PKG.NOMINAL)))

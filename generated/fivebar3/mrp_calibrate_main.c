@@ -499,8 +499,8 @@ static int parse_args(int argc, char **argv, options *o)
         }
         if (seen == &seen_max_iter) {
             long v = 0;
-            if (parse_int(value, 1, MAX_ITER_LIMIT, &v) < 0)
-                return arg_fail("--max-iter: expected an integer from 1 to 1000, got ", value, 0);
+            if (parse_int(value, 0, MAX_ITER_LIMIT, &v) < 0) /* 0: the start parameters, no step */
+                return arg_fail("--max-iter: expected an integer from 0 to 1000, got ", value, 0);
             o->max_iter = (int)v;
         } else if (parse_calibrate(value, o->cal) != 0) {
             return 2;
