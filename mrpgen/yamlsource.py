@@ -106,7 +106,7 @@ def _convert(node: yaml.Node, place: str, src: Source, constructor: yaml.SafeLoa
             if not isinstance(key_node, yaml.ScalarNode):
                 raise RobotFileError(src.path, place or "top level", "mapping keys must be "
                                      "plain names", key_node.start_mark.line + 1)
-            key = str(_scalar(key_node, place or "top level", src, constructor))
+            key = _key(key_node, place or "top level", src)
             sub = f"{place}.{key}" if place else key
             if not key.isprintable():
                 raise RobotFileError(src.path, place or "top level", f"mapping key {key!r} "
@@ -136,3 +136,24 @@ def _scalar(node: yaml.Node, place: str, src: Source, constructor: yaml.SafeLoad
     except (ValueError, OverflowError):  # e.g. an integer of more digits than Python converts
         raise RobotFileError(src.path, place, f"bad value {node.value[:40]!r}...: not a "
                              "number this reader can convert", node.start_mark.line + 1) from None
+
+
+def _key(node: yaml.ScalarNode, place: str, src: Source) -> str:
+    """A mapping key as the user wrote it: its scalar text, not the value YAML makes of it
+    (``NULL:``, ``true:``, ``~:``, ``on:``, ``1.0:`` were named 'None', 'True', '1.0' in
+    errors, and ``1:`` / ``"1":`` were one key); a key with an explicit tag is refused."""
+    line = node.start_mark.line + 1
+    if len(node.value) > MAX_SCALAR:
+        raise RobotFileError(src.path, place, f"mapping key longer than {MAX_SCALAR} "
+                             "characters", line)
+    explicit = node.tag if node.tag.startswith("!") else None
+    if explicit is None and not node.tag.startswith("tag:yaml.org,2002:"):
+        explicit = node.tag
+    if explicit is None and node.style is None:  # plain: a tag only when written
+        implicit = yaml.SafeLoader("").resolve(yaml.ScalarNode, node.value, (True, False))
+        if node.tag != implicit:
+            explicit = node.tag
+    if explicit is not None:
+        raise RobotFileError(src.path, place, f"mapping key {node.value[:40]!r}: tag "
+                             f"{explicit!r} is not allowed (keys are plain names)", line)
+    return node.value
