@@ -232,25 +232,42 @@ def _progress(done, total, t0):
     sys.stderr.flush()
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--trials", type=int, default=100)
-    ap.add_argument("--processes", type=int, default=os.cpu_count() or 1)
-    ap.add_argument("--dx", type=float, default=1e-4)
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--criterion", default="A")
-    ap.add_argument("--cases", default="4rpr,fourrpr20")
+def parser() -> argparse.ArgumentParser:
+    """The command line: every option with its help and default (tests/test_cli_help.py)."""
+    ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
+    ap.add_argument("--trials", type=int, default=100, help="Monte Carlo trials: random "
+                    "encoder phases, each design measured on the plant and calibrated "
+                    "(default 100)")
+    ap.add_argument("--processes", type=int, default=os.cpu_count() or 1, help="worker "
+                    "processes for the trials (default: every core; 1: in this process; the "
+                    "figures do not depend on it)")
+    ap.add_argument("--dx", type=float, default=1e-4, help="encoder resolution [m] of the "
+                    "plans and the plant's quantised readings (default 1e-4)")
+    ap.add_argument("--seed", type=int, default=0, help="seed of the plant's signs, the "
+                    "encoder phases and the random designs: trial t draws from "
+                    "default_rng([seed, t]) (default 0)")
+    ap.add_argument("--criterion", default="A", choices=("D", "A", "E"), help="the plans' "
+                    "optimality criterion, as `mrpgen plan --criterion` (default A)")
+    ap.add_argument("--cases", default="4rpr,fourrpr20", help="comma-separated robots to "
+                    "study, of 4rpr and fourrpr20 (default 4rpr,fourrpr20)")
     ap.add_argument("--no-extras", dest="extras", action="store_false",
-                    help="skip the paper grid and the repeated-points design")
+                    help="skip the paper grid and the repeated-points design (default: "
+                    "include them)")
     ap.add_argument("--no-fk-cache", action="store_true", help="solve every plant FK again "
                     "(the same figures, about twice the time)")
-    ap.add_argument("-o", "--output", default="out/plan_study.json")
+    ap.add_argument("-o", "--output", default="out/plan_study.json", help="results JSON "
+                    "(partial results every 5 trials; plans and fourrpr20's package beside "
+                    "it; default out/plan_study.json)")
     ap.add_argument("--predict", action="store_true", help="predictions only (no plant): "
                     "the 4RPR's discrete plan against random designs per candidate grid and "
                     "criterion")
     ap.add_argument("--table", metavar="JSON", help="print the table of an earlier (or "
                     "partial) run's JSON and exit")
-    args = ap.parse_args()
+    return ap
+
+
+def main() -> int:
+    args = parser().parse_args()
     if args.table:
         print_table(json.loads(Path(args.table).read_text()))
         return 0

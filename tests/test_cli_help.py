@@ -68,3 +68,19 @@ def test_verify_json_of_a_stale_package_is_json(capsys):
     rep = json.loads(capsys.readouterr().out)
     assert rep["ok"] is False and rep["robot"] == "fourrpr"
     assert "is stale" in rep["error"] and rep["failures"] == [rep["error"]]
+
+
+def test_the_plan_study_documents_every_option_and_its_default():
+    """bench/study_plan.py: --trials, --processes, --dx, --seed, --criterion, --cases and -o
+    had no help at all (`--help` showed bare names)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("study_plan", ROOT / "bench" / "study_plan.py")
+    study = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(study)
+    ap = study.parser()
+    opts = [a for a in ap._actions if not isinstance(a, argparse._HelpAction)]
+    assert len(opts) >= 11
+    assert not [a.option_strings for a in opts if not a.help]
+    assert not [a.option_strings for a in opts if a.default not in (None, False)
+                and "default" not in a.help]
