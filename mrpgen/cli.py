@@ -338,7 +338,7 @@ MAX_NEAR_HOME = 5000
 
 
 #: work bounds of the count options, each measured on the shipped robots on this 2-core
-#: machine (docs/cli.md, "Work bounds"): a run at the bound takes minutes, not hours
+#: machine (README, "Command-line input"): a run at the bound takes minutes, not hours
 MAX_SAMPLES = 1000  # verify: 0.2 s a sample on octapod8 (2000: 395 s), 0.04 s on hexapod7
 MAX_TRIALS = 100  # fig4: 7-30 s a trial (the docs' 100: ~12 min on 2 processes)
 MAX_PER_SCHEME = 20  # identify (spatial): ~12 s per candidate per scheme on octapod8
