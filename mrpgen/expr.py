@@ -14,6 +14,8 @@ import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
+from .limits import NUMBER
+
 FUNCTIONS: dict[str, Callable[[float], float]] = {
     "sqrt": math.sqrt,
     "sin": math.sin,
@@ -96,6 +98,13 @@ def parse(value: object, names: frozenset[str] | set[str]) -> Expr:
         raise ExprError(f"cannot parse expression {value!r}: {exc.msg}") from None
     except (ValueError, RecursionError, MemoryError) as exc:  # e.g. NUL bytes, deep nesting
         raise ExprError(f"cannot parse expression {value!r}: {exc}") from None
+    for node in ast.walk(tree):  # Python also reads 1_0, 0x10, 0o7, 0b11 as numbers
+        if isinstance(node, ast.Constant) and type(node.value) in (int, float):
+            written = ast.get_source_segment(value.strip(), node) or ""
+            if not NUMBER.fullmatch(written):
+                raise ExprError(f"number {_short(written)!r} in {_short(value)!r}: written in a "
+                                "form mrpgen does not read (plain decimal only, e.g. 0.15 or "
+                                "1.5e-1)")
     return _convert(tree.body, value, frozenset(names))
 
 

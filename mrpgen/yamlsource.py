@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import hashlib
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
 
 from .errors import RobotFileError
+from .limits import NUMBER
 
 #: Limits on the converted document (a robot file is small): nesting depth, and number of values
 #: after alias expansion (guards against recursive aliases and "billion laughs" files).
@@ -17,6 +19,12 @@ MAX_NODES = 100_000
 #: A robot file is small text; longer files or scalars are refused before parsing.
 MAX_FILE_BYTES = 1_000_000
 MAX_SCALAR = 1000
+#: plain scalars YAML 1.1 reads as numbers: only plain decimal ones (limits.NUMBER) are taken,
+#: and .inf/.nan (refused as not finite where a number is read); underscores, 0x/0o/0b and
+#: sexagesimal (1:30 = 90) forms are refused
+_NUMBER_TAGS = ("tag:yaml.org,2002:int", "tag:yaml.org,2002:float")
+_OCTAL = re.compile(r"[-+]?0[0-9]+")  # YAML 1.1: octal
+_YAML_SPECIAL = re.compile(r"[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN)")
 
 
 @dataclass
@@ -126,6 +134,12 @@ def _convert(node: yaml.Node, place: str, src: Source, constructor: yaml.SafeLoa
 def _scalar(node: yaml.Node, place: str, src: Source, constructor: yaml.SafeLoader) -> object:
     if len(node.value) > MAX_SCALAR:
         raise RobotFileError(src.path, place, f"value longer than {MAX_SCALAR} characters",
+                             node.start_mark.line + 1)
+    if node.style is None and node.tag in _NUMBER_TAGS and not _YAML_SPECIAL.fullmatch(
+            node.value) and (not NUMBER.fullmatch(node.value) or _OCTAL.fullmatch(node.value)):
+        raise RobotFileError(src.path, place, f"number {node.value[:40]!r}: written in a form "
+                             "mrpgen does not read (YAML 1.1 reads 1_5 as 15, 0x10 as 16, 1:30 "
+                             "as 90, 015 as 13): write it in plain decimal, e.g. 0.15",
                              node.start_mark.line + 1)
     try:
         return constructor.construct_object(node)

@@ -117,3 +117,30 @@ def test_random_typed_key(tmp_path, source, where, key):
         if "unknown key" in msg:
             assert f"'{written}'" in msg, msg
         return
+
+
+#: number forms YAML 1.1 or Python read as another number than the digits say, silently:
+#: (the text after ``nominal:`` of k, its value before the fix)
+ODD_NUMBERS = [("1_5", 15), ("0.1_5", 0.15), ("0x10", 16), ("0b11", 3), ("1:30", 90),
+               ("015", 13), ('"2*1_0"', 20), ('"0x10"', 16), ('"0o7"', 7), ('"0b1*k"', None)]
+
+
+@pytest.mark.parametrize("text, was", ODD_NUMBERS, ids=[t for t, _ in ODD_NUMBERS])
+def test_odd_number_forms_in_the_robot_file_are_refused(tmp_path, text, was):
+    """``nominal: 1_5`` was k = 15, ``0x10`` 16, ``1:30`` 90 (sexagesimal), ``015`` 13
+    (octal), ``"2*1_0"`` 20 (Python literals in an expression): refused on their line."""
+    path = tmp_path / "r.yaml"
+    path.write_text(ROBOT.replace("nominal: 0.15", f"nominal: {text}", 1))
+    line = 1 + ROBOT[:ROBOT.index("nominal: 0.15")].count("\n")
+    msg = _error(path)
+    assert msg.startswith(f"{path}:{line}: parameters.k.nominal: number '"), msg
+    assert "written in a form mrpgen does not read" in msg, msg
+
+
+@pytest.mark.parametrize("text", ["0.15", "+.15", "1.5e-1", '"1.5e-1"', '"3/20"', "0.150",
+                                  '"1E-1*1.5"'])
+def test_plain_decimal_numbers_still_read(tmp_path, text):
+    path = tmp_path / "r.yaml"
+    path.write_text(ROBOT.replace("nominal: 0.15", f"nominal: {text}", 1))
+    robot = load(path)
+    assert robot.parameters[robot.parameter_names.index("k")].nominal == pytest.approx(0.15)
