@@ -200,13 +200,18 @@ def load_design_json(path):
         return json.loads(data.decode("utf-8-sig"), object_pairs_hook=_no_duplicates,
                           parse_int=_parse_int)
     except UnicodeDecodeError as exc:
-        raise MrpgenError(f"{path}: not a JSON design file (not UTF-8: byte "
+        line = data[:exc.start].count(b"\n") + 1
+        col = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
+        raise MrpgenError(f"{path}:{line}:{col}: not a JSON design file (not UTF-8: byte "
                           f"{exc.start})") from None
     except _DuplicateKey as exc:
         raise MrpgenError(f"{path}: not a JSON design file ({exc})") from None
     except RecursionError:
         raise MrpgenError(f"{path}: not a JSON design file (nested too deeply)") from None
-    except ValueError as exc:  # JSONDecodeError
+    except json.JSONDecodeError as exc:  # the place as file:line:column
+        raise MrpgenError(f"{path}:{exc.lineno}:{exc.colno}: not a JSON design file "
+                          f"({exc.msg[:200]})") from None
+    except ValueError as exc:
         raise MrpgenError(f"{path}: not a JSON design file ({str(exc)[:200]})") from None
 
 

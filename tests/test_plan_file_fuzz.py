@@ -479,6 +479,11 @@ def test_regression_bad_values(base, tmp_path, edit, needle, reader):
     (b'{"points": [' + b"9" * 5000 + b"]}", r"points\[0\]: expected an object"),  # ValueError
     (b'{"points": [], "points": [{"scheme": 0}]}', "key 'points' given twice"),
     (b"\xff\xfe{}", "not UTF-8"),
+    # the place of a syntax error as file:line:column (was "(... line 2 column 5 (char 16))")
+    (b'{"points": [1,\n  2,, 3]}', r"bad\.json:2:5: not a JSON design file \(Expecting value\)$"),
+    (b'\xef\xbb\xbf{"points": [1_0]}', r"bad\.json:1:14: not a JSON design file"),  # BOM
+    (b'{"points": [{"scheme": 0}],\n "x": \xff}', r"bad\.json:2:7: not a JSON design file \(not "
+     "UTF-8: byte 34\\)"),
 ])
 def test_regression_bad_text(base, tmp_path, text, needle):
     robot, pkg, *_ = base
