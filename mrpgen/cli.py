@@ -344,7 +344,7 @@ MAX_TRIALS = 100  # fig4: 7-30 s a trial (the docs' 100: ~12 min on 2 processes)
 MAX_PER_SCHEME = 20  # identify (spatial): ~12 s per candidate per scheme on octapod8
 MAX_PLAN_MRPS = 1000  # plan: the greedy choice of 1000 from 10584 candidates costs < 10 s
 MAX_PROCESSES = 64  # plan: worker processes (each loads the package)
-MAX_ITER = 1000  # calibrate: Gauss-Newton steps (a step is one pass over the records)
+MAX_ITERATIONS = 1000  # calibrate: Gauss-Newton steps (a step is one pass over the records)
 
 
 def _near_home(option: str, n: int, designs: int, what: str = "asks") -> None:
@@ -584,8 +584,8 @@ def parser() -> argparse.ArgumentParser:
     c.add_argument("--engine", choices=("python", "c"), default="python",
                    help="calibration driver: the generated Python module or the compiled C "
                    "(the same estimate; default python)")
-    c.add_argument("--max-iter", type=_int_in(0, MAX_ITER, "--max-iter"), default=20,
-                   help=f"Gauss-Newton iterations at most (0..{MAX_ITER}, default 20; 0: "
+    c.add_argument("--max-iter", type=_int_in(0, MAX_ITERATIONS, "--max-iter"), default=20,
+                   help=f"Gauss-Newton iterations at most (0..{MAX_ITERATIONS}, default 20; 0: "
                    "evaluate at the start parameters, no step)")
     c.add_argument("--dx", type=_noise, help="encoder resolution [m]: per-record "
                    "residuals in units of dx (default: metres); without --noise also the "
