@@ -11,7 +11,7 @@ import sys
 from . import __version__
 from .errors import MrpgenError, one_line
 from .expr import MAX_LITERAL
-from .limits import MAX_NOISE, MIN_NOISE, NotFinite, parse_integer, parse_number
+from .limits import MAX_ITER, MAX_NOISE, MIN_NOISE, NotFinite, parse_integer, parse_number
 
 
 def cmd_build(args) -> int:
@@ -584,9 +584,10 @@ def parser() -> argparse.ArgumentParser:
     c.add_argument("--engine", choices=("python", "c"), default="python",
                    help="calibration driver: the generated Python module or the compiled C "
                    "(the same estimate; default python)")
-    c.add_argument("--max-iter", type=_int_in(0, MAX_ITERATIONS, "--max-iter"), default=20,
-                   help=f"Gauss-Newton iterations at most (0..{MAX_ITERATIONS}, default 20; 0: "
-                   "evaluate at the start parameters, no step)")
+    c.add_argument("--max-iter", type=_int_in(0, MAX_ITERATIONS, "--max-iter"),
+                   default=MAX_ITER, help=f"Gauss-Newton iterations at most "
+                   f"(0..{MAX_ITERATIONS}, default {MAX_ITER}; 0: evaluate at the start "
+                   "parameters, no step)")
     c.add_argument("--dx", type=_noise, help="encoder resolution [m]: per-record "
                    "residuals in units of dx (default: metres); without --noise also the "
                    "noise model, sigma = dx/sqrt(12) on every reading")
