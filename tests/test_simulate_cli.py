@@ -71,7 +71,7 @@ def test_watch_on_rho2_and_perturbed_plant(tmp_path):
     (["robots/4rpr.yaml", "--scheme", "0", "--watch", "theta2"], "watches theta4"),
     (["robots/4rpr.yaml", "--watch", "theta9"], "not an actuator"),
     (["robots/4rpr.yaml", "--scheme", "0", "--points", "circle"], "watching theta2 or theta3"),
-    (["robots/4rpr.yaml", "--mrps", "0"], "outside 1..100000"),
+    (["robots/4rpr.yaml", "--mrps", "0"], "outside 1..5000"),
 ])
 def test_one_line_errors(tmp_path, args, message):
     res = mrpgen("simulate", *args, "-o", tmp_path / "x.csv")
