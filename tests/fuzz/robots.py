@@ -197,7 +197,7 @@ def regression_cases() -> list[RobotCase]:
         # --- types, keys ---
         c("type-dof-float", edit((DOF, "dof: 3.0")), reject=True),
         c("type-dof-bool", edit((DOF, "dof: yes")), reject=True),
-        c("type-version-hex", edit(("mrpgen: 1", "mrpgen: 0x1"))),
+        c("type-version-hex", edit(("mrpgen: 1", "mrpgen: 0x1")), reject=True),  # read as 1
         c("type-actuated-negative", BASE.replace("actuated: 2", "actuated: -1", 1), reject=True),
         c("type-joints-string", BASE.replace("joints: [R, P, R]", "joints: RPR", 1),
           reject=True),
