@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import hashlib
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
 
 from .errors import RobotFileError
+from .limits import NUMBER
 
 #: Limits on the converted document (a robot file is small): nesting depth, and number of values
 #: after alias expansion (guards against recursive aliases and "billion laughs" files).
@@ -17,6 +19,12 @@ MAX_NODES = 100_000
 #: A robot file is small text; longer files or scalars are refused before parsing.
 MAX_FILE_BYTES = 1_000_000
 MAX_SCALAR = 1000
+#: plain scalars YAML 1.1 reads as numbers: only plain decimal ones (limits.NUMBER) are taken,
+#: and .inf/.nan (refused as not finite where a number is read); underscores, 0x/0o/0b and
+#: sexagesimal (1:30 = 90) forms are refused
+_NUMBER_TAGS = ("tag:yaml.org,2002:int", "tag:yaml.org,2002:float")
+_OCTAL = re.compile(r"[-+]?0[0-9]+")  # YAML 1.1: octal
+_YAML_SPECIAL = re.compile(r"[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN)")
 
 
 @dataclass
@@ -106,7 +114,7 @@ def _convert(node: yaml.Node, place: str, src: Source, constructor: yaml.SafeLoa
             if not isinstance(key_node, yaml.ScalarNode):
                 raise RobotFileError(src.path, place or "top level", "mapping keys must be "
                                      "plain names", key_node.start_mark.line + 1)
-            key = str(_scalar(key_node, place or "top level", src, constructor))
+            key = _key(key_node, place or "top level", src)
             sub = f"{place}.{key}" if place else key
             if not key.isprintable():
                 raise RobotFileError(src.path, place or "top level", f"mapping key {key!r} "
@@ -127,6 +135,12 @@ def _scalar(node: yaml.Node, place: str, src: Source, constructor: yaml.SafeLoad
     if len(node.value) > MAX_SCALAR:
         raise RobotFileError(src.path, place, f"value longer than {MAX_SCALAR} characters",
                              node.start_mark.line + 1)
+    if node.style is None and node.tag in _NUMBER_TAGS and not _YAML_SPECIAL.fullmatch(
+            node.value) and (not NUMBER.fullmatch(node.value) or _OCTAL.fullmatch(node.value)):
+        raise RobotFileError(src.path, place, f"number {node.value[:40]!r}: written in a form "
+                             "mrpgen does not read (YAML 1.1 reads 1_5 as 15, 0x10 as 16, 1:30 "
+                             "as 90, 015 as 13): write it in plain decimal, e.g. 0.15",
+                             node.start_mark.line + 1)
     try:
         return constructor.construct_object(node)
     except yaml.YAMLError as exc:
@@ -136,3 +150,24 @@ def _scalar(node: yaml.Node, place: str, src: Source, constructor: yaml.SafeLoad
     except (ValueError, OverflowError):  # e.g. an integer of more digits than Python converts
         raise RobotFileError(src.path, place, f"bad value {node.value[:40]!r}...: not a "
                              "number this reader can convert", node.start_mark.line + 1) from None
+
+
+def _key(node: yaml.ScalarNode, place: str, src: Source) -> str:
+    """A mapping key as the user wrote it: its scalar text, not the value YAML makes of it
+    (``NULL:``, ``true:``, ``~:``, ``on:``, ``1.0:`` were named 'None', 'True', '1.0' in
+    errors, and ``1:`` / ``"1":`` were one key); a key with an explicit tag is refused."""
+    line = node.start_mark.line + 1
+    if len(node.value) > MAX_SCALAR:
+        raise RobotFileError(src.path, place, f"mapping key longer than {MAX_SCALAR} "
+                             "characters", line)
+    explicit = node.tag if node.tag.startswith("!") else None
+    if explicit is None and not node.tag.startswith("tag:yaml.org,2002:"):
+        explicit = node.tag
+    if explicit is None and node.style is None:  # plain: a tag only when written
+        implicit = yaml.SafeLoader("").resolve(yaml.ScalarNode, node.value, (True, False))
+        if node.tag != implicit:
+            explicit = node.tag
+    if explicit is not None:
+        raise RobotFileError(src.path, place, f"mapping key {node.value[:40]!r}: tag "
+                             f"{explicit!r} is not allowed (keys are plain names)", line)
+    return node.value
