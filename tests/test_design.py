@@ -171,8 +171,8 @@ def test_point_sets(tmp_path):
     ("a,b\n1,2\n", ":1: the header must name columns 'x' and 'y'"),
     ("x,y\n", "no points after the header"),
     ("x,y\n0.3,0.2\n0.3\n", ":3: 1 fields, the header has 2"),
-    ("x,y\n0.3,abc\n", ":2: x and y must be numbers, got '0.3', 'abc'"),
-    ("x,y\n0.3,nan\n", ":2: x and y must be finite"),
+    ("x,y\n0.3,abc\n", ":2: column y: x and y must be plain decimal numbers, got 'abc'"),
+    ("x,y\n0.3,nan\n", ":2: column y: x and y must be finite, got 'nan'"),
 ])
 def test_read_points_errors(tmp_path, text, message):
     path = tmp_path / "bad.csv"
