@@ -169,7 +169,7 @@ REGRESSION = [
          "parab.csv:2: column y:"),
     case("simulate-points-infinity", "simulate", ["--points", "pinf.csv"],
          "pinf.csv:2: column x: x and y must be finite, got 'Infinity'"),
-    # --- outputs in a folder that does not exist: refused after the work ---
+    # --- outputs in a folder that does not exist: were refused only after the work ---
     case("simulate-output-no-folder", "simulate", ["-o", "nodir/m.csv"],
          "--output 'nodir/m.csv': no folder 'nodir' (checked before the work)"),
     case("plan-output-no-folder", "plan", ["-o", "nodir/p.json"], "no folder 'nodir'"),

@@ -180,6 +180,17 @@ def _exact_csv(robot, pkg, rec, true, path):
 SIG = {"locked": 1e-5, "driver": 1.5e-5, "passive": 2e-5}
 
 
+def _reading_sd(pkg, rec, exact):
+    """Per record and reading, the noise sd of SIG: locked and passive readings noisy, the
+    driver's and the unread legs' exact."""
+    s = np.zeros_like(exact)
+    for r, j in enumerate(rec.schemes):
+        sc = pkg.SCHEMES[j]
+        s[r, list(sc.locked)] = SIG["locked"]
+        s[r, sc.passive[rec.passive[r]]] = SIG["passive"]
+    return s
+
+
 @pytest.mark.parametrize("which", ["fourrpr", "fourrpr-driver", "fourrpr20"])
 def test_propagated_sigma_matches_a_monte_carlo(which, rpr, f20, f20_records,  # noqa: F811
                                                 tmp_path):
@@ -238,11 +249,7 @@ def test_expected_validation_error_matches_a_monte_carlo(rpr, tmp_path):
     expected = np.array([r["expected_sd"] for r in v["records"]])
     lib = pkg.c_library()
     rng = np.random.default_rng(3)
-    s = np.zeros_like(exact)
-    for r, j in enumerate(rec.schemes):
-        sc = pkg.SCHEMES[j]
-        s[r, list(sc.locked)] = SIG["locked"]
-        s[r, sc.passive[rec.passive[r]]] = SIG["passive"]
+    s = _reading_sd(pkg, rec, exact)
     err = []
     for _ in range(TRIALS):
         noisy = exact + s * rng.standard_normal(exact.shape)
@@ -397,11 +404,7 @@ def test_propagated_sigma_of_a_weighted_fit_matches_a_monte_carlo(rpr, tmp_path)
     lib = pkg.c_library()
     rng = np.random.default_rng(13)
     cols = [list(pkg.PARAMETERS).index(q) for q in names]
-    s = np.zeros_like(exact)
-    for r, j in enumerate(rec.schemes):
-        sc = pkg.SCHEMES[j]
-        s[r, list(sc.locked)] = SIG["locked"]
-        s[r, sc.passive[rec.passive[r]]] = SIG["passive"]
+    s = _reading_sd(pkg, rec, exact)
     est = []
     for _ in range(200):
         c = lib.calibrate(rec.schemes, exact + s * rng.standard_normal(exact.shape),
