@@ -327,3 +327,70 @@ def test_point_platform_design_point():
                                    [[0.15, 0.06], [0.16, 0.07]], label, Encoder(dx=1e-4),
                                    method="events")
     assert len(recs) == 2 and not rej, [r.reason for r in rej]
+
+
+@pytest.mark.parametrize("scheme, length, kinds", [
+    (0, 4.0, {"the reversal", "the stroke"}),
+    (11, 4.0, {"the reversal", "the stroke"}),
+    (0, 0.12, {"the reversal", "the stroke", "the end"}),  # a short trace: some reach its end
+])
+def test_vectorised_design_points_match_the_scalar_path(robot, pkg, scheme, length, kinds):
+    """design_points over a 7 x 7 grid (the phi scan and the clearance traces of all points
+    vectorised over pkg.MODEL's batch kernels) gives, point by point, what the scalar
+    functions give one point at a time: the same accepted points and poses, the same
+    rejections, the same clearances and limits. The traces end at different steps and at
+    different kinds of limit, so rows leave the batch at different times."""
+    base = np.array([robot.base_point(n) for n in robot.base_points])
+    axes = [np.linspace(lo + 0.02, hi - 0.02, 7) for lo, hi in zip(base.min(0), base.max(0))]
+    grid = np.array(np.meshgrid(*axes, indexing="ij")).reshape(2, -1).T
+    fast = D.design_points(pkg, robot, scheme, grid, dx=1e-4, max_length=length)
+    slow = [D.design_point(D.without_batch(pkg), robot, scheme, P, dx=1e-4,
+                           max_length=length)
+            for P in grid]
+    assert [r.ok for r in fast] == [r.ok for r in slow]
+    limits = set()
+    for a, b in zip(fast, slow):
+        if not a.ok:
+            assert a.reason == b.reason
+            continue
+        assert np.array_equal(a.pose, b.pose) and np.array_equal(a.theta, b.theta)
+        assert a.clearance_limit == b.clearance_limit
+        assert abs(a.clearance - b.clearance) <= 1e-12 * b.clearance
+        limits.add(" ".join(a.clearance_limit.split(" ")[:2]))
+    assert sum(r.ok for r in fast) >= 5
+    assert "too close to a limit" in " ".join(r.reason for r in fast if not r.ok)
+    assert limits == kinds
+
+
+def test_vectorised_clearance_matches_closed_form(robot, pkg):
+    """The paper grids' clearances traced together (one batch of 2 x 16 rows) against the
+    closed form of test_clearance_matches_closed_form."""
+    for passive, base in (("theta2", A3), ("theta3", A2)):
+        res = D.design_points(pkg, robot, D.PAPER_SCHEMES[passive],
+                              D.paper_points("grid", passive))
+        assert len(res) == 16 and all(r.ok for r in res)
+        for r in res:
+            rho = np.linalg.norm(r.pose[:2] - base)
+            t = r.theta[r.driver]
+            assert abs(r.clearance - min(t - (rho - K), rho + K - t)) < 1e-12
+
+
+def test_indicator_scan_matches_the_scalar_kernel(robot, pkg):
+    """The phi scan of design_point (all samples by pkg.MODEL.indicators_batch) against
+    pkg.indicators at each pose C = P - R(phi) b, for the passive leg of every scheme (its
+    platform point b at C, B or D); and the scan without the batch kernel."""
+    p = np.asarray(pkg.NOMINAL, dtype=float)
+    P = np.array([0.27, 0.21])
+    phis = 0.3 + np.linspace(-math.pi, math.pi, 37)
+    seen = set()
+    for sc in pkg.SCHEMES:
+        b = robot.platform_point(robot.legs[sc.passive[0]].platform, p)
+        seen.add(tuple(np.round(b, 9)))
+        ref = [pkg.indicators([P[0] - (math.cos(a) * b[0] - math.sin(a) * b[1]),
+                               P[1] - (math.sin(a) * b[0] + math.cos(a) * b[1]), a],
+                              p)[sc.indicators[0]] for a in phis]
+        tol = 1e-14 * max(1.0, np.abs(ref).max())
+        for fn in (pkg, D.without_batch(pkg)):
+            vals = D._scan(fn, sc.indicators[0], P, b, p, phis)
+            np.testing.assert_allclose(vals, ref, rtol=0, atol=tol)
+    assert len(seen) == 3  # C, B and D

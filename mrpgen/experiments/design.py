@@ -280,14 +280,57 @@ def design_point(pkg: ModuleType, robot: d.RobotDescription, scheme: int | str,
     docstring); ``max_length`` bounds the platform motion traced for the clearance (m).
     Returns a :class:`DesignPoint` or a :class:`Rejected`.
     """
+    return design_points(pkg, robot, scheme, [P], params, guess, k=k, dx=dx, margin=margin,
+                         min_driver_indicator=min_driver_indicator, max_length=max_length)[0]
+
+
+def design_points(pkg: ModuleType, robot: d.RobotDescription, scheme: int | str,
+                  Ps: Sequence[Sequence[float]], params: Sequence[float] | None = None,
+                  guess: Sequence[float] | None = None, *, k: int = 0, dx: float = DESIGN_DX,
+                  margin: float = MARGIN, min_driver_indicator: float = MIN_DRIVER_INDICATOR,
+                  max_length: float = 4.0) -> list[DesignPoint | Rejected]:
+    """:func:`design_point` of every point of ``Ps`` (same scheme and options), one result
+    per point: the same tests point by point, the clearance traces of all the points that
+    reach that test at once (:func:`_clearances`, vectorised over the points)."""
     idx = scheme_index(pkg, scheme)
+    sc = pkg.SCHEMES[idx]
+    p = np.asarray(pkg.NOMINAL if params is None else params, dtype=float)
+    pre = [_design_before_clearance(pkg, robot, idx, P, p, guess, k, dx, min_driver_indicator)
+           for P in Ps]
+    todo = [j for j, r in enumerate(pre) if isinstance(r, _Pending)]
+    scale = _Geometry(robot, p).scale
+    found = _clearances(pkg, sc, sc.passive[k], sc.indicators[k],
+                        [pre[j].x for j in todo], p, scale, max_length=max_length)
+    for j, (clearance, limit) in zip(todo, found):
+        pre[j] = _accept(pkg, robot, pre[j], clearance, limit, dx, margin)
+    return pre
+
+
+@dataclass(frozen=True)
+class _Pending:
+    """A design point that passed every test but the clearance (:func:`_accept`)."""
+
+    scheme: int
+    k: int
+    P: np.ndarray
+    x: np.ndarray
+    theta: np.ndarray
+    p: np.ndarray
+    kappa: float
+    eta: float
+    reject: object  # reason -> Rejected
+
+
+def _design_before_clearance(pkg: ModuleType, robot: d.RobotDescription, idx: int,
+                             P: Sequence[float], p: np.ndarray, guess, k: int, dx: float,
+                             min_driver_indicator: float) -> _Pending | Rejected:
+    """Every test of :func:`design_point` before the clearance."""
     sc = pkg.SCHEMES[idx]
     passive, subset, driver = sc.passive[k], sc.indicators[k], sc.driver
     P = np.asarray(P, dtype=float)
     if P.shape != (robot.dim,) or not np.all(np.isfinite(P)) or not dx >= 0:
         raise ValueError(f"P must be a finite point ({', '.join('xyz'[:robot.dim])}) and "
                          f"dx >= 0, got P = {P}, dx = {dx}")
-    p = np.asarray(pkg.NOMINAL if params is None else params, dtype=float)
     g = np.asarray(pkg.HOME if guess is None else guess, dtype=float)
     here = f"{robot.actuator_names[passive]} at P = {_point_text(P)}"
 
@@ -336,8 +379,7 @@ def design_point(pkg: ModuleType, robot: d.RobotDescription, scheme: int | str,
     if not abs(kappa) > 1e-6:
         return reject(f"not a simple MRP: d2 {robot.actuator_names[passive]} / d "
                       f"{robot.actuator_names[driver]}^2 = {kappa:.3g}")
-    return _with_clearance(pkg, robot, idx, k, P, np.asarray(x), theta, p, geo.scale, kappa,
-                           eta, dx, margin, max_length, reject)
+    return _Pending(idx, k, P, np.asarray(x), theta, p, kappa, eta, reject)
 
 
 def _out_of_strokes(pkg: ModuleType, robot: d.RobotDescription, theta) -> str:
@@ -350,23 +392,33 @@ def _out_of_strokes(pkg: ModuleType, robot: d.RobotDescription, theta) -> str:
 def _with_clearance(pkg, robot, scheme: int, k: int, P, x, theta, p, scale_cols, kappa: float,
                     eta: float, dx: float, margin: float, max_length: float, reject
                     ) -> DesignPoint | Rejected:
+    """The last acceptance test of one design point (:func:`_accept`)."""
+    sc = pkg.SCHEMES[scheme]
+    (clearance, limit), = _clearances(pkg, sc, sc.passive[k], sc.indicators[k], [x], p,
+                                      scale_cols, max_length=max_length)
+    return _accept(pkg, robot, _Pending(scheme, k, P, x, theta, p, kappa, eta, reject),
+                   clearance, limit, dx, margin)
+
+
+def _accept(pkg, robot, pt: _Pending, clearance: float, limit: str, dx: float,
+            margin: float) -> DesignPoint | Rejected:
     """The last acceptance test of every design point, room for the sweep (the driver's
     clearance along the locked curve against the plateau at dx plus two margins), and the
     accepted point."""
-    sc = pkg.SCHEMES[scheme]
-    passive, driver = sc.passive[k], sc.driver
-    clearance, limit = _clearance(pkg, sc, passive, sc.indicators[k], x, p, scale_cols,
-                                  max_length=max_length)
-    scale, unit = _driver_scale(robot, driver, p)
-    need = math.sqrt(2.0 * dx / abs(kappa)) + 2.0 * margin * scale
+    sc = pkg.SCHEMES[pt.scheme]
+    passive, driver = sc.passive[pt.k], sc.driver
+    scale, unit = _driver_scale(robot, driver, pt.p)
+    need = math.sqrt(2.0 * dx / abs(pt.kappa)) + 2.0 * margin * scale
     if clearance < need:
-        return reject(f"driver {robot.actuator_names[driver]} too close to a limit: "
-                      f"{clearance * 1e3:.3g} {unit} of travel to {limit}, a sweep at dx = "
-                      f"{dx:g} needs {need * 1e3:.3g} {unit} (plateau + 2 x margin)")
-    return DesignPoint(P=P, scheme=scheme, label=sc.label, driver=driver, passive=passive,
-                       pose=x, theta=theta, locked={q: float(theta[q]) for q in sc.locked},
-                       kind="min" if kappa > 0 else "max", curvature=kappa,
-                       driver_indicator=eta, clearance=clearance, clearance_limit=limit,
+        return pt.reject(f"driver {robot.actuator_names[driver]} too close to a limit: "
+                         f"{clearance * 1e3:.3g} {unit} of travel to {limit}, a sweep at dx = "
+                         f"{dx:g} needs {need * 1e3:.3g} {unit} (plateau + 2 x margin)")
+    theta = pt.theta
+    return DesignPoint(P=pt.P, scheme=pt.scheme, label=sc.label, driver=driver,
+                       passive=passive, pose=pt.x, theta=theta,
+                       locked={q: float(theta[q]) for q in sc.locked},
+                       kind="min" if pt.kappa > 0 else "max", curvature=pt.kappa,
+                       driver_indicator=pt.eta, clearance=clearance, clearance_limit=limit,
                        margin_scale=scale)
 
 
@@ -462,6 +514,22 @@ def _rot(phi: float, b: np.ndarray) -> np.ndarray:
     return np.array([c * b[0] - s * b[1], s * b[0] + c * b[1]])
 
 
+def _scan(pkg: ModuleType, subset: int, P: np.ndarray, b: np.ndarray, p: np.ndarray,
+          phis: np.ndarray) -> list[float]:
+    """F_subset at the poses C = P - R(phi) b of every phi: all at once by the package's batch
+    kernel when it has one (the scalar kernel's numbers, row by row), else one by one."""
+    cos, sin = np.cos(phis), np.sin(phis)  # as _rot, entry by entry
+    poses = np.column_stack([P[0] - (cos * b[0] - sin * b[1]),
+                             P[1] - (sin * b[0] + cos * b[1]), phis])
+    batch = getattr(getattr(pkg, "MODEL", None), "indicators_batch", None)
+    if not callable(batch):
+        return [float(pkg.indicators(x, p)[subset]) for x in poses]
+    with np.errstate(all="ignore"):
+        F = np.asarray(batch(poses, np.asarray(p, dtype=float)[None]), dtype=float)
+    F[~np.all(np.isfinite(F), axis=1)] = np.nan  # as the scalar kernel's math error
+    return F[:, subset].tolist()
+
+
 def _poses_at(pkg: ModuleType, subset: int, P: np.ndarray, b: np.ndarray, p: np.ndarray,
               phi0: float, samples: int = 360) -> list[np.ndarray]:
     """All poses with C + R(phi) b = P and F_subset = 0: sign changes of F over a full turn of
@@ -475,7 +543,7 @@ def _poses_at(pkg: ModuleType, subset: int, P: np.ndarray, b: np.ndarray, p: np.
         return float(pkg.indicators(pose(phi), p)[subset])
 
     phis = phi0 + np.linspace(-math.pi, math.pi, samples + 1)
-    vals = [f(a) for a in phis]
+    vals = _scan(pkg, subset, P, b, p, phis)
     roots = []
     for a, fa, c, fc in zip(phis[:-1], vals[:-1], phis[1:], vals[1:]):
         if fa == 0.0:
@@ -575,89 +643,218 @@ def _curvature(pkg: ModuleType, sc, passive: int, x: np.ndarray, theta: np.ndarr
     return (vals[0] + vals[1] - 2.0 * theta[passive]) / tau**2
 
 
-def _clearance(pkg: ModuleType, sc, passive: int, subset: int, x0: np.ndarray, p: np.ndarray,
-               scale: np.ndarray, h: float = 2e-3, max_length: float = 4.0
-               ) -> tuple[float, str]:
-    """Driver travel from the MRP x0 to the nearest limit along the locked curve, and the limit.
+#: _clearances: from this many points on, the package's batch kernels (pkg.MODEL), below it a
+#: loop over its scalar functions (numpy's per-call cost; both give the same numbers)
+CLEARANCE_BATCH_MIN = 8
+
+
+class _CurveKernels:
+    """What the clearance trace evaluates, for many poses at once (rows): the locked rows'
+    residual and Jacobian, the readings and the indicators. From the package's batch kernels
+    (``pkg.MODEL``) when it has them and the rows are many, else row by row from its scalar
+    functions (the C-backed package, chain legs). A batch row with a non-finite entry is all
+    nan, as a scalar kernel's math error is."""
+
+    def __init__(self, pkg: ModuleType, p: np.ndarray, rows: int, sel: list[int],
+                 scale: np.ndarray):
+        model = getattr(pkg, "MODEL", None)
+        self.batch = (rows >= CLEARANCE_BATCH_MIN and model is not None
+                      and all(callable(getattr(model, n, None)) for n in
+                              ("closure_and_jacobian_batch", "ik_batch", "indicators_batch")))
+        self.pkg, self.model, self.p, self.sel, self.scale = pkg, model, p, sel, scale
+
+    @staticmethod
+    def _rows_nan(a: np.ndarray) -> np.ndarray:
+        bad = ~np.all(np.isfinite(a), axis=1)
+        if bad.any():
+            a[bad] = np.nan
+        return a
+
+    def locked_rows(self, X: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(g (B, nl), scaled Jacobian (B, nl, npose)) of the locked rows at poses X."""
+        npose, B = self.pkg.NPOSE, len(X)
+        if self.batch:
+            with np.errstate(all="ignore"):
+                g, J = self.model.closure_and_jacobian_batch(X, T, self.p[None])
+            g = np.asarray(g, dtype=float).reshape(B, -1)
+            J = np.asarray(J, dtype=float).reshape(B, -1)
+            bad = ~(np.all(np.isfinite(g), axis=1) & np.all(np.isfinite(J), axis=1))
+            g[bad], J[bad] = np.nan, np.nan
+        elif B == 1:
+            g, J = self.pkg.closure_and_jacobian(X[0], T[0], self.p)
+            g, J = np.asarray(g, dtype=float)[None], np.asarray(J, dtype=float)[None]
+        else:
+            out = [self.pkg.closure_and_jacobian(x, t, self.p) for x, t in zip(X, T)]
+            g = np.array([o[0] for o in out], dtype=float).reshape(B, -1)
+            J = np.array([o[1] for o in out], dtype=float).reshape(B, -1)
+        return g[:, self.sel], J.reshape(B, -1, npose)[:, self.sel] / self.scale
+
+    def ik(self, X: np.ndarray) -> np.ndarray:
+        if not len(X):
+            return np.zeros((0, self.pkg.M))
+        if self.batch:
+            with np.errstate(all="ignore"):
+                th = np.asarray(self.model.ik_batch(X, self.p[None]), dtype=float)
+            return self._rows_nan(th.reshape(len(X), -1))
+        return np.array([self.pkg.ik(x, self.p) for x in X], dtype=float).reshape(len(X), -1)
+
+    def indicators(self, X: np.ndarray) -> np.ndarray:
+        """Every indicator at every row (B, n_subsets)."""
+        if not len(X):
+            return np.zeros((0, len(self.pkg.SUBSETS)))
+        if self.batch:
+            with np.errstate(all="ignore"):
+                F = np.asarray(self.model.indicators_batch(X, self.p[None]), dtype=float)
+            return self._rows_nan(F.reshape(len(X), -1))
+        return np.array([self.pkg.indicators(x, self.p) for x in X],
+                        dtype=float).reshape(len(X), -1)
+
+
+def _min_norm_steps(a: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """Row by row the minimum-norm Newton step -a^T (a a^T)^-1 g (the locked rows have full
+    rank off a lock; where a a^T is singular, -pinv(a) g by least squares)."""
+    try:
+        y = np.linalg.solve(a @ np.swapaxes(a, 1, 2), g[..., None])
+        return -(np.swapaxes(a, 1, 2) @ y)[..., 0]
+    except np.linalg.LinAlgError:
+        out = np.empty((len(a), a.shape[2]))
+        for r in range(len(a)):
+            try:
+                y = np.linalg.solve(a[r:r + 1] @ np.swapaxes(a[r:r + 1], 1, 2),
+                                    g[r:r + 1, :, None])
+                out[r] = -(np.swapaxes(a[r:r + 1], 1, 2) @ y)[0, :, 0]
+            except np.linalg.LinAlgError:
+                out[r] = -np.linalg.lstsq(a[r], g[r], rcond=None)[0]
+        return out
+
+
+def _clearances(pkg: ModuleType, sc, passive: int, subset: int, X0, p: np.ndarray,
+                scale: np.ndarray, h: float = 2e-3, max_length: float = 4.0
+                ) -> list[tuple[float, str]]:
+    """Per MRP x0 of ``X0``: the driver travel from x0 to the nearest limit along the locked
+    curve, and the limit.
 
     The curve {g_l = 0} is traced both ways by predictor (tangent = null vector of the locked
     rows in coordinates (position, L_c times angles)) and minimum-norm Newton corrector, steps
     of ``h``, up to ``max_length``. A side ends where the driver indicator changes sign (the
     driver's own reversal, located by bisection), where the passive indicator changes sign
     again (another reversal of the passive), or before a sample with an actuator outside its
-    stroke.
+    stroke. Every point's two sides are traced at once, vectorised over the points (each row
+    takes the steps it would take alone).
     """
+    X0 = np.asarray(X0, dtype=float).reshape(-1, pkg.NPOSE)
+    n = len(X0)
+    if not n:
+        return []
     names = pkg.ACTUATORS
-    locked, j, drv = list(sc.locked), sc.driver, sc.driver_subset
-    theta0 = pkg.ik(x0, p)
-    sel = with_passive(pkg, locked)
+    j, drv = sc.driver, sc.driver_subset
+    lo, hi = np.asarray(pkg.STROKES, dtype=float).T
+    kern = _CurveKernels(pkg, p, 2 * n, with_passive(pkg, list(sc.locked)), scale)
+    theta0 = kern.ik(X0)
 
-    def rows(x):
-        """Residual and scaled Jacobian of the locked rows at x (one kernel call)."""
-        g, jac = pkg.closure_and_jacobian(x, theta0, p)
-        return np.asarray(g)[sel], np.asarray(jac).reshape(-1, pkg.NPOSE)[sel] / scale
-
-    def project(x):
-        """(x on the curve, its scaled locked rows) by minimum-norm Newton, or (None, None)."""
+    def project(X, T):
+        """(X on the curve, the scaled locked rows at each row's last iterate, converged)
+        by minimum-norm Newton, row by row (a converged row takes no further step)."""
+        X, A = X.copy(), np.full((len(X), len(kern.sel), pkg.NPOSE), np.nan)
+        ok = np.zeros(len(X), bool)
+        act = np.arange(len(X))
         for _ in range(30):
-            g, a = rows(x)
-            try:  # minimum-norm step a^T (a a^T)^-1 g: the rows have full rank off a lock
-                step = -(a.T @ np.linalg.solve(a @ a.T, g)) / scale
-            except np.linalg.LinAlgError:
-                step = -np.linalg.lstsq(a, g, rcond=None)[0] / scale
-            x = x + step
-            if np.max(np.abs(step)) <= 1e-14 * max(1.0, np.max(np.abs(x))):
-                return x, a
-        return None, None
+            whole = len(act) == len(X)  # every row still iterating: no gather / scatter
+            Xa, Ta = (X, T) if whole else (X[act], T[act])
+            g, a = kern.locked_rows(Xa, Ta)
+            step = _min_norm_steps(a, g) / scale
+            Xa = Xa + step
+            conv = (np.abs(step).max(axis=1)
+                    <= 1e-14 * np.maximum(1.0, np.abs(Xa).max(axis=1)))
+            if whole:
+                X, A = Xa, a
+            else:
+                X[act], A[act] = Xa, a
+            if conv.all():
+                ok[act] = True
+                break
+            ok[act[conv]] = True
+            act = act[~conv]
+        return X, A, ok
 
     def tangent(a):
-        return np.linalg.svd(a)[2][-1]
+        return np.linalg.svd(a)[2][:, -1, :]
 
-    def bisect(xa, xb, which):
-        """Point between two curve samples where indicator ``which`` changes sign."""
-        fa = pkg.indicators(xa, p)[which]
+    def bisect(XA, XB, T, which):
+        """Row by row the point between two curve samples where the indicator ``which[r]``
+        changes sign (50 halvings, or fewer where the projection fails)."""
+        def F(X, w):
+            return kern.indicators(X)[np.arange(len(X)), w]
+
+        XA, XB = XA.copy(), XB.copy()
+        fa = F(XA, which)
+        act = np.arange(len(XA))
         for _ in range(50):
-            xm = project(0.5 * (xa + xb))[0]
-            if xm is None:
+            if not len(act):
                 break
-            fm = pkg.indicators(xm, p)[which]
-            xa, xb, fa = (xm, xb, fm) if fa * fm > 0 else (xa, xm, fa)
-        return 0.5 * (xa + xb)
+            xm, _, ok = project(0.5 * (XA[act] + XB[act]), T[act])
+            act, xm = act[ok], xm[ok]
+            fm = F(xm, which[act])
+            up = fa[act] * fm > 0
+            XA[act[up]], fa[act[up]] = xm[up], fm[up]
+            XB[act[~up]] = xm[~up]
+        return 0.5 * (XA + XB)
 
-    best = (math.inf, "")
-    a0 = rows(x0)[1]
+    a0 = kern.locked_rows(X0, theta0)[1]
     t0 = tangent(a0)
-    for direction in (1.0, -1.0):
-        x, a, t_prev, travel, limit = x0, a0, direction * t0, 0.0, ""
-        f_drv = pkg.indicators(x0, p)[drv]
-        f_pas = None
-        for _ in range(int(max_length / h)):
-            t = tangent(a)
-            t = t if t @ t_prev >= 0 else -t
-            xn, an = project(x + h * t / scale)
-            if xn is None:
-                limit = "a failure of the curve continuation"
-                break
-            th, F = pkg.ik(xn, p), pkg.indicators(xn, p)
-            out = [q for q, (lo, hi) in enumerate(pkg.STROKES) if not lo <= th[q] <= hi]
-            if out:
-                limit = f"the stroke of {names[out[0]]}"
-                break
-            if F[drv] * f_drv < 0:
-                travel = abs(pkg.ik(bisect(x, xn, drv), p)[j] - theta0[j])
-                limit = f"the reversal of the driver {names[j]}"
-                break
-            if f_pas is not None and F[subset] * f_pas < 0:
-                travel = abs(pkg.ik(bisect(x, xn, subset), p)[j] - theta0[j])
-                limit = f"another reversal of {names[passive]}"
-                break
-            f_pas = F[subset]
-            x, a, t_prev = xn, an, t
-            travel = max(travel, abs(th[j] - theta0[j]))
-        else:
-            limit = f"the end of the trace ({max_length:g} m of platform motion)"
-        best = min(best, (travel, limit))
-    return best
+    travel = np.zeros(2 * n)
+    limits = [""] * (2 * n)
+    # the state of the rows still tracing, compacted when some end: rows 0..n-1 trace one
+    # side, n..2n-1 the other
+    act = np.arange(2 * n)
+    X, A, T, Tprev = np.vstack([X0, X0]), np.vstack([a0, a0]), np.vstack([theta0, theta0]), \
+        np.vstack([t0, -t0])
+    f_drv, f_pas = np.tile(kern.indicators(X0)[:, drv], 2), np.full(2 * n, np.nan)
+    has_pas, trav, th0j = np.zeros(2 * n, bool), np.zeros(2 * n), T[:, j].copy()
+    pending = []  # (rows, x before, x after, indicator) of the sign changes, bisected at the end
+    for _ in range(int(max_length / h)):
+        if not len(act):
+            break
+        t = tangent(A)
+        flip = np.sum(t * Tprev, axis=1) < 0
+        t[flip] = -t[flip]
+        xn, an, ok = project(X + h * t / scale, T)
+        th, F = kern.ik(xn), kern.indicators(xn)
+        out = ~((lo <= th) & (th <= hi))
+        stroke = out.any(axis=1)
+        rev_d = ~stroke & (F[:, drv] * f_drv < 0)
+        rev_p = ~stroke & ~rev_d & has_pas & (F[:, subset] * f_pas < 0)
+        end = ~ok | stroke | rev_d | rev_p
+        if end.any():
+            for i in np.flatnonzero(end):
+                r = int(act[i])
+                travel[r] = trav[i]
+                if not ok[i]:
+                    limits[r] = "a failure of the curve continuation"
+                elif stroke[i]:
+                    limits[r] = f"the stroke of {names[int(np.argmax(out[i]))]}"
+                else:
+                    which = drv if rev_d[i] else subset
+                    limits[r] = (f"the reversal of the driver {names[j]}" if rev_d[i]
+                                 else f"another reversal of {names[passive]}")
+                    pending.append((r, X[i], xn[i], which))
+            go = ~end
+            act, xn, an, t, th, F = act[go], xn[go], an[go], t[go], th[go], F[go]
+            T, f_drv, trav, th0j = T[go], f_drv[go], trav[go], th0j[go]
+        f_pas, has_pas = F[:, subset], np.ones(len(act), bool)
+        X, A, Tprev = xn, an, t
+        trav = np.maximum(trav, np.abs(th[:, j] - th0j))
+    for i, r in enumerate(act):
+        travel[r] = trav[i]
+        limits[r] = f"the end of the trace ({max_length:g} m of platform motion)"
+    if pending:
+        rows = np.array([q[0] for q in pending])
+        Tb = np.vstack([theta0, theta0])[rows]
+        xb = bisect(np.array([q[1] for q in pending]), np.array([q[2] for q in pending]), Tb,
+                    np.array([q[3] for q in pending]))
+        travel[rows] = np.abs(kern.ik(xb)[:, j] - theta0[rows % n, j])
+    return [min((float(travel[i]), limits[i]), (float(travel[i + n]), limits[i + n]))
+            for i in range(n)]
 
 
 # ----------------------------------------------------------------------------- any robot
@@ -703,6 +900,25 @@ class _FastPackage:
                     return nan, np.full(pkg.NPOSE, np.nan), np.full(pkg.NPARAMS, np.nan)
                 return nan
         return call
+
+
+class _WithoutBatch:
+    """``pkg`` without its batch kernels (``MODEL``): what uses them falls back to the scalar
+    functions, one pose at a time (the reference of the vectorised paths in tests and
+    bench/bench_candidates.py)."""
+
+    def __init__(self, pkg: ModuleType):
+        self._pkg = pkg
+
+    def __getattr__(self, name: str):
+        if name == "MODEL":
+            raise AttributeError(name)
+        return getattr(self._pkg, name)
+
+
+def without_batch(pkg: ModuleType) -> ModuleType:
+    """``pkg`` seen without its batch kernels (:class:`_WithoutBatch`)."""
+    return _WithoutBatch(pkg)  # type: ignore[return-value]
 
 
 def fast_package(pkg: ModuleType) -> ModuleType:

@@ -87,11 +87,7 @@ def candidates(robot, pkg, names=None, dx: float = 1e-4, grid: int = GRID,
         return spatial_candidates(robot, pkg, names, dx, seed, per_pair, min_driver_indicator)
     if min_driver_indicator is None:
         min_driver_indicator = D.MIN_DRIVER_INDICATOR
-    base = np.array([robot.base_point(n) for n in robot.base_points])
-    lo, hi = base.min(axis=0), base.max(axis=0)
-    lo, hi = lo + GRID_TRIM * (hi - lo), hi - GRID_TRIM * (hi - lo)
-    axes = [np.linspace(a, b, grid) for a, b in zip(lo, hi)]
-    cand = np.array(np.meshgrid(*axes, indexing="ij")).reshape(len(axes), -1).T
+    cand = planar_grid(robot, grid)
     pairs = _pairs(pkg)
     _PAIR_JOB.update(pkg=pkg, robot=robot, points=cand, dx=dx, eta=min_driver_indicator,
                      strokes=inner_strokes(robot, pkg))
@@ -110,6 +106,16 @@ def candidates(robot, pkg, names=None, dx: float = 1e-4, grid: int = GRID,
     return from_design_points(pkg, [dp for _, dp in dps], names, [k for k, _ in dps])
 
 
+def planar_grid(robot, grid: int = GRID) -> np.ndarray:
+    """The planar candidates' points P: a grid x grid grid over the base's bounding box less
+    GRID_TRIM on every side, (grid^2, 2)."""
+    base = np.array([robot.base_point(n) for n in robot.base_points])
+    lo, hi = base.min(axis=0), base.max(axis=0)
+    lo, hi = lo + GRID_TRIM * (hi - lo), hi - GRID_TRIM * (hi - lo)
+    axes = [np.linspace(a, b, grid) for a, b in zip(lo, hi)]
+    return np.array(np.meshgrid(*axes, indexing="ij")).reshape(len(axes), -1).T
+
+
 _PAIR_JOB: dict = {}  # what the workers of ``candidates`` share (inherited by fork)
 
 
@@ -118,14 +124,10 @@ def _pair_candidates(pair: tuple[int, int]) -> list:
     inner strokes, and found again from their readings alone (the calibration driver's pose fit
     from home, then its MRP Newton; near the base edge the fit can end in another minimum)."""
     job, (s, k) = _PAIR_JOB, pair
-    out = []
-    for P in job["points"]:
-        dp = D.design_point(job["pkg"], job["robot"], s, P, k=k, dx=job["dx"],
-                            min_driver_indicator=job["eta"])
-        if (dp.ok and _inside(dp.theta, job["strokes"])
-                and D._found_again(job["pkg"], job["pkg"], dp, k)):
-            out.append(dp)
-    return out
+    dps = D.design_points(job["pkg"], job["robot"], s, job["points"], k=k, dx=job["dx"],
+                          min_driver_indicator=job["eta"])  # the grid's clearances at once
+    return [dp for dp in dps if dp.ok and _inside(dp.theta, job["strokes"])
+            and D._found_again(job["pkg"], job["pkg"], dp, k)]
 
 
 def inner_strokes(robot, pkg) -> tuple[np.ndarray, np.ndarray]:
