@@ -298,9 +298,8 @@ def design_points(pkg: ModuleType, robot: d.RobotDescription, scheme: int | str,
     pre = [_design_before_clearance(pkg, robot, idx, P, p, guess, k, dx, min_driver_indicator)
            for P in Ps]
     todo = [j for j, r in enumerate(pre) if isinstance(r, _Pending)]
-    scale = _Geometry(robot, p).scale
-    found = _clearances(pkg, sc, sc.passive[k], sc.indicators[k],
-                        [pre[j].x for j in todo], p, scale, max_length=max_length)
+    found = _clearances(pkg, sc, sc.passive[k], sc.indicators[k], [pre[j].x for j in todo],
+                        p, pre[todo[0]].scale if todo else None, max_length=max_length)
     for j, (clearance, limit) in zip(todo, found):
         pre[j] = _accept(pkg, robot, pre[j], clearance, limit, dx, margin)
     return pre
@@ -319,6 +318,7 @@ class _Pending:
     kappa: float
     eta: float
     reject: object  # reason -> Rejected
+    scale: np.ndarray  # _Geometry.scale at p
 
 
 def _design_before_clearance(pkg: ModuleType, robot: d.RobotDescription, idx: int,
@@ -379,7 +379,7 @@ def _design_before_clearance(pkg: ModuleType, robot: d.RobotDescription, idx: in
     if not abs(kappa) > 1e-6:
         return reject(f"not a simple MRP: d2 {robot.actuator_names[passive]} / d "
                       f"{robot.actuator_names[driver]}^2 = {kappa:.3g}")
-    return _Pending(idx, k, P, np.asarray(x), theta, p, kappa, eta, reject)
+    return _Pending(idx, k, P, np.asarray(x), theta, p, kappa, eta, reject, geo.scale)
 
 
 def _out_of_strokes(pkg: ModuleType, robot: d.RobotDescription, theta) -> str:
@@ -396,8 +396,8 @@ def _with_clearance(pkg, robot, scheme: int, k: int, P, x, theta, p, scale_cols,
     sc = pkg.SCHEMES[scheme]
     (clearance, limit), = _clearances(pkg, sc, sc.passive[k], sc.indicators[k], [x], p,
                                       scale_cols, max_length=max_length)
-    return _accept(pkg, robot, _Pending(scheme, k, P, x, theta, p, kappa, eta, reject),
-                   clearance, limit, dx, margin)
+    return _accept(pkg, robot, _Pending(scheme, k, P, x, theta, p, kappa, eta, reject,
+                                        scale_cols), clearance, limit, dx, margin)
 
 
 def _accept(pkg, robot, pt: _Pending, clearance: float, limit: str, dx: float,
@@ -661,7 +661,8 @@ class _CurveKernels:
         self.batch = (rows >= CLEARANCE_BATCH_MIN and model is not None
                       and all(callable(getattr(model, n, None)) for n in
                               ("closure_and_jacobian_batch", "ik_batch", "indicators_batch")))
-        self.pkg, self.model, self.p, self.sel, self.scale = pkg, model, p, sel, scale
+        self.pkg, self.model, self.p, self.scale = pkg, model, p, scale
+        self.sel = np.asarray(sel, dtype=int)
 
     @staticmethod
     def _rows_nan(a: np.ndarray) -> np.ndarray:
@@ -713,9 +714,9 @@ class _CurveKernels:
 def _min_norm_steps(a: np.ndarray, g: np.ndarray) -> np.ndarray:
     """Row by row the minimum-norm Newton step -a^T (a a^T)^-1 g (the locked rows have full
     rank off a lock; where a a^T is singular, -pinv(a) g by least squares)."""
+    aT = a.transpose(0, 2, 1)
     try:
-        y = np.linalg.solve(a @ np.swapaxes(a, 1, 2), g[..., None])
-        return -(np.swapaxes(a, 1, 2) @ y)[..., 0]
+        return -(aT @ np.linalg.solve(a @ aT, g[..., None]))[..., 0]
     except np.linalg.LinAlgError:
         out = np.empty((len(a), a.shape[2]))
         for r in range(len(a)):
@@ -755,7 +756,7 @@ def _clearances(pkg: ModuleType, sc, passive: int, subset: int, X0, p: np.ndarra
     def project(X, T):
         """(X on the curve, the scaled locked rows at each row's last iterate, converged)
         by minimum-norm Newton, row by row (a converged row takes no further step)."""
-        X, A = X.copy(), np.full((len(X), len(kern.sel), pkg.NPOSE), np.nan)
+        A = None  # the first iteration has every row: X and A are then its own arrays
         ok = np.zeros(len(X), bool)
         act = np.arange(len(X))
         for _ in range(30):
@@ -817,7 +818,8 @@ def _clearances(pkg: ModuleType, sc, passive: int, subset: int, X0, p: np.ndarra
             break
         t = tangent(A)
         flip = np.sum(t * Tprev, axis=1) < 0
-        t[flip] = -t[flip]
+        if flip.any():
+            t[flip] = -t[flip]
         xn, an, ok = project(X + h * t / scale, T)
         th, F = kern.ik(xn), kern.indicators(xn)
         out = ~((lo <= th) & (th <= hi))
