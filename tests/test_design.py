@@ -3,6 +3,7 @@ the simulated data set, whose readings check the plant (Pinocchio) against the g
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import types
 from pathlib import Path
@@ -394,3 +395,23 @@ def test_indicator_scan_matches_the_scalar_kernel(robot, pkg):
             vals = D._scan(fn, sc.indicators[0], P, b, p, phis)
             np.testing.assert_allclose(vals, ref, rtol=0, atol=tol)
     assert len(seen) == 3  # C, B and D
+
+
+def test_found_again_through_the_c_library(hexapod):
+    """The found-again test with the C-backed package (its pose fit the C library's) decides
+    as with the Python runtime's pose fit: a design point near home is found again; its
+    readings with a locked one moved by 1 mm (their MRP is another pose) are not."""
+    robot, pkg = hexapod
+    fast = D.fast_package(pkg)
+    assert isinstance(fast, D._FastPackage)  # the shipped package's C library builds
+    pairs = [(s, 0) for s in range(0, len(pkg.SCHEMES), 7)]
+    dps, _ = D.designs_near_home(pkg, robot, pairs, len(pairs), seed=3, dx=1e-5)
+    assert len(dps) >= 4
+    for dp in dps:
+        k = pkg.SCHEMES[dp.scheme].passive.index(dp.passive)
+        assert D._found_again(fast, pkg, dp, k) and D._found_again(pkg, pkg, dp, k)
+        theta = np.array(dp.theta)
+        theta[pkg.SCHEMES[dp.scheme].locked[0]] += 1e-3
+        moved = dataclasses.replace(dp, theta=theta)
+        assert not D._found_again(fast, pkg, moved, k)
+        assert not D._found_again(pkg, pkg, moved, k)

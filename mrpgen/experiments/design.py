@@ -1062,9 +1062,13 @@ def _platform_point(robot: d.RobotDescription, leg: int, x: np.ndarray) -> np.nd
 
 def _found_again(fast, pkg: ModuleType, dp: DesignPoint, k: int) -> bool:
     """The calibration driver's way to the MRP from the readings alone (fit_pose, then mrp)
-    ends at the design pose."""
-    cal = __import__(pkg.__name__ + ".calibration", fromlist=["fit_pose"])
-    guess, _ = cal.fit_pose(dp.theta)
+    ends at the design pose. The pose fit is the C library's when ``fast`` is backed by it
+    (the same algorithm as the Python runtime's, which the calibration engines share)."""
+    if isinstance(fast, _FastPackage):
+        guess, _ = fast._lib.fit_pose(dp.theta)
+    else:
+        cal = __import__(pkg.__name__ + ".calibration", fromlist=["fit_pose"])
+        guess, _ = cal.fit_pose(dp.theta)
     res = fast.mrp(dp.scheme, dp.theta, guess, None, k)
     return bool(res.status == pkg.OK and np.abs(res.x - dp.pose).max() <= 1e-9)
 
