@@ -393,8 +393,8 @@ def candidate_records(robot, pkg, per_scheme: int | None = None, seed: int = 0,
         points = []
         for s, sc in enumerate(pkg.SCHEMES):
             for k in range(len(sc.passive)):
-                acc = [dp for dp in (design.design_point(pkg, robot, s, P, k=k, dx=1e-4)
-                                     for P in cand) if dp.ok]
+                acc = [dp for dp in design.design_points(pkg, robot, s, cand, k=k, dx=1e-4)
+                       if dp.ok]
                 if per_scheme and len(acc) > per_scheme:
                     pick = np.linspace(0, len(acc) - 1, per_scheme).round().astype(int)
                     acc = [acc[i] for i in sorted(set(pick))]

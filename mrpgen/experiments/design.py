@@ -1114,9 +1114,8 @@ def simulate_dataset(robot: d.RobotDescription, pkg: ModuleType, true_params: Se
                           f"{pts.shape[1] if pts.ndim == 2 else pts.ndim} coordinates per point"
                           + (" (give a column z)" if robot.dim == 3 else ""))
     designs, rejections = [], []
-    for P in pts:
-        dp = design_point(pkg, robot, scheme, P, params, k=k, dx=enc.dx, margin=margin,
-                          min_driver_indicator=min_driver_indicator)
+    for dp in design_points(pkg, robot, scheme, pts, params, k=k, dx=enc.dx, margin=margin,
+                            min_driver_indicator=min_driver_indicator):
         (designs if dp.ok else rejections).append(dp)
     records, failed = measure_designs(robot, pkg, true_params, designs, enc, method=method,
                                       span=span, step=step, margin=margin,

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ..data import scheme_of
-from .design import DesignPoint, design_point, measure_designs, paper_points
+from .design import DesignPoint, design_points, measure_designs, paper_points
 from .plant import Encoder, paper_plant_params
 
 DXS = (0.0, 1e-4, 1e-3)
@@ -39,8 +39,8 @@ def designs(robot, pkg, kind: str, dx: float = 1e-3) -> list[DesignPoint]:
     """Design points of the paper experiment for point set `kind` (both schemes)."""
     out = []
     for passive in PASSIVES:
-        for P in paper_points(kind, passive):
-            dp = design_point(pkg, robot, SCHEMES[passive], P, dx=dx)
+        for dp in design_points(pkg, robot, SCHEMES[passive], paper_points(kind, passive),
+                                dx=dx):
             if not dp.ok:
                 raise RuntimeError(f"paper design point rejected: {dp.reason}")
             out.append(dp)
@@ -130,7 +130,7 @@ def all_scheme_designs(robot, pkg, per_scheme: int = 8, dx: float = 1e-4,
     cand = [np.array([x, y]) for x in np.linspace(lo, hi, n) for y in np.linspace(lo, hi, n)]
     out = []
     for s in range(len(pkg.SCHEMES)):
-        acc = [dp for dp in (design_point(pkg, robot, s, P, dx=dx) for P in cand) if dp.ok]
+        acc = [dp for dp in design_points(pkg, robot, s, cand, dx=dx) if dp.ok]
         if acc:
             pick = np.linspace(0, len(acc) - 1, min(per_scheme, len(acc))).round().astype(int)
             out += [acc[i] for i in sorted(set(pick))]
