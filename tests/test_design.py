@@ -88,10 +88,14 @@ def test_design_points_are_the_mrps(pkg, designs, passive):
         assert r.locked == {0: r.theta[0], 3: r.theta[3]}
 
 
-def test_clearance_matches_closed_form(designs):
-    """With legs 1, 4 locked C is fixed and the driver ranges over [rho - k, rho + k]."""
+def test_clearance_matches_closed_form(robot, pkg, designs):
+    """With legs 1, 4 locked C is fixed and the driver ranges over [rho - k, rho + k]: the
+    grid designed point by point, and traced together (design_points, 2 x 16 rows)."""
     for passive, base in (("theta2", A3), ("theta3", A2)):
-        for r in designs[passive]["grid"]:
+        together = D.design_points(pkg, robot, D.PAPER_SCHEMES[passive],
+                                   D.paper_points("grid", passive))
+        assert len(together) == 16 and all(r.ok for r in together)
+        for r in designs[passive]["grid"] + together:
             rho = np.linalg.norm(r.pose[:2] - base)
             t = r.theta[r.driver]
             assert abs(r.clearance - min(t - (rho - K), rho + K - t)) < 1e-12
@@ -361,19 +365,6 @@ def test_vectorised_design_points_match_the_scalar_path(robot, pkg, scheme, leng
     assert sum(r.ok for r in fast) >= 5
     assert "too close to a limit" in " ".join(r.reason for r in fast if not r.ok)
     assert limits == kinds
-
-
-def test_vectorised_clearance_matches_closed_form(robot, pkg):
-    """The paper grids' clearances traced together (one batch of 2 x 16 rows) against the
-    closed form of test_clearance_matches_closed_form."""
-    for passive, base in (("theta2", A3), ("theta3", A2)):
-        res = D.design_points(pkg, robot, D.PAPER_SCHEMES[passive],
-                              D.paper_points("grid", passive))
-        assert len(res) == 16 and all(r.ok for r in res)
-        for r in res:
-            rho = np.linalg.norm(r.pose[:2] - base)
-            t = r.theta[r.driver]
-            assert abs(r.clearance - min(t - (rho - K), rho + K - t)) < 1e-12
 
 
 def test_indicator_scan_matches_the_scalar_kernel(robot, pkg):

@@ -514,6 +514,12 @@ def _rot(phi: float, b: np.ndarray) -> np.ndarray:
     return np.array([c * b[0] - s * b[1], s * b[0] + c * b[1]])
 
 
+def _nan_rows(a: np.ndarray) -> np.ndarray:
+    """Rows of a batch kernel's output with a non-finite entry: the scalar kernel gives all
+    nan there (a math error), so the batch paths set them all nan."""
+    return ~np.all(np.isfinite(a), axis=1)
+
+
 def _scan(pkg: ModuleType, subset: int, P: np.ndarray, b: np.ndarray, p: np.ndarray,
           phis: np.ndarray) -> list[float]:
     """F_subset at the poses C = P - R(phi) b of every phi: all at once by the package's batch
@@ -526,7 +532,7 @@ def _scan(pkg: ModuleType, subset: int, P: np.ndarray, b: np.ndarray, p: np.ndar
         return [float(pkg.indicators(x, p)[subset]) for x in poses]
     with np.errstate(all="ignore"):
         F = np.asarray(batch(poses, np.asarray(p, dtype=float)[None]), dtype=float)
-    F[~np.all(np.isfinite(F), axis=1)] = np.nan  # as the scalar kernel's math error
+    F[_nan_rows(F)] = np.nan
     return F[:, subset].tolist()
 
 
@@ -664,13 +670,6 @@ class _CurveKernels:
         self.pkg, self.model, self.p, self.scale = pkg, model, p, scale
         self.sel = np.asarray(sel, dtype=int)
 
-    @staticmethod
-    def _rows_nan(a: np.ndarray) -> np.ndarray:
-        bad = ~np.all(np.isfinite(a), axis=1)
-        if bad.any():
-            a[bad] = np.nan
-        return a
-
     def locked_rows(self, X: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(g (B, nl), scaled Jacobian (B, nl, npose)) of the locked rows at poses X."""
         npose, B = self.pkg.NPOSE, len(X)
@@ -679,7 +678,7 @@ class _CurveKernels:
                 g, J = self.model.closure_and_jacobian_batch(X, T, self.p[None])
             g = np.asarray(g, dtype=float).reshape(B, -1)
             J = np.asarray(J, dtype=float).reshape(B, -1)
-            bad = ~(np.all(np.isfinite(g), axis=1) & np.all(np.isfinite(J), axis=1))
+            bad = _nan_rows(g) | _nan_rows(J)
             g[bad], J[bad] = np.nan, np.nan
         elif B == 1:
             g, J = self.pkg.closure_and_jacobian(X[0], T[0], self.p)
@@ -696,7 +695,9 @@ class _CurveKernels:
         if self.batch:
             with np.errstate(all="ignore"):
                 th = np.asarray(self.model.ik_batch(X, self.p[None]), dtype=float)
-            return self._rows_nan(th.reshape(len(X), -1))
+            th = th.reshape(len(X), -1)
+            th[_nan_rows(th)] = np.nan
+            return th
         return np.array([self.pkg.ik(x, self.p) for x in X], dtype=float).reshape(len(X), -1)
 
     def indicators(self, X: np.ndarray) -> np.ndarray:
@@ -706,7 +707,9 @@ class _CurveKernels:
         if self.batch:
             with np.errstate(all="ignore"):
                 F = np.asarray(self.model.indicators_batch(X, self.p[None]), dtype=float)
-            return self._rows_nan(F.reshape(len(X), -1))
+            F = F.reshape(len(X), -1)
+            F[_nan_rows(F)] = np.nan
+            return F
         return np.array([self.pkg.indicators(x, self.p) for x in X],
                         dtype=float).reshape(len(X), -1)
 
@@ -810,8 +813,10 @@ def _clearances(pkg: ModuleType, sc, passive: int, subset: int, X0, p: np.ndarra
     act = np.arange(2 * n)
     X, A, T, Tprev = np.vstack([X0, X0]), np.vstack([a0, a0]), np.vstack([theta0, theta0]), \
         np.vstack([t0, -t0])
+    # f_pas: the passive indicator at each row's last sample, nan before the first step (no
+    # sign change to see then: nan * F < 0 is false)
     f_drv, f_pas = np.tile(kern.indicators(X0)[:, drv], 2), np.full(2 * n, np.nan)
-    has_pas, trav, th0j = np.zeros(2 * n, bool), np.zeros(2 * n), T[:, j].copy()
+    trav, th0j = np.zeros(2 * n), T[:, j].copy()
     pending = []  # (rows, x before, x after, indicator) of the sign changes, bisected at the end
     for _ in range(int(max_length / h)):
         if not len(act):
@@ -825,7 +830,7 @@ def _clearances(pkg: ModuleType, sc, passive: int, subset: int, X0, p: np.ndarra
         out = ~((lo <= th) & (th <= hi))
         stroke = out.any(axis=1)
         rev_d = ~stroke & (F[:, drv] * f_drv < 0)
-        rev_p = ~stroke & ~rev_d & has_pas & (F[:, subset] * f_pas < 0)
+        rev_p = ~stroke & ~rev_d & (F[:, subset] * f_pas < 0)
         end = ~ok | stroke | rev_d | rev_p
         if end.any():
             for i in np.flatnonzero(end):
@@ -836,14 +841,14 @@ def _clearances(pkg: ModuleType, sc, passive: int, subset: int, X0, p: np.ndarra
                 elif stroke[i]:
                     limits[r] = f"the stroke of {names[int(np.argmax(out[i]))]}"
                 else:
-                    which = drv if rev_d[i] else subset
-                    limits[r] = (f"the reversal of the driver {names[j]}" if rev_d[i]
-                                 else f"another reversal of {names[passive]}")
+                    which, limits[r] = ((drv, f"the reversal of the driver {names[j]}")
+                                        if rev_d[i] else
+                                        (subset, f"another reversal of {names[passive]}"))
                     pending.append((r, X[i], xn[i], which))
             go = ~end
             act, xn, an, t, th, F = act[go], xn[go], an[go], t[go], th[go], F[go]
             T, f_drv, trav, th0j = T[go], f_drv[go], trav[go], th0j[go]
-        f_pas, has_pas = F[:, subset], np.ones(len(act), bool)
+        f_pas = F[:, subset]
         X, A, Tprev = xn, an, t
         trav = np.maximum(trav, np.abs(th[:, j] - th0j))
     for i, r in enumerate(act):
@@ -851,9 +856,8 @@ def _clearances(pkg: ModuleType, sc, passive: int, subset: int, X0, p: np.ndarra
         limits[r] = f"the end of the trace ({max_length:g} m of platform motion)"
     if pending:
         rows = np.array([q[0] for q in pending])
-        Tb = np.vstack([theta0, theta0])[rows]
-        xb = bisect(np.array([q[1] for q in pending]), np.array([q[2] for q in pending]), Tb,
-                    np.array([q[3] for q in pending]))
+        xb = bisect(np.array([q[1] for q in pending]), np.array([q[2] for q in pending]),
+                    theta0[rows % n], np.array([q[3] for q in pending]))
         travel[rows] = np.abs(kern.ik(xb)[:, j] - theta0[rows % n, j])
     return [min((float(travel[i]), limits[i]), (float(travel[i + n]), limits[i + n]))
             for i in range(n)]
@@ -879,6 +883,10 @@ class _FastPackage:
 
     def __init__(self, pkg: ModuleType, lib):
         self._pkg, self._lib = pkg, lib
+
+    def fit_pose(self, theta):
+        """The C library's pose fit to all readings: (x, status)."""
+        return self._lib.fit_pose(theta)
 
     def __getattr__(self, name: str):
         if name in ("mrp", "fk"):
@@ -1065,7 +1073,7 @@ def _found_again(fast, pkg: ModuleType, dp: DesignPoint, k: int) -> bool:
     ends at the design pose. The pose fit is the C library's when ``fast`` is backed by it
     (the same algorithm as the Python runtime's, which the calibration engines share)."""
     if isinstance(fast, _FastPackage):
-        guess, _ = fast._lib.fit_pose(dp.theta)
+        guess, _ = fast.fit_pose(dp.theta)
     else:
         cal = __import__(pkg.__name__ + ".calibration", fromlist=["fit_pose"])
         guess, _ = cal.fit_pose(dp.theta)
